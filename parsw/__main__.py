@@ -1,0 +1,3 @@
+from parsw.cli import main
+
+raise SystemExit(main())

@@ -1,0 +1,70 @@
+"""Initial conditions: the particles of a scene, built identically on every rank (deterministic
+global ids), and the strips that split them."""
+import numpy as np
+
+from parsw.particles import Particles
+
+
+def lattice_spacing(case):
+    """(dx, dy) of the initial lattice; dy divides the y extent exactly (periodic sides)."""
+    dx = case.particles.spacing
+    if case.case.dim == 1:
+        return dx, 1.0
+    y0, y1 = case.domain.y
+    ny = max(int(round((y1 - y0) / dx)), 1)
+    return dx, (y1 - y0) / ny
+
+
+def _columns(lo, hi, dx):
+    """Cell-centred lattice coordinates lo + (i + 1/2) dx inside [lo, hi)."""
+    n = int(np.floor((hi - lo) / dx + 1e-9))
+    return lo + (np.arange(n) + 0.5) * dx
+
+
+def dam_break(case):
+    """Water at rest: depth_upstream on [x_lo, dam_x), depth_downstream on [dam_x, x_hi).
+
+    Global arrays (x, y, depth0, area) on a cell-centred lattice, ordered by x then y."""
+    d = case.dam_break
+    x0, x1 = case.domain.x
+    dx, dy = lattice_spacing(case)
+    parts = [(_columns(x0, d.dam_x, dx), d.depth_upstream)]
+    if d.depth_downstream > 0.0:
+        # the downstream lattice continues the upstream one across the dam
+        start = x0 + dx * np.floor((d.dam_x - x0) / dx + 1e-9)
+        parts.append((_columns(start, x1, dx), d.depth_downstream))
+    xs, hs = [], []
+    for cols, h in parts:
+        xs.append(cols)
+        hs.append(np.full(cols.size, h))
+    xc = np.concatenate(xs)
+    hc = np.concatenate(hs)
+    if case.case.dim == 1:
+        return xc, np.zeros_like(xc), hc, np.full(xc.size, dx)
+    y0, y1 = case.domain.y
+    yc = _columns(y0, y1, dy)
+    X, Y = np.meshgrid(xc, yc, indexing="ij")
+    H = np.repeat(hc, yc.size)
+    return X.ravel(), Y.ravel(), H, np.full(X.size, dx * dy)
+
+
+SCENES = {"dam_break": dam_break}
+
+
+def global_particles(case):
+    """All particles of the scene at t = 0 as a Particles object (before the depth solve)."""
+    x, y, depth0, area = SCENES[case.case.scene](case)
+    dim = case.case.dim
+    dx, dy = lattice_spacing(case)
+    hsml0 = case.particles.hsml_factor * (dx if dim == 1 else np.sqrt(dx * dy))
+    n = x.size
+    return Particles(x=x, y=y, vx=np.zeros(n), vy=np.zeros(n), mass=area * depth0,
+                     hsml_coef=hsml0 * depth0 ** (1.0 / dim), depth=depth0.copy(),
+                     hsml=np.full(n, hsml0), alpha=dim * depth0, gid=np.arange(n, dtype=np.int64))
+
+
+def hsml_cap(case):
+    """Largest smoothing length allowed: hsml_max_factor times the initial l0."""
+    dx, dy = lattice_spacing(case)
+    l0 = case.particles.hsml_factor * (dx if case.case.dim == 1 else np.sqrt(dx * dy))
+    return case.particles.hsml_max_factor * l0

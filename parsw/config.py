@@ -1,0 +1,223 @@
+"""Case files: TOML -> a frozen Case, validated before any work starts.
+
+Every key is declared in SCHEMA with its type, default and check. Unknown sections or keys, wrong
+types and impossible values raise CaseError naming the file, the key and what was expected.
+"""
+import dataclasses
+import math
+import tomllib
+from pathlib import Path
+
+from parsw.kernels.smoothing import KERNEL_IDS
+
+
+class CaseError(ValueError):
+    """A case file is wrong; the message names the file, the key and what was expected."""
+
+
+REQUIRED = object()
+
+
+def _num(v):
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _positive(v):
+    return _num(v) and v > 0 and math.isfinite(v)
+
+
+def _nonneg(v):
+    return _num(v) and v >= 0 and math.isfinite(v)
+
+
+def _finite(v):
+    return _num(v) and math.isfinite(v)
+
+
+def _pair(v):
+    return (isinstance(v, list) and len(v) == 2 and all(_finite(t) for t in v))
+
+
+def _choice(*options):
+    def check(v):
+        return isinstance(v, str) and v in options
+    check.expected = " or ".join(repr(o) for o in options)
+    return check
+
+
+def _str(v):
+    return isinstance(v, str) and v != ""
+
+
+def _int_in(lo, hi):
+    def check(v):
+        return isinstance(v, int) and not isinstance(v, bool) and lo <= v <= hi
+    check.expected = f"an integer from {lo} to {hi}"
+    return check
+
+
+_positive.expected = "a positive number"
+_nonneg.expected = "a number >= 0"
+_finite.expected = "a finite number"
+_pair.expected = "a list of two numbers [lo, hi]"
+_str.expected = "a non-empty string"
+
+# section -> key -> (check, default, meaning)
+SCHEMA = {
+    "case": {
+        "name": (_str, None, "name of the run (default: the file name)"),
+        "dim": (_int_in(1, 2), REQUIRED, "planform dimensions: 1 (channel) or 2 (planform)"),
+        "scene": (_choice("dam_break"), REQUIRED, "initial condition"),
+    },
+    "domain": {
+        "x": (_pair, REQUIRED, "channel extent along x [m]"),
+        "y": (_pair, None, "extent along y [m] (2D only)"),
+        "x_lo": (_choice("wall", "open"), "wall", "boundary at the low x end"),
+        "x_hi": (_choice("wall", "open"), "wall", "boundary at the high x end"),
+        "y_sides": (_choice("periodic", "wall"), "periodic", "boundary on both y sides (2D)"),
+    },
+    "dam_break": {
+        "dam_x": (_finite, REQUIRED, "position of the dam [m]"),
+        "depth_upstream": (_positive, REQUIRED, "depth behind the dam (x < dam_x) [m]"),
+        "depth_downstream": (_nonneg, 0.0, "depth in front of the dam [m]; 0 is a dry bed"),
+    },
+    "particles": {
+        "spacing": (_positive, REQUIRED, "initial lattice spacing dx [m]"),
+        "hsml_factor": (_positive, 1.3, "initial smoothing length l0 / dx"),
+        "hsml_max_factor": (_positive, 20.0, "cap of the smoothing length, in units of the largest l0"),
+    },
+    "numerics": {
+        "kernel": (_choice(*KERNEL_IDS), "cubic_spline", "smoothing kernel"),
+        "momentum": (_choice("variational", "vila"), "variational", "form of the momentum equation"),
+        "cfl": (_positive, 0.4, "CFL number of the time step"),
+        "depth_tol": (_positive, 1e-14, "Newton-Raphson tolerance |R|/h of the depth solve"),
+        "depth_maxiter": (_int_in(1, 1000), 50, "Newton-Raphson iteration limit"),
+        "gravity": (_positive, 9.81, "gravity [m/s^2]"),
+    },
+    "viscosity": {
+        "alpha": (_nonneg, 1.0, "linear artificial viscosity coefficient (paper: 0.5..2)"),
+        "beta": (_nonneg, 0.0, "quadratic artificial viscosity coefficient"),
+        "eps": (_positive, 0.01, "regularisation of mu_ij"),
+    },
+    "friction": {
+        "manning": (_nonneg, 0.0, "Manning n [s m^-1/3]; 0 turns friction off"),
+        "dry_depth": (_positive, 1e-3, "dry threshold: friction depth floor [m]"),
+    },
+    "run": {
+        "t_end": (_positive, REQUIRED, "simulated time [s]"),
+        "max_steps": (_int_in(1, 10**12), 10**9, "step limit"),
+    },
+}
+
+
+def _section_class(name, keys):
+    fields = [(k, object, dataclasses.field(default=None)) for k in keys]
+    return dataclasses.make_dataclass(name.capitalize(), fields, frozen=True)
+
+
+SECTIONS = {name: _section_class(name, keys) for name, keys in SCHEMA.items()}
+
+
+@dataclasses.dataclass(frozen=True)
+class Case:
+    """A validated case: one frozen section object per table of the file."""
+    path: str
+    case: object
+    domain: object
+    dam_break: object
+    particles: object
+    numerics: object
+    viscosity: object
+    friction: object
+    run: object
+
+    def replace(self, section, **values):
+        """A copy with some keys of one section changed (checked like the file)."""
+        raw = {s: dataclasses.asdict(getattr(self, s)) for s in SCHEMA}
+        raw[section].update(values)
+        return from_dict(raw, self.path)
+
+
+def _err(path, where, msg):
+    return CaseError(f"{path}: {where}: {msg}")
+
+
+def from_dict(raw, path="<case>"):
+    """Validate a parsed TOML table and build the Case."""
+    if not isinstance(raw, dict):
+        raise _err(path, "file", "expected a TOML table")
+    for section in raw:
+        if section not in SCHEMA:
+            raise _err(path, f"[{section}]", f"unknown section; expected one of {', '.join(SCHEMA)}")
+    values = {}
+    for section, keys in SCHEMA.items():
+        table = raw.get(section, {})
+        if not isinstance(table, dict):
+            raise _err(path, f"[{section}]", "expected a table")
+        for key in table:
+            if key not in keys:
+                raise _err(path, f"[{section}] {key}",
+                           f"unknown key; expected one of {', '.join(keys)}")
+        sec = {}
+        for key, (check, default, meaning) in keys.items():
+            if key in table and table[key] is not None:
+                v = table[key]
+                if not check(v):
+                    raise _err(path, f"[{section}] {key} = {v!r}",
+                               f"expected {check.expected} ({meaning})")
+                sec[key] = float(v) if check in (_positive, _nonneg, _finite) else \
+                    [float(t) for t in v] if check is _pair else v
+            elif default is REQUIRED:
+                raise _err(path, f"[{section}] {key}", f"missing; expected {check.expected} ({meaning})")
+            else:
+                sec[key] = default
+        values[section] = SECTIONS[section](**sec)
+    if values["case"].name is None:
+        values["case"] = dataclasses.replace(values["case"], name=Path(path).stem)
+    case = Case(path=str(path), **values)
+    _check_consistency(case)
+    return case
+
+
+def _check_consistency(c):
+    """Checks across keys: a domain that exists, water inside it, a lattice that fits."""
+    p = c.path
+    x0, x1 = c.domain.x
+    if not x1 > x0:
+        raise _err(p, f"[domain] x = {c.domain.x}", "expected lo < hi (an empty domain)")
+    dx = c.particles.spacing
+    if c.case.dim == 2:
+        if c.domain.y is None:
+            raise _err(p, "[domain] y", "missing; expected [lo, hi] for a 2D case")
+        y0, y1 = c.domain.y
+        if not y1 > y0:
+            raise _err(p, f"[domain] y = {c.domain.y}", "expected lo < hi (an empty domain)")
+        if (y1 - y0) < 2 * dx:
+            raise _err(p, f"[particles] spacing = {dx}",
+                       f"expected at most half the domain width {y1 - y0} m")
+    elif c.domain.y is not None:
+        raise _err(p, "[domain] y", "a 1D case has no y extent; remove the key or set dim = 2")
+    d = c.dam_break
+    if not x0 < d.dam_x <= x1:
+        raise _err(p, f"[dam_break] dam_x = {d.dam_x}", f"expected a position inside ({x0}, {x1}]")
+    if d.dam_x - x0 < 2 * dx:
+        raise _err(p, f"[particles] spacing = {dx}",
+                   f"expected at most half the reservoir length {d.dam_x - x0} m (no water otherwise)")
+    if c.particles.hsml_max_factor < 1.0:
+        raise _err(p, f"[particles] hsml_max_factor = {c.particles.hsml_max_factor}", "expected >= 1")
+    if c.numerics.cfl > 2.0:
+        raise _err(p, f"[numerics] cfl = {c.numerics.cfl}", "expected at most 2 (RK4 is unstable beyond)")
+
+
+def load(path):
+    """Read and validate a case file."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as e:
+        raise CaseError(f"{path}: cannot read the case file ({e.strerror})") from None
+    try:
+        raw = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise CaseError(f"{path}: not valid TOML: {e}") from None
+    return from_dict(raw, str(path))

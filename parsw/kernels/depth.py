@@ -1,0 +1,170 @@
+"""Depth by summation with a variable smoothing length, solved per particle by Newton-Raphson.
+
+    h_i = sum_j m_j W(x_i - x_j, l_i),     l_i = l_i0 (h_i0 / h_i)^(1/d) = C_i h_i^(-1/d)
+
+Residual R(h) = h - sum_j m_j W(r_ij, l(h)); with alpha_i = -sum_j m_j r_ij dW/dr(r_ij, l_i),
+dR/dh = (d R + alpha) / (d h) and the update h <- h [1 - d R / (d R + alpha)]
+(Rodriguez-Paz & Bonet 2005; the paper's eq. 13-14; physics.md section 2).
+
+The gather form makes each particle's solve independent of the others' depths: it needs only the
+positions and volumes m_j of its neighbours (owned and ghost).
+"""
+import numpy as np
+
+from parsw.kernels import njit
+from parsw.kernels.neighbours import cell_of, rings
+from parsw.kernels.smoothing import kernel_dwdr, kernel_w
+
+TINY = 1e-300
+
+
+@njit
+def _sums(kind, dim, rbuf, mbuf, ncand, hsml):
+    """S = sum m W(r, l) and alpha = -sum m r dW/dr(r, l) over a candidate list."""
+    s = 0.0
+    a = 0.0
+    lim = 2.0 * hsml
+    for k in range(ncand):
+        r = rbuf[k]
+        if r < lim:
+            s += mbuf[k] * kernel_w(kind, dim, r, hsml)
+            a -= mbuf[k] * r * kernel_dwdr(kind, dim, r, hsml)
+    return s, a
+
+
+@njit
+def _collect(i, x, y, mass, radius, x0, y0, cell, nx, ny, cell_start, cell_index, rbuf, mbuf):
+    """Distances r_ij < radius and volumes m_j of the candidates of particle i (self included).
+    Returns (rbuf, mbuf, count); the buffers grow when too small."""
+    ix, iy = cell_of(x[i], y[i], x0, y0, cell, nx, ny)
+    k = rings(radius, cell)
+    n = 0
+    for cx in range(max(ix - k, 0), min(ix + k + 1, nx)):
+        for cy in range(max(iy - k, 0), min(iy + k + 1, ny)):
+            c = cx * ny + cy
+            for kk in range(cell_start[c], cell_start[c + 1]):
+                j = cell_index[kk]
+                dx = x[i] - x[j]
+                dy = y[i] - y[j]
+                r = np.sqrt(dx * dx + dy * dy)
+                if r < radius:
+                    if n == rbuf.shape[0]:
+                        rb = np.empty(2 * n)
+                        mb = np.empty(2 * n)
+                        rb[:n] = rbuf
+                        mb[:n] = mbuf
+                        rbuf = rb
+                        mbuf = mb
+                    rbuf[n] = r
+                    mbuf[n] = mass[j]
+                    n += 1
+    return rbuf, mbuf, n
+
+
+@njit
+def solve_depth(x, y, mass, hsml_coef, depth_guess, n_owned, kind, dim, tol, maxiter, hsml_max,
+                hsml_reach, x0, y0, cell, nx, ny, cell_start, cell_index,
+                out_depth, out_hsml, out_alpha):
+    """Newton-Raphson depth solve for the owned particles 0..n_owned-1.
+
+    hsml_coef C_i = l_i0 h_i0^(1/d). The smoothing length is capped at min(hsml_max, hsml_reach),
+    hsml_reach being half the range the ghosts cover; at the cap the depth is the plain summation
+    value (a fixed point of the capped equation). A particle without neighbours (alpha = 0) is
+    isolated: l = cap, h = its self term. An update giving h <= 0 falls back to the plain summation.
+
+    Returns (iterations of the slowest particle, number not converged within maxiter, number whose
+    smoothing length was held by hsml_reach below hsml_max: the caller must widen the ghost layer
+    and solve again).
+    """
+    lim = min(hsml_max, hsml_reach)
+    held_by_reach = hsml_reach < hsml_max
+    rbuf = np.empty(64)
+    mbuf = np.empty(64)
+    worst = 0
+    n_fail = 0
+    n_held = 0
+    inv_d = 1.0 / dim
+    grow = 1.0 + 0.1
+    for i in range(n_owned):
+        h = depth_guess[i]
+        if not h > 0.0:
+            rbuf, mbuf, ncand = _collect(i, x, y, mass, 2.0 * lim, x0, y0, cell, nx, ny,
+                                         cell_start, cell_index, rbuf, mbuf)
+            s, a = _sums(kind, dim, rbuf, mbuf, ncand, lim)
+            h = s
+        reach = min(2.0 * grow * hsml_coef[i] * h ** (-inv_d), 2.0 * lim)
+        rbuf, mbuf, ncand = _collect(i, x, y, mass, reach, x0, y0, cell, nx, ny,
+                                     cell_start, cell_index, rbuf, mbuf)
+        l = lim
+        a = 0.0
+        done = False
+        it = 0
+        while it < maxiter:
+            it += 1
+            l = hsml_coef[i] * h ** (-inv_d)
+            capped = l >= lim
+            if capped:
+                l = lim
+            if 2.0 * l > reach:      # the support outgrew the candidates: collect again
+                reach = min(2.0 * grow * l, 2.0 * lim)
+                rbuf, mbuf, ncand = _collect(i, x, y, mass, reach, x0, y0, cell, nx, ny,
+                                             cell_start, cell_index, rbuf, mbuf)
+            s, a = _sums(kind, dim, rbuf, mbuf, ncand, l)
+            if capped:
+                if hsml_coef[i] * s ** (-inv_d) >= lim:   # still at the cap: fixed point h = S(cap)
+                    h = s
+                    done = True
+                    if held_by_reach:
+                        n_held += 1
+                    break
+                h = s
+                continue
+            res = h - s
+            if abs(res) <= tol * h:
+                done = True
+                break
+            if a <= TINY:          # isolated particle: only its self term
+                l = lim
+                s, a = _sums(kind, dim, rbuf, mbuf, ncand, l)
+                h = s
+                done = True
+                break
+            den = dim * res + a
+            hn = h * (1.0 - dim * res / den) if den > 0.0 else s
+            h = hn if hn > 0.0 else s
+        if not done:
+            n_fail += 1
+            l = min(hsml_coef[i] * h ** (-inv_d), lim)
+        worst = max(worst, it)
+        out_depth[i] = h
+        out_hsml[i] = l
+        # isolated particle (only its self term): alpha = 0; use the lattice value d h so that
+        # the force's h / alpha stays finite (it has no neighbour to act on anyway)
+        out_alpha[i] = a if a > 1e-12 * h else dim * h
+    return worst, n_fail, n_held
+
+
+@njit
+def sum_depth(x, y, mass, hsml, n_owned, kind, dim, x0, y0, cell, nx, ny, cell_start, cell_index,
+              out_depth):
+    """Plain summation h_i = sum_j m_j W(r_ij, l_i) at fixed l (the depth sweep of the benchmark).
+    Returns the number of candidate pairs examined."""
+    cand = 0
+    for i in range(n_owned):
+        ix, iy = cell_of(x[i], y[i], x0, y0, cell, nx, ny)
+        li = hsml[i]
+        lim2 = 4.0 * li * li
+        s = 0.0
+        for cx in range(max(ix - 1, 0), min(ix + 2, nx)):
+            for cy in range(max(iy - 1, 0), min(iy + 2, ny)):
+                c = cx * ny + cy
+                for k in range(cell_start[c], cell_start[c + 1]):
+                    j = cell_index[k]
+                    dx = x[i] - x[j]
+                    dy = y[i] - y[j]
+                    r2 = dx * dx + dy * dy
+                    cand += 1
+                    if r2 < lim2:
+                        s += mass[j] * kernel_w(kind, dim, np.sqrt(r2), li)
+        out_depth[i] = s
+    return cand

@@ -1,0 +1,146 @@
+"""The Domain: an MPI communicator, the strip edges along x and the boundaries; it builds ghost
+plans, migrates particles between strips and does the global reductions.
+
+A serial run is a 1-rank communicator on the same code path: it has no neighbour strips, and
+its ghosts are only the boundary images."""
+import numpy as np
+from mpi4py import MPI
+
+from parsw.parallel.halo import GhostPlan
+from parsw.parallel.strips import narrowest_strip, owner_of
+
+
+class DecompositionError(RuntimeError):
+    """The decomposition cannot serve the run (strips narrower than the interaction range, ...)."""
+
+
+class Domain:
+    """Strips along x over `comm` (None: a duplicate of COMM_WORLD, so tags stay private).
+
+    walls_x: (x_lo or None, x_hi or None) positions of reflecting walls.
+    y_kind: None (1D), "periodic" or "wall", on [y_lo, y_hi]."""
+
+    def __init__(self, edges, walls_x=(None, None), y_kind=None, y_range=(0.0, 0.0), comm=None):
+        self.comm = MPI.COMM_WORLD.Dup() if comm is None else comm
+        self.rank = self.comm.Get_rank()
+        self.size = self.comm.Get_size()
+        self.edges = np.asarray(edges, dtype=np.float64)
+        if self.edges.size != self.size + 1:
+            raise DecompositionError(f"{self.edges.size} strip edges for {self.size} ranks")
+        self.walls_x = walls_x
+        self.y_kind = y_kind
+        self.y_range = y_range
+        self.left = self.rank - 1 if self.rank > 0 else None
+        self.right = self.rank + 1 if self.rank < self.size - 1 else None
+
+    # ----------------------------------------------------------------- reductions
+    def min(self, value):
+        return self.comm.allreduce(float(value), op=MPI.MIN)
+
+    def max(self, value):
+        return self.comm.allreduce(float(value), op=MPI.MAX)
+
+    def sum(self, value):
+        return self.comm.allreduce(value, op=MPI.SUM)
+
+    def any(self, flag):
+        return bool(self.comm.allreduce(bool(flag), op=MPI.LOR))
+
+    # ----------------------------------------------------------------- ghosts
+    def ghost_plan(self, x, y, width, *extra):
+        """Plan the ghosts of the owned particles at positions (x, y) for an interaction range
+        `width`; returns (plan, x_local, y_local, *extra_local) where extra are (array, kind)."""
+        if width > narrowest_strip(self.edges):
+            raise DecompositionError(
+                f"interaction range {width:.4g} m exceeds the narrowest strip "
+                f"{narrowest_strip(self.edges):.4g} m: use fewer ranks or a finer resolution")
+        n = x.shape[0]
+        send_left = np.flatnonzero(x < self.edges[self.rank] + width) if self.left is not None \
+            else np.empty(0, np.int64)
+        send_right = np.flatnonzero(x >= self.edges[self.rank + 1] - width) if self.right is not None \
+            else np.empty(0, np.int64)
+        n_from_left, n_from_right = self._swap_counts(send_left.size, send_right.size)
+        plan = GhostPlan(self.comm, send_left, send_right, n, n_from_left, n_from_right,
+                         self.left, self.right)
+        xl, yl = plan.gather((x, "px"), (y, "py"))
+        groups = []
+        lo, hi = self.walls_x
+        if lo is not None and self.rank == 0:
+            groups.append((0, "wall", lo, lambda a, b: np.flatnonzero(a < lo + width)))
+        if hi is not None and self.rank == self.size - 1:
+            groups.append((0, "wall", hi, lambda a, b: np.flatnonzero(a > hi - width)))
+        y0, y1 = self.y_range
+        if self.y_kind == "periodic":
+            period = y1 - y0
+            groups.append((1, "periodic", period, lambda a, b: np.flatnonzero(b < y0 + width)))
+            groups.append((1, "periodic", -period, lambda a, b: np.flatnonzero(b >= y1 - width)))
+        elif self.y_kind == "wall":
+            groups.append((1, "wall", y0, lambda a, b: np.flatnonzero(b < y0 + width)))
+            groups.append((1, "wall", y1, lambda a, b: np.flatnonzero(b > y1 - width)))
+        for axis, kind, offset, select in groups:
+            src = select(xl, yl)
+            plan.images.append((axis, kind, offset, src))
+            if axis == 0:
+                xl = np.concatenate([xl, 2.0 * offset - xl[src]])
+                yl = np.concatenate([yl, yl[src]])
+            else:
+                img = (2.0 * offset - yl[src]) if kind == "wall" else yl[src] + offset
+                xl = np.concatenate([xl, xl[src]])
+                yl = np.concatenate([yl, img])
+        rest = plan.gather(*extra) if extra else []
+        return (plan, xl, yl, *rest)
+
+    def _swap_counts(self, to_left, to_right):
+        """Tell the neighbours how many rows they get; return (from_left, from_right)."""
+        from_left = from_right = 0
+        if self.left is not None:
+            from_left = self.comm.sendrecv(to_left, dest=self.left, sendtag=21,
+                                           source=self.left, recvtag=22)
+        if self.right is not None:
+            from_right = self.comm.sendrecv(to_right, dest=self.right, sendtag=22,
+                                            source=self.right, recvtag=21)
+        return from_left, from_right
+
+    # ----------------------------------------------------------------- migration
+    def migrate(self, fields, x):
+        """Move owned particles whose x left this strip to their new owner (the neighbour strip).
+
+        fields: dict name -> array over owned particles (1D float or int64, or 2D float). Returns
+        the new dict. Raises DecompositionError on every rank if any particle jumped further than
+        one strip (the time step or the strips are wrong)."""
+        owner = owner_of(x, self.edges)
+        far = np.any(np.abs(owner - self.rank) > 1)
+        if self.any(far):
+            raise DecompositionError("a particle moved by more than one strip in one step")
+        go_left = owner < self.rank
+        go_right = owner > self.rank
+        if not self.any(go_left.any() or go_right.any()):
+            return fields
+        keep = ~(go_left | go_right)
+        names = list(fields)
+        n = x.shape[0]
+        cols = np.column_stack([fields[k].reshape(n, -1).astype(np.float64) for k in names]) \
+            if n else np.empty((0, sum(1 if fields[k].ndim == 1 else fields[k].shape[1] for k in names)))
+        plan = GhostPlan(self.comm, np.flatnonzero(go_left), np.flatnonzero(go_right), n,
+                         *self._swap_counts(int(go_left.sum()), int(go_right.sum())),
+                         self.left, self.right)
+        recv = plan._exchange(cols) if (self.left is not None or self.right is not None) \
+            else np.empty((0, cols.shape[1]))
+        merged = np.concatenate([cols[keep], recv])
+        out = {}
+        c = 0
+        for k in names:
+            a = fields[k]
+            w = 1 if a.ndim == 1 else a.shape[1]
+            block = merged[:, c] if w == 1 else merged[:, c:c + w]
+            out[k] = block.astype(a.dtype) if a.dtype != np.float64 else block.copy()
+            c += w
+        return out
+
+    # ----------------------------------------------------------------- collection
+    def gather_to_root(self, fields):
+        """Concatenate each owned array of `fields` on rank 0 (None elsewhere), in rank order."""
+        parts = self.comm.gather(fields, root=0)
+        if self.rank != 0:
+            return None
+        return {k: np.concatenate([p[k] for p in parts]) for k in fields}

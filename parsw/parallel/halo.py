@@ -1,0 +1,120 @@
+"""Ghost particles: the plan is built from positions once per RK stage and applied to any fields.
+
+Layout rule: owned particles first, then ghosts: first those received from the left and the right
+strip, then images made locally by the boundaries (mirror images at walls, shifted copies across
+periodic sides), in the order the boundaries are listed, so corners get images of images.
+
+A field is gathered with a *kind* that says how boundaries transform it:
+  "px", "py"  positions (reflected about a wall, shifted across a periodic side)
+  "vx", "vy"  vector components (the normal one changes sign at a wall)
+  "s"         scalars (copied)
+  "t"         2x2 tensors as (n, 4) rows xx, xy, yx, yy (off-diagonals change sign at a wall)
+"""
+import numpy as np
+
+# one boundary image group: (axis 0|1, "wall"|"periodic", position or shift, source indices)
+_NORMAL = {0: ("px", "vx"), 1: ("py", "vy")}
+
+
+class Boundary:
+    """One side of the domain acting on ghosts: a wall at `x_or_y = at`, or a periodic pair with
+    period `length` (both sides in one object)."""
+
+    def __init__(self, axis, kind, lo, hi):
+        self.axis = axis
+        self.kind = kind          # "wall_lo", "wall_hi" or "periodic"
+        self.lo = lo
+        self.hi = hi
+
+
+class GhostPlan:
+    """Which owned particles go to which neighbour strip, and which local particles are imaged by
+    which boundary. Built by Domain.ghost_plan; `gather` fills owned + ghost arrays."""
+
+    def __init__(self, comm, send_left, send_right, n_owned, n_from_left, n_from_right, left, right):
+        self.comm = comm
+        self.send_left = send_left
+        self.send_right = send_right
+        self.n_owned = n_owned
+        self.n_from_left = n_from_left
+        self.n_from_right = n_from_right
+        self.left = left
+        self.right = right
+        self.images = []          # list of (axis, kind, offset, src) applied in order
+
+    @property
+    def n_halo(self):
+        return self.n_from_left + self.n_from_right
+
+    @property
+    def n_images(self):
+        return sum(src.size for _, _, _, src in self.images)
+
+    @property
+    def n_local(self):
+        return self.n_owned + self.n_halo + self.n_images
+
+    def _exchange(self, cols):
+        """Send rows of the owned (n_owned, k) matrix to the neighbours; return the received rows
+        (from the left first, then from the right)."""
+        k = cols.shape[1]
+        from_left = np.empty((self.n_from_left, k))
+        from_right = np.empty((self.n_from_right, k))
+        comm = self.comm
+        reqs = []
+        if self.left is not None:
+            reqs.append(comm.Irecv(from_left, source=self.left, tag=11))
+        if self.right is not None:
+            reqs.append(comm.Irecv(from_right, source=self.right, tag=12))
+        bufs = []
+        if self.left is not None:
+            b = np.ascontiguousarray(cols[self.send_left])
+            bufs.append(b)
+            reqs.append(comm.Isend(b, dest=self.left, tag=12))
+        if self.right is not None:
+            b = np.ascontiguousarray(cols[self.send_right])
+            bufs.append(b)
+            reqs.append(comm.Isend(b, dest=self.right, tag=11))
+        if reqs:
+            type(reqs[0]).Waitall(reqs)
+        return np.concatenate([from_left, from_right])
+
+    def gather(self, *fields):
+        """fields: (array over owned [n] or [n, 4], kind) pairs. Returns the arrays over owned +
+        ghosts, in the same order."""
+        widths = [1 if a.ndim == 1 else a.shape[1] for a, _ in fields]
+        cols = np.empty((self.n_owned, sum(widths)))
+        c = 0
+        for (a, _), w in zip(fields, widths):
+            cols[:, c:c + w] = a[:self.n_owned].reshape(self.n_owned, w)
+            c += w
+        recv = self._exchange(cols) if (self.left is not None or self.right is not None) \
+            else np.empty((0, cols.shape[1]))
+        full = np.empty((self.n_local, cols.shape[1]))
+        full[:self.n_owned] = cols
+        n = self.n_owned + self.n_halo
+        full[self.n_owned:n] = recv
+        kinds = []
+        for (_, kind), w in zip(fields, widths):
+            kinds += [kind] * w
+        for axis, bkind, offset, src in self.images:
+            block = full[src]
+            pos, vel = _NORMAL[axis]
+            c = 0
+            for (a, kind), w in zip(fields, widths):
+                if kind == pos:
+                    block[:, c] = (2.0 * offset - block[:, c]) if bkind == "wall" else block[:, c] + offset
+                elif kind == vel and bkind == "wall":
+                    block[:, c] = -block[:, c]
+                elif kind == "t" and bkind == "wall":
+                    block[:, c + 1] = -block[:, c + 1]
+                    block[:, c + 2] = -block[:, c + 2]
+                c += w
+            full[n:n + src.size] = block
+            n += src.size
+        out = []
+        c = 0
+        for (a, kind), w in zip(fields, widths):
+            out.append(full[:, c].copy() if w == 1 else full[:, c:c + w].copy())
+            c += w
+        return out

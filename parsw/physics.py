@@ -1,0 +1,115 @@
+"""Right-hand side of the SWE-SPH equations for the terms a case enables.
+
+`ShallowWater.evaluate(p)` is one RK stage's work: ghosts for the current positions, the
+Newton-Raphson depth solve, ghosts of the new depths, then the accelerations. The kernels do the
+arithmetic; this class only wires them to the Domain."""
+import time
+
+import numpy as np
+
+from parsw.cases import hsml_cap
+from parsw.kernels.depth import solve_depth
+from parsw.kernels.momentum import accel_variational, accel_vila, renormalisation_matrix
+from parsw.kernels.neighbours import bin_particles, cell_grid
+from parsw.kernels.smoothing import KERNEL_IDS
+
+SKIN = 0.1          # ghosts reach 2 l_max (1 + SKIN): l may grow 10 % in a solve without a rebuild
+CELL_QUANTILE = 0.9  # cells are 2 (1 + SKIN) l_q wide, l_q this quantile of the owned l: most
+                     # particles search 3x3 cells, the few large ones at fronts search more rings
+
+
+class DepthSolveError(RuntimeError):
+    """Newton-Raphson did not converge for some particles."""
+
+
+class ShallowWater:
+    """SWE-SPH physics of one case over one Domain."""
+
+    def __init__(self, case, domain):
+        self.case = case
+        self.domain = domain
+        self.dim = case.case.dim
+        self.kind = KERNEL_IDS[case.numerics.kernel]
+        self.g = case.numerics.gravity
+        self.tol = case.numerics.depth_tol
+        self.maxiter = case.numerics.depth_maxiter
+        self.cap = hsml_cap(case)
+        self.vila = case.numerics.momentum == "vila"
+        v = case.viscosity
+        self.visc = (v.alpha, v.beta, v.eps)
+        self.lmax = None
+        self.stats = dict(evaluations=0, depth_s=0.0, force_s=0.0, ghost_s=0.0, pairs=0,
+                          ghosts=0, rebuilds=0, nr_iter_max=0)
+
+    def _drift(self, p):
+        """How far owned particles are outside this strip (and the y range): ghost width margin."""
+        if p.n == 0:
+            return 0.0
+        e = self.domain.edges
+        r = self.domain.rank
+        d = max(0.0, float(e[r] - p.x.min()), float(p.x.max() - e[r + 1]))
+        if self.domain.y_kind is not None:
+            y0, y1 = self.domain.y_range
+            d = max(d, float(y0 - p.y.min()), float(p.y.max() - y1))
+        return d
+
+    def evaluate(self, p):
+        """Solve the depth of the owned particles at their current positions (updates p.depth,
+        p.hsml, p.alpha) and return their accelerations (ax, ay)."""
+        dom = self.domain
+        st = self.stats
+        st["evaluations"] += 1
+        if self.lmax is None:
+            self.lmax = dom.max(p.hsml.max() if p.n else 0.0)
+        lq = dom.max(np.quantile(p.hsml, CELL_QUANTILE) if p.n else 0.0)
+        cell = 2.0 * (1.0 + SKIN) * lq
+        drift = dom.max(self._drift(p))
+        while True:
+            t0 = time.perf_counter()
+            reach = min(self.lmax * (1.0 + SKIN), self.cap)
+            plan, xl, yl, ml, cl = dom.ghost_plan(p.x, p.y, 2.0 * reach + drift, (p.mass, "s"),
+                                                 (p.hsml_coef, "s"))
+            grid = cell_grid(xl, yl, cell)
+            cs, ci = bin_particles(xl, yl, grid[0], grid[1], cell, grid[2], grid[3])
+            t1 = time.perf_counter()
+            worst, nfail, nheld = solve_depth(xl, yl, ml, cl, p.depth, p.n, self.kind, self.dim,
+                                              self.tol, self.maxiter, self.cap, reach, grid[0], grid[1],
+                                              cell, grid[2], grid[3], cs, ci,
+                                              p.depth, p.hsml, p.alpha)
+            t2 = time.perf_counter()
+            st["ghost_s"] += t1 - t0
+            st["depth_s"] += t2 - t1
+            if not dom.any(nheld > 0):
+                break
+            st["rebuilds"] += 1
+            self.lmax = min(self.lmax * (1.0 + 4 * SKIN), self.cap)
+        self.cell = cell
+        if dom.any(nfail > 0):
+            raise DepthSolveError(f"depth solve did not converge to {self.tol:g} in "
+                                  f"{self.maxiter} iterations for some particles")
+        st["nr_iter_max"] = max(st["nr_iter_max"], worst)
+        self.lmax = dom.max(p.hsml.max() if p.n else 0.0)
+        t0 = time.perf_counter()
+        vx, vy, hl, ll, al = plan.gather((p.vx, "vx"), (p.vy, "vy"), (p.depth, "s"),
+                                         (p.hsml, "s"), (p.alpha, "s"))
+        ax = np.empty(p.n)
+        ay = np.empty(p.n)
+        va, vb, ve = self.visc
+        args = (grid[0], grid[1], cell, grid[2], grid[3], cs, ci)
+        if self.vila:
+            b = np.empty((p.n, 4))
+            renormalisation_matrix(xl, yl, ml, hl, ll, p.n, self.kind, self.dim, *args, b)
+            (bl,) = plan.gather((b, "t"))
+            t1 = time.perf_counter()
+            npairs = accel_vila(xl, yl, vx, vy, ml, hl, ll, bl, p.n, self.kind, self.dim, self.g,
+                                va, vb, ve, *args, ax, ay)
+        else:
+            t1 = time.perf_counter()
+            npairs = accel_variational(xl, yl, vx, vy, ml, hl, ll, al, p.n, self.kind, self.dim,
+                                       self.g, va, vb, ve, *args, ax, ay)
+        t2 = time.perf_counter()
+        st["ghost_s"] += t1 - t0
+        st["force_s"] += t2 - t1
+        st["pairs"] += npairs
+        st["ghosts"] = plan.n_local - plan.n_owned
+        return ax, ay
