@@ -70,7 +70,7 @@ def solve_depth(x, y, mass, hsml_coef, depth_guess, n_owned, kind, dim, tol, max
     hsml_coef C_i = l_i0 h_i0^(1/d). The smoothing length is capped at min(hsml_max, hsml_reach),
     hsml_reach being half the range the ghosts cover; at the cap the depth is the plain summation
     value (a fixed point of the capped equation). A particle without neighbours (alpha = 0) is
-    isolated: l = cap, h = its self term. An update giving h <= 0 falls back to the plain summation.
+    isolated: l = cap, h = its self term. A step is limited to a factor 2 either way.
 
     Returns (iterations of the slowest particle, number not converged within maxiter, number whose
     smoothing length was held by hsml_reach below hsml_max: the caller must widen the ghost layer
@@ -129,9 +129,11 @@ def solve_depth(x, y, mass, hsml_coef, depth_guess, n_owned, kind, dim, tol, max
                 h = s
                 done = True
                 break
+            # Newton step, kept within [h/2, 2h] so that a poor guess cannot jump to the far
+            # (capped, nearly dry) branch; near the root the step is small and convergence quadratic
             den = dim * res + a
             hn = h * (1.0 - dim * res / den) if den > 0.0 else s
-            h = hn if hn > 0.0 else s
+            h = min(max(hn, 0.5 * h), 2.0 * h)
         if not done:
             n_fail += 1
             l = min(hsml_coef[i] * h ** (-inv_d), lim)

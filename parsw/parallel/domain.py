@@ -77,8 +77,13 @@ class Domain:
         elif self.y_kind == "wall":
             groups.append((1, "wall", y0, lambda a, b: np.flatnonzero(b < y0 + width)))
             groups.append((1, "wall", y1, lambda a, b: np.flatnonzero(b > y1 - width)))
+        # both sides of an axis select from the same particles (those before that axis' images):
+        # an image made across one side must not be imaged back across the other
+        base_axis, base = None, None
         for axis, kind, offset, select in groups:
-            src = select(xl, yl)
+            if axis != base_axis:
+                base_axis, base = axis, (xl, yl)
+            src = select(*base)
             plan.images.append((axis, kind, offset, src))
             if axis == 0:
                 xl = np.concatenate([xl, 2.0 * offset - xl[src]])

@@ -1,0 +1,1 @@
+"""Output: files are written under a temporary name and renamed, so they are whole or absent."""

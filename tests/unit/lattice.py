@@ -1,0 +1,27 @@
+"""Small particle sets for kernel tests (no MPI): jittered lattices and their cell lists."""
+import numpy as np
+
+from parsw.kernels.neighbours import bin_particles, cell_grid
+
+
+def jittered(dim, n_side=14, dx=1.0, jitter=0.15, seed=0, depth=lambda x, y: 2.0 + 0 * x):
+    rng = np.random.default_rng(seed)
+    if dim == 1:
+        x = (np.arange(n_side * 3) + 0.5) * dx
+        y = np.zeros_like(x)
+    else:
+        g = (np.arange(n_side) + 0.5) * dx
+        X, Y = np.meshgrid(g, g, indexing="ij")
+        x, y = X.ravel(), Y.ravel()
+    x = x + rng.uniform(-jitter, jitter, x.size) * dx
+    if dim == 2:
+        y = y + rng.uniform(-jitter, jitter, y.size) * dx
+    area = dx**dim
+    h0 = depth(x, y)
+    return x, y, area * h0, h0
+
+
+def cells(x, y, cell):
+    x0, y0, nx, ny = cell_grid(x, y, cell)
+    start, index = bin_particles(x, y, x0, y0, cell, nx, ny)
+    return x0, y0, cell, nx, ny, start, index

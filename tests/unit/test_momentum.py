@@ -1,0 +1,113 @@
+"""Momentum kernels: the variational force is minus the gradient of the energy (finite
+differences), both forms conserve momentum, approximate -g grad h, and viscosity acts only on
+approaching pairs."""
+import numpy as np
+import pytest
+
+from parsw.kernels.depth import solve_depth
+from parsw.kernels.momentum import (accel_variational, accel_vila, renormalisation_matrix,
+                                    viscosity_pi)
+from parsw.kernels.smoothing import CUBIC_SPLINE, WENDLAND_C2, kernel_dwdr
+
+from .lattice import cells, jittered
+
+G = 9.81
+
+
+def solve(x, y, mass, coef, dim, kind):
+    n = x.size
+    d, l, a = np.full(n, 1.0), np.empty(n), np.empty(n)
+    _, nfail, _ = solve_depth(x, y, mass, coef, d.copy(), n, kind, dim, 1e-15, 100, 50.0, 50.0,
+                              *cells(x, y, 4.0), d, l, a)
+    assert nfail == 0
+    return d, l, a
+
+
+def accel(x, y, mass, coef, dim, kind, form="variational", visc=(0.0, 0.0, 0.01), v=None):
+    n = x.size
+    d, l, a = solve(x, y, mass, coef, dim, kind)
+    vx, vy = (np.zeros(n), np.zeros(n)) if v is None else v
+    ax, ay = np.empty(n), np.empty(n)
+    grid = cells(x, y, 4.0)
+    if form == "variational":
+        accel_variational(x, y, vx, vy, mass, d, l, a, n, kind, dim, G, *visc, *grid, ax, ay)
+    else:
+        b = np.empty((n, 4))
+        renormalisation_matrix(x, y, mass, d, l, n, kind, dim, *grid, b)
+        accel_vila(x, y, vx, vy, mass, d, l, b, n, kind, dim, G, *visc, *grid, ax, ay)
+    return ax, ay, d
+
+
+@pytest.mark.parametrize("dim", [1, 2])
+@pytest.mark.parametrize("kind", [CUBIC_SPLINE, WENDLAND_C2])
+def test_variational_force_is_energy_gradient(dim, kind):
+    # E = (g/2) sum_i m_i h_i ; a_k = -(1/m_k) dE/dx_k
+    x, y, mass, h0 = jittered(dim, n_side=9, depth=lambda x, y: 1.0 + 0.1 * x - 0.05 * y)
+    coef = 1.3 * h0 ** (1.0 / dim)
+    ax, ay, _ = accel(x, y, mass, coef, dim, kind)
+    eps = 1e-6
+    for k in [0, x.size // 2, x.size - 3]:
+        for axis, a in ((0, ax), (1, ay)):
+            if dim == 1 and axis == 1:
+                continue
+            e = []
+            for s in (+1, -1):
+                xx, yy = x.copy(), y.copy()
+                (xx if axis == 0 else yy)[k] += s * eps
+                d, _, _ = solve(xx, yy, mass, coef, dim, kind)
+                e.append(0.5 * G * np.sum(mass * d))
+            fd = -(e[0] - e[1]) / (2 * eps) / mass[k]
+            assert a[k] == pytest.approx(fd, rel=1e-5, abs=1e-6 * G)
+
+
+@pytest.mark.parametrize("form", ["variational", "vila"])
+def test_momentum_conserved_and_viscosity_symmetric(form):
+    x, y, mass, h0 = jittered(2, n_side=10, depth=lambda x, y: 1.0 + 0.1 * x)
+    coef = 1.3 * h0 ** 0.5
+    rng = np.random.default_rng(1)
+    v = (rng.normal(size=x.size), rng.normal(size=x.size))
+    ax, ay, _ = accel(x, y, mass, coef, 2, CUBIC_SPLINE, form, visc=(1.0, 2.0, 0.01), v=v)
+    scale = np.sum(mass * np.hypot(ax, ay))
+    assert abs(np.sum(mass * ax)) < 1e-12 * scale
+    assert abs(np.sum(mass * ay)) < 1e-12 * scale
+
+
+@pytest.mark.parametrize("form", ["variational", "vila"])
+def test_interior_acceleration_is_minus_g_grad_depth(form):
+    # regular lattice, depth linear in x: interior particles feel a = -g dh/dx to a few percent
+    slope = 0.02
+    x, y, mass, h0 = jittered(2, n_side=24, jitter=0.0, depth=lambda x, y: 2.0 + slope * x)
+    coef = 1.3 * h0 ** 0.5
+    ax, ay, d = accel(x, y, mass, coef, 2, CUBIC_SPLINE, form)
+    inner = (x > 6) & (x < 18) & (y > 6) & (y < 18)
+    assert np.allclose(ax[inner], -G * slope, rtol=0.03)
+    assert np.max(np.abs(ay[inner])) < 0.03 * G * slope
+
+
+def test_renormalised_gradient_exact_for_linear_fields():
+    x, y, mass, h0 = jittered(2, n_side=12, jitter=0.2, seed=4)
+    coef = 1.3 * h0 ** 0.5
+    d, l, a = solve(x, y, mass, coef, 2, CUBIC_SPLINE)
+    n = x.size
+    b = np.empty((n, 4))
+    renormalisation_matrix(x, y, mass, d, l, n, CUBIC_SPLINE, 2, *cells(x, y, 4.0), b)
+    f = 3.0 * x - 2.0 * y
+    w = mass / d
+    for i in range(n):   # every particle, edges included: B restores first-order consistency
+        dx, dy = x[i] - x, y[i] - y
+        r = np.hypot(dx, dy)
+        m = (r > 0) & (r < 2 * l[i])
+        gw = np.array([kernel_dwdr(CUBIC_SPLINE, 2, rr, l[i]) / rr for rr in r[m]])
+        gx, gy = gw * dx[m], gw * dy[m]
+        sx = np.sum(w[m] * (f[m] - f[i]) * gx)
+        sy = np.sum(w[m] * (f[m] - f[i]) * gy)
+        Bi = b[i].reshape(2, 2)
+        assert Bi @ np.array([sx, sy]) == pytest.approx([3.0, -2.0], rel=1e-10)
+
+
+def test_viscosity_only_for_approaching_pairs():
+    # receding pair: zero; approaching: (-alpha c mu + beta mu^2)/h with mu = l v.x/(r^2 + eps l^2)
+    assert viscosity_pi(1.0, 0.0, 1.0, 0.0, 1.0, 1.3, 3.0, 1.0, 1.0, 2.0, 0.01) == 0.0
+    mu = 1.3 * (-1.0) / (1.0 + 0.01 * 1.3**2)
+    expect = (-1.0 * 3.0 * mu + 2.0 * mu**2) / 1.5
+    assert viscosity_pi(1.0, 0.0, -1.0, 0.0, 1.0, 1.3, 3.0, 1.5, 1.0, 2.0, 0.01) == pytest.approx(expect)
