@@ -59,15 +59,15 @@ class ShallowWater:
         dom = self.domain
         st = self.stats
         st["evaluations"] += 1
-        if self.lmax is None:
-            self.lmax = dom.max(p.hsml.max() if p.n else 0.0)
+        # the largest smoothing length here, from the last solve (or carried by migrated particles)
+        self.lmax = float(p.hsml.max()) if p.n else 0.0
         lq = dom.max(np.quantile(p.hsml, CELL_QUANTILE) if p.n else 0.0)
         cell = 2.0 * (1.0 + SKIN) * lq
         drift = dom.max(self._drift(p))
         while True:
             t0 = time.perf_counter()
             reach = min(self.lmax * (1.0 + SKIN), self.cap)
-            plan, xl, yl, ml, cl = dom.ghost_plan(p.x, p.y, 2.0 * reach + drift, (p.mass, "s"),
+            plan, xl, yl, ml, cl = dom.ghost_plan(p.x, p.y, 2.0 * reach, drift, (p.mass, "s"),
                                                  (p.hsml_coef, "s"))
             grid = cell_grid(xl, yl, cell)
             cs, ci = bin_particles(xl, yl, grid[0], grid[1], cell, grid[2], grid[3])
@@ -82,13 +82,13 @@ class ShallowWater:
             if not dom.any(nheld > 0):
                 break
             st["rebuilds"] += 1
-            self.lmax = min(self.lmax * (1.0 + 4 * SKIN), self.cap)
+            if nheld > 0:
+                self.lmax = min(self.lmax * (1.0 + 4 * SKIN), self.cap)
         self.cell = cell
         if dom.any(nfail > 0):
             raise DepthSolveError(f"depth solve did not converge to {self.tol:g} in "
                                   f"{self.maxiter} iterations for some particles")
         st["nr_iter_max"] = max(st["nr_iter_max"], worst)
-        self.lmax = dom.max(p.hsml.max() if p.n else 0.0)
         t0 = time.perf_counter()
         vx, vy, hl, ll, al = plan.gather((p.vx, "vx"), (p.vy, "vy"), (p.depth, "s"),
                                          (p.hsml, "s"), (p.alpha, "s"))
@@ -112,4 +112,5 @@ class ShallowWater:
         st["force_s"] += t2 - t1
         st["pairs"] += npairs
         st["ghosts"] = plan.n_local - plan.n_owned
+        st["halo"] = plan.n_halo
         return ax, ay

@@ -13,25 +13,28 @@ from parsw.particles import FIELDS, Particles
 from parsw.physics import ShallowWater
 
 
-def make_domain(case, x_all, comm=None):
-    """Strips balanced on the initial particle count, with the case's boundaries."""
+def make_domain(case, x_all, comm=None, edges=None):
+    """Strips balanced on the initial particle count (or the given edges), with the case's
+    boundaries."""
     from mpi4py import MPI
     comm = MPI.COMM_WORLD.Dup() if comm is None else comm
+    if edges is None:
+        edges = balanced_edges(x_all, comm.Get_size())
     d = case.domain
     walls = (d.x[0] if d.x_lo == "wall" else None, d.x[1] if d.x_hi == "wall" else None)
     y_kind = d.y_sides if case.case.dim == 2 else None
     y_range = tuple(d.y) if case.case.dim == 2 else (0.0, 0.0)
-    return Domain(balanced_edges(x_all, comm.Get_size()), walls, y_kind, y_range, comm)
+    return Domain(edges, walls, y_kind, y_range, comm)
 
 
 class Simulation:
     """One run of a case on a communicator. `run()` advances to t_end; `state` is the owned
     particles of this rank."""
 
-    def __init__(self, case, comm=None, progress=None):
+    def __init__(self, case, comm=None, progress=None, edges=None):
         self.case = case
         allp = global_particles(case)
-        self.domain = make_domain(case, allp.x, comm)
+        self.domain = make_domain(case, allp.x, comm, edges)
         mine = owner_of(allp.x, self.domain.edges) == self.domain.rank
         self.state = allp.subset(np.flatnonzero(mine))
         self.physics = ShallowWater(case, self.domain)

@@ -7,7 +7,7 @@ import numpy as np
 from mpi4py import MPI
 
 from parsw.parallel.halo import GhostPlan
-from parsw.parallel.strips import narrowest_strip, owner_of
+from parsw.parallel.strips import owner_of
 
 
 class DecompositionError(RuntimeError):
@@ -47,17 +47,34 @@ class Domain:
         return bool(self.comm.allreduce(bool(flag), op=MPI.LOR))
 
     # ----------------------------------------------------------------- ghosts
-    def ghost_plan(self, x, y, width, *extra):
-        """Plan the ghosts of the owned particles at positions (x, y) for an interaction range
-        `width`; returns (plan, x_local, y_local, *extra_local) where extra are (array, kind)."""
-        if width > narrowest_strip(self.edges):
-            raise DecompositionError(
-                f"interaction range {width:.4g} m exceeds the narrowest strip "
-                f"{narrowest_strip(self.edges):.4g} m: use fewer ranks or a finer resolution")
+    def edge_widths(self, reach, drift):
+        """Ghost widths at the strip edges: edge e (between strips e-1 and e) gets
+        max(reach of both strips) + drift, reach being each rank's 2 (1 + skin) l_max. Raises on
+        every rank if a ghost layer would reach past the strip beside it."""
+        reaches = np.array(self.comm.allgather(float(reach)))
+        widths = np.maximum(reaches[:-1], reaches[1:]) + drift      # edges 1..size-1
+        strip = np.diff(self.edges)                                  # inf for the end strips
+        for e, w in enumerate(widths, start=1):
+            if w > strip[e - 1] or w > strip[e]:
+                raise DecompositionError(
+                    f"ghost layer of {w:.4g} m at the strip edge x = {self.edges[e]:.6g} m is wider "
+                    f"than a strip beside it ({min(strip[e - 1], strip[e]):.4g} m): use fewer ranks, "
+                    f"a finer resolution or a smaller hsml_max_factor")
+        return widths
+
+    def ghost_plan(self, x, y, reach, drift, *extra):
+        """Plan the ghosts of the owned particles at (x, y): every particle of another strip or
+        boundary image within the interaction range of an owned one. reach: this rank's
+        2 (1 + skin) l_max; drift: how far any owned particle may be outside its strip.
+        Returns (plan, x_local, y_local, *extra_local) where extra are (array, kind) pairs."""
+        widths = self.edge_widths(reach, drift)
+        w_left = widths[self.rank - 1] if self.left is not None else 0.0
+        w_right = widths[self.rank] if self.right is not None else 0.0
+        width = max(w_left, w_right, reach + drift)
         n = x.shape[0]
-        send_left = np.flatnonzero(x < self.edges[self.rank] + width) if self.left is not None \
+        send_left = np.flatnonzero(x < self.edges[self.rank] + w_left) if self.left is not None \
             else np.empty(0, np.int64)
-        send_right = np.flatnonzero(x >= self.edges[self.rank + 1] - width) if self.right is not None \
+        send_right = np.flatnonzero(x >= self.edges[self.rank + 1] - w_right) if self.right is not None \
             else np.empty(0, np.int64)
         n_from_left, n_from_right = self._swap_counts(send_left.size, send_right.size)
         plan = GhostPlan(self.comm, send_left, send_right, n, n_from_left, n_from_right,

@@ -1,0 +1,118 @@
+"""Parallel contract tests, run under `mpirun -n 2` (and 3): every ghost is right, migration keeps
+each particle exactly once, and an N-rank run equals the 1-rank run."""
+import numpy as np
+import pytest
+from mpi4py import MPI
+
+from parsw import config
+from parsw.cases import global_particles
+from parsw.simulation import Simulation, make_domain
+from parsw.parallel.strips import owner_of
+from tests.conftest import CASES
+
+pytestmark = pytest.mark.mpi(min_size=2)
+
+
+def small(name, **changes):
+    case = config.load(CASES / name)
+    for section, values in changes.items():
+        case = case.replace(section, **values)
+    return case
+
+
+def test_every_ghost_is_right():
+    comm = MPI.COMM_WORLD
+    case = small("dambreak_2d.toml", particles=dict(spacing=10.0))
+    allp = global_particles(case)
+    dom = make_domain(case, allp.x, comm.Dup())
+    mine = owner_of(allp.x, dom.edges) == dom.rank
+    x, y, gid = allp.x[mine], allp.y[mine], allp.gid[mine]
+    width = 40.0
+    tag = np.full(x.size, dom.rank + 1.0)
+    plan, xl, yl, tl, gl = dom.ghost_plan(x, y, width, 0.0, (tag, "s"), (gid.astype(float), "s"))
+    n, nh = plan.n_owned, plan.n_halo
+    assert n == x.size and np.all(tl[:n] == dom.rank + 1)
+    halo = slice(n, n + nh)
+    ghost_gid = gl[halo].astype(np.int64)
+    # each halo ghost carries its owner's rank + 1 and its owner's position
+    assert np.array_equal(tl[halo], owner_of(allp.x[ghost_gid], dom.edges) + 1.0)
+    assert np.array_equal(xl[halo], allp.x[ghost_gid]) and np.array_equal(yl[halo], allp.y[ghost_gid])
+    # and the halo is exactly the neighbours' particles within `width` of this strip (brute force)
+    lo, hi = dom.edges[dom.rank], dom.edges[dom.rank + 1]
+    owner = owner_of(allp.x, dom.edges)
+    want = ((owner == dom.rank - 1) & (allp.x >= lo - width)) | ((owner == dom.rank + 1) & (allp.x < hi + width))
+    assert sorted(ghost_gid) == sorted(allp.gid[want])
+    # images: mirror at the walls, shifted by the period across y; each a transformed local particle
+    y0, y1 = case.domain.y
+    k = n + nh
+    for axis, kind, offset, src in plan.images:
+        for s, i in zip(src, range(k, k + src.size)):
+            assert gl[i] == gl[s] and tl[i] == tl[s]
+            if axis == 0:
+                assert xl[i] == 2 * offset - xl[s] and yl[i] == yl[s]
+            else:
+                assert xl[i] == xl[s] and yl[i] == yl[s] + offset and abs(offset) == y1 - y0
+        k += src.size
+    assert k == plan.n_local
+    # the x walls image only on the end strips
+    walls = [a for a, *_ in plan.images if a == 0]
+    assert len(walls) == (dom.rank == 0) + (dom.rank == dom.size - 1)
+
+
+def test_migration_keeps_each_particle_once():
+    comm = MPI.COMM_WORLD
+    case = small("dambreak_2d.toml", particles=dict(spacing=10.0))
+    allp = global_particles(case)
+    dom = make_domain(case, allp.x, comm.Dup())
+    mine = np.flatnonzero(owner_of(allp.x, dom.edges) == dom.rank)
+    fields = {k: v[mine].copy() for k, v in allp.as_dict().items()}
+    rng = np.random.default_rng(7 + dom.rank)
+    for _ in range(3):   # random moves up to 80 m, a quarter of the narrowest strip
+        fields["x"] = fields["x"] + rng.uniform(-80, 80, fields["x"].size)
+        fields["vx"] = fields["x"] * 2.0 + fields["gid"]          # a field that must travel along
+        fields = dom.migrate(fields, fields["x"])
+        assert np.all(owner_of(fields["x"], dom.edges) == dom.rank)
+        assert np.array_equal(fields["vx"], fields["x"] * 2.0 + fields["gid"])
+        assert fields["gid"].dtype == np.int64
+        gids = np.concatenate(comm.allgather(fields["gid"]))
+        assert gids.size == allp.n and np.array_equal(np.sort(gids), np.arange(allp.n))
+
+
+def _edges(size, first, last):
+    """Strip edges spread over [first, last], where the flow crosses them."""
+    return np.concatenate([[-np.inf], np.linspace(first, last, size + 1)[1:-1], [np.inf]])
+
+
+def _compare(case, t_end, first, last):
+    comm = MPI.COMM_WORLD
+    par = Simulation(case, comm=comm.Dup(), edges=_edges(comm.Get_size(), first, last))
+    start_owner = par.state.gid.copy()
+    par.run(t_end=t_end)
+    moved = par.domain.sum(int(np.setdiff1d(par.state.gid, start_owner).size))
+    ser = Simulation(case, comm=MPI.COMM_SELF.Dup()).run(t_end=t_end)   # the 1-rank run
+    assert par.step == ser.step and par.t == pytest.approx(ser.t, rel=1e-12)
+    assert par.count() == ser.state.n
+    gp, gs = par.gather(), ser.gather()
+    if comm.Get_rank() == 0:
+        assert np.array_equal(gp["gid"], gs["gid"])
+        for k in ("x", "y", "vx", "vy", "depth", "hsml"):
+            scale = max(1.0, float(np.max(np.abs(gs[k]))))
+            err = float(np.max(np.abs(gp[k] - gs[k]))) / scale
+            assert err < 1e-10, (k, err)
+        assert gp["mass"].sum() == pytest.approx(gs["mass"].sum(), rel=1e-15)
+    # the decomposition was really exercised: particles crossed strips, ghosts were exchanged
+    assert moved > 0
+    assert par.domain.sum(par.physics.stats["halo"]) > 0
+
+
+def test_dam_break_2d_equals_one_rank():
+    _compare(small("dambreak_2d.toml", particles=dict(spacing=10.0)), t_end=10.0, first=800, last=1200)
+
+
+def test_dam_break_1d_vila_equals_one_rank():
+    _compare(small("dambreak_1d.toml", particles=dict(spacing=5.0), numerics=dict(momentum="vila")),
+             t_end=15.0, first=600, last=1500)
+
+
+def test_stoker_1d_equals_one_rank():
+    _compare(small("stoker_1d.toml", particles=dict(spacing=10.0)), t_end=10.0, first=800, last=1200)
