@@ -51,14 +51,30 @@ def dam_break(case):
 SCENES = {"dam_break": dam_break}
 
 
+def lattice_sum(kind, dim, hsml, dx, dy):
+    """S = sum over an infinite lattice (spacing dx, dy) of w W(x_k, l), w = dx dy (dx in 1D).
+
+    The summation depth of a lattice of volumes m = w h0 is S h0, not h0 (S = 1.0034 for the cubic
+    spline at l = 1.3 dx in 1D): volumes are set to w h0 / S so that still water starts at h0."""
+    from parsw.kernels.smoothing import kernel_w
+    k = int(np.ceil(2.0 * hsml / min(dx, dy))) + 1
+    offs = np.arange(-k, k + 1)
+    if dim == 1:
+        return dx * sum(kernel_w(kind, 1, abs(i * dx), hsml) for i in offs)
+    return dx * dy * sum(kernel_w(kind, 2, float(np.hypot(i * dx, j * dy)), hsml)
+                         for i in offs for j in offs)
+
+
 def global_particles(case):
     """All particles of the scene at t = 0 as a Particles object (before the depth solve)."""
+    from parsw.kernels.smoothing import KERNEL_IDS
     x, y, depth0, area = SCENES[case.case.scene](case)
     dim = case.case.dim
     dx, dy = lattice_spacing(case)
     hsml0 = case.particles.hsml_factor * (dx if dim == 1 else np.sqrt(dx * dy))
     n = x.size
-    return Particles(x=x, y=y, vx=np.zeros(n), vy=np.zeros(n), mass=area * depth0,
+    norm = lattice_sum(KERNEL_IDS[case.numerics.kernel], dim, hsml0, dx, dy)
+    return Particles(x=x, y=y, vx=np.zeros(n), vy=np.zeros(n), mass=area * depth0 / norm,
                      hsml_coef=hsml0 * depth0 ** (1.0 / dim), depth=depth0.copy(),
                      hsml=np.full(n, hsml0), alpha=dim * depth0, gid=np.arange(n, dtype=np.int64))
 

@@ -12,6 +12,7 @@ def _parser():
     run.add_argument("case", help="case file (TOML), e.g. cases/dambreak_2d.toml")
     run.add_argument("--out", help="output folder (default: out/<case name>)")
     run.add_argument("--quiet", action="store_true", help="no progress lines")
+    sub.add_parser("keys", help="list every case-file key with its default and meaning")
     bench = sub.add_parser("bench", help="throughput benchmark on a 2D dam break")
     bench.add_argument("--particles", type=int, default=100_000, help="about this many particles")
     bench.add_argument("--steps", type=int, default=5, help="RK4 steps timed")
@@ -32,6 +33,8 @@ def main(argv=None):
     try:
         if args.command == "run":
             return run(args, comm)
+        if args.command == "keys":
+            return keys()
         from parsw.bench import bench
         return bench(args, comm)
     except Exception as e:   # an error on one rank ends all ranks, never a hang
@@ -62,6 +65,17 @@ class Progress:
             eta = wall * (self.t_end - sim.t) / max(sim.t, 1e-300)
             print(f"t = {sim.t:9.3f} s  step {sim.step:7d}  dt = {dt:.3e} s  {n} particles  "
                   f"wall {wall:7.1f} s  ETA {eta:7.1f} s", flush=True)
+
+
+def keys():
+    """Print the case-file schema: [section] key = default  # meaning."""
+    from parsw.config import REQUIRED, SCHEMA
+    for section, table in SCHEMA.items():
+        print(f"[{section}]")
+        for key, (check, default, meaning) in table.items():
+            d = "(required)" if default is REQUIRED else repr(default)
+            print(f"  {key:16s} {d:14s} {meaning}; {getattr(check, 'expected', '')}")
+    return 0
 
 
 def run(args, comm):

@@ -72,8 +72,8 @@ SCHEMA = {
     "domain": {
         "x": (_pair, REQUIRED, "channel extent along x [m]"),
         "y": (_pair, None, "extent along y [m] (2D only)"),
-        "x_lo": (_choice("wall", "open"), "wall", "boundary at the low x end"),
-        "x_hi": (_choice("wall", "open"), "wall", "boundary at the high x end"),
+        "x_lo": (_choice("wall", "open"), "wall", "low x end: reflecting wall, or open (water runs on past it)"),
+        "x_hi": (_choice("wall", "open"), "wall", "high x end: reflecting wall, or open (water runs on past it)"),
         "y_sides": (_choice("periodic", "wall"), "periodic", "boundary on both y sides (2D)"),
     },
     "dam_break": {
@@ -84,7 +84,8 @@ SCHEMA = {
     "particles": {
         "spacing": (_positive, REQUIRED, "initial lattice spacing dx [m]"),
         "hsml_factor": (_positive, 1.3, "initial smoothing length l0 / dx"),
-        "hsml_max_factor": (_positive, 20.0, "cap of the smoothing length, in units of the largest l0"),
+        "hsml_max_factor": (_positive, None, "cap of the smoothing length in units of the largest l0 "
+                            "(default 200 in 1D, 20 in 2D: fronts thin to h0/400 before the cap)"),
     },
     "numerics": {
         "kernel": (_choice(*KERNEL_IDS), "cubic_spline", "smoothing kernel"),
@@ -203,6 +204,8 @@ def _check_consistency(c):
     if d.dam_x - x0 < 2 * dx:
         raise _err(p, f"[particles] spacing = {dx}",
                    f"expected at most half the reservoir length {d.dam_x - x0} m (no water otherwise)")
+    if c.particles.hsml_max_factor is None:
+        object.__setattr__(c.particles, "hsml_max_factor", 200.0 if c.case.dim == 1 else 20.0)
     if c.particles.hsml_max_factor < 1.0:
         raise _err(p, f"[particles] hsml_max_factor = {c.particles.hsml_max_factor}", "expected >= 1")
     if c.numerics.cfl > 2.0:

@@ -28,7 +28,7 @@ def interpolate(case, parts, px, py):
     u = np.empty(px.size)
     v = np.empty(px.size)
     interpolate_points(px, py, x, y, parts["vx"][idx], parts["vy"][idx], parts["mass"][idx],
-                       parts["hsml"][idx], KERNEL_IDS[case.numerics.kernel], case.case.dim,
+                       parts["depth"][idx], parts["hsml"][idx], KERNEL_IDS[case.numerics.kernel], case.case.dim,
                        grid[0], grid[1], cell, grid[2], grid[3], cs, ci, h, u, v)
     return h, u, v
 

@@ -90,3 +90,23 @@ def count_pairs_cells(x, y, n_owned, radius, x0, y0, cell, nx, ny, cell_start, c
                         if dx * dx + dy * dy < radius * radius:
                             total += 1
     return total
+
+
+@njit
+def count_candidates(x, y, hsml, n_owned, x0, y0, cell, nx, ny, cell_start, cell_index):
+    """Candidate pairs the force sweep examines: for every local particle i, the particles of the
+    cells within rings(2 l_i) (the ghost-ghost pairs it skips at once are not counted)."""
+    total = 0
+    for i in range(x.shape[0]):
+        ix, iy = cell_of(x[i], y[i], x0, y0, cell, nx, ny)
+        k = rings(2.0 * hsml[i], cell)
+        for cx in range(max(ix - k, 0), min(ix + k + 1, nx)):
+            for cy in range(max(iy - k, 0), min(iy + k + 1, ny)):
+                c = cx * ny + cy
+                if i < n_owned:
+                    total += cell_start[c + 1] - cell_start[c]
+                else:
+                    for kk in range(cell_start[c], cell_start[c + 1]):
+                        if cell_index[kk] < n_owned:
+                            total += 1
+    return total
