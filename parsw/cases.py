@@ -76,7 +76,8 @@ def global_particles(case):
     norm = lattice_sum(KERNEL_IDS[case.numerics.kernel], dim, hsml0, dx, dy)
     return Particles(x=x, y=y, vx=np.zeros(n), vy=np.zeros(n), mass=area * depth0 / norm,
                      hsml_coef=hsml0 * depth0 ** (1.0 / dim), depth=depth0.copy(),
-                     hsml=np.full(n, hsml0), alpha=dim * depth0, gid=np.arange(n, dtype=np.int64))
+                     hsml=np.full(n, hsml0), alpha=dim * depth0, mxx=np.ones(n), mxy=np.zeros(n),
+                     myy=np.ones(n), gid=np.arange(n, dtype=np.int64))
 
 
 def hsml_cap(case):

@@ -16,6 +16,9 @@ FIELDS = {
     "depth": (np.float64, "m", "water depth h by summation"),
     "hsml": (np.float64, "m", "smoothing length l"),
     "alpha": (np.float64, "m", "-sum_j m_j r_ij dW/dr (Newton-Raphson derivative term)"),
+    "mxx": (np.float64, "-", "kernel shape metric M = A A^T (det 1), xx; 1 for the circular kernel"),
+    "mxy": (np.float64, "-", "kernel shape metric, xy; 0 for the circular kernel"),
+    "myy": (np.float64, "-", "kernel shape metric, yy; 1 for the circular kernel"),
     "gid": (np.int64, "-", "global particle id, unique over all ranks"),
 }
 
@@ -45,6 +48,13 @@ class Particles:
 
     def subset(self, index):
         return Particles(**{k: v[index] for k, v in self.as_dict().items()})
+
+    def metric(self):
+        """Shape metrics as an (n, 3) array (mxx, mxy, myy)."""
+        return np.column_stack([self.mxx, self.mxy, self.myy])
+
+    def set_metric(self, m):
+        self.mxx, self.mxy, self.myy = (np.ascontiguousarray(m[:, k]) for k in range(3))
 
     def volume(self):
         """Local water volume sum m_i."""

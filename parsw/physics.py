@@ -8,6 +8,7 @@ import time
 import numpy as np
 
 from parsw.cases import hsml_cap
+from parsw.kernels.anisotropic import inverse_metric, velocity_gradient
 from parsw.kernels.depth import solve_depth
 from parsw.kernels.momentum import accel_variational, accel_vila, renormalisation_matrix
 from parsw.kernels.neighbours import bin_particles, cell_grid
@@ -35,11 +36,27 @@ class ShallowWater:
         self.maxiter = case.numerics.depth_maxiter
         self.cap = hsml_cap(case)
         self.vila = case.numerics.momentum == "vila"
+        self.aniso = case.numerics.kernel_shape == "elliptic"
+        self.grad = None          # velocity gradient of the owned particles (elliptic kernel)
         v = case.viscosity
         self.visc = (v.alpha, v.beta, v.eps)
         self.lmax = None
         self.stats = dict(evaluations=0, depth_s=0.0, force_s=0.0, ghost_s=0.0, pairs=0,
                           ghosts=0, rebuilds=0, nr_iter_max=0)
+
+    @staticmethod
+    def shape(metric):
+        """(M^-1, a_max) of shape metrics (n, 3)."""
+        n = metric.shape[0]
+        minv = np.empty((n, 3))
+        amax = np.empty(n)
+        inverse_metric(metric, minv, amax)
+        return minv, amax
+
+    @staticmethod
+    def _circle(n):
+        """The circular kernel: M^-1 is never read, a_max = 1."""
+        return np.empty((0, 3)), np.ones(n)
 
     def _drift(self, p):
         """How far owned particles are outside this strip (and the y range): ghost width margin."""
@@ -59,9 +76,10 @@ class ShallowWater:
         dom = self.domain
         st = self.stats
         st["evaluations"] += 1
-        # the largest smoothing length here, from the last solve (or carried by migrated particles)
-        self.lmax = float(p.hsml.max()) if p.n else 0.0
-        lq = dom.max(np.quantile(p.hsml, CELL_QUANTILE) if p.n else 0.0)
+        minv, amax = self.shape(p.metric()) if self.aniso else self._circle(p.n)
+        # the largest semi-axis here, from the last solve (or carried by migrated particles)
+        self.lmax = float((p.hsml * amax).max()) if p.n else 0.0
+        lq = dom.max(np.quantile(p.hsml * amax, CELL_QUANTILE) if p.n else 0.0)
         cell = 2.0 * (1.0 + SKIN) * lq
         drift = dom.max(self._drift(p))
         while True:
@@ -73,7 +91,8 @@ class ShallowWater:
             cs, ci = bin_particles(xl, yl, grid[0], grid[1], cell, grid[2], grid[3])
             t1 = time.perf_counter()
             worst, nfail, nheld = solve_depth(xl, yl, ml, cl, p.depth, p.n, self.kind, self.dim,
-                                              self.tol, self.maxiter, self.cap, reach, grid[0], grid[1],
+                                              self.tol, self.maxiter, self.cap, reach, minv, amax,
+                                              self.aniso, grid[0], grid[1],
                                               cell, grid[2], grid[3], cs, ci,
                                               p.depth, p.hsml, p.alpha)
             t2 = time.perf_counter()
@@ -90,23 +109,32 @@ class ShallowWater:
                                   f"{self.maxiter} iterations for some particles")
         st["nr_iter_max"] = max(st["nr_iter_max"], worst)
         t0 = time.perf_counter()
-        vx, vy, hl, ll, al = plan.gather((p.vx, "vx"), (p.vy, "vy"), (p.depth, "s"),
-                                         (p.hsml, "s"), (p.alpha, "s"))
+        fields = [(p.vx, "vx"), (p.vy, "vy"), (p.depth, "s"), (p.hsml, "s"), (p.alpha, "s")]
+        if self.aniso:
+            fields.append((p.metric(), "m"))
+        vx, vy, hl, ll, al, *ml_ = plan.gather(*fields)
+        minv_l, amax_l = self.shape(ml_[0]) if self.aniso else self._circle(plan.n_local)
         ax = np.empty(p.n)
         ay = np.empty(p.n)
         va, vb, ve = self.visc
         args = (grid[0], grid[1], cell, grid[2], grid[3], cs, ci)
-        if self.vila:
+        if self.vila or self.aniso:
             b = np.empty((p.n, 4))
-            renormalisation_matrix(xl, yl, ml, hl, ll, p.n, self.kind, self.dim, *args, b)
+            renormalisation_matrix(xl, yl, ml, hl, ll, minv_l, amax_l, self.aniso, p.n, self.kind,
+                                   self.dim, *args, b)
+        if self.aniso:
+            self.grad = np.empty((p.n, 4))
+            velocity_gradient(xl, yl, vx, vy, ml, hl, ll, b, minv_l, amax_l, p.n, self.kind, True,
+                              *args, self.grad)
+        if self.vila:
             (bl,) = plan.gather((b, "t"))
             t1 = time.perf_counter()
-            npairs = accel_vila(xl, yl, vx, vy, ml, hl, ll, bl, p.n, self.kind, self.dim, self.g,
-                                va, vb, ve, *args, ax, ay)
+            npairs = accel_vila(xl, yl, vx, vy, ml, hl, ll, bl, minv_l, amax_l, self.aniso, p.n,
+                                self.kind, self.dim, self.g, va, vb, ve, *args, ax, ay)
         else:
             t1 = time.perf_counter()
-            npairs = accel_variational(xl, yl, vx, vy, ml, hl, ll, al, p.n, self.kind, self.dim,
-                                       self.g, va, vb, ve, *args, ax, ay)
+            npairs = accel_variational(xl, yl, vx, vy, ml, hl, ll, al, minv_l, amax_l, self.aniso,
+                                       p.n, self.kind, self.dim, self.g, va, vb, ve, *args, ax, ay)
         t2 = time.perf_counter()
         st["ghost_s"] += t1 - t0
         st["force_s"] += t2 - t1

@@ -12,6 +12,7 @@ positions and volumes m_j of its neighbours (owned and ghost).
 import numpy as np
 
 from parsw.kernels import njit
+from parsw.kernels.anisotropic import metric_distance
 from parsw.kernels.neighbours import cell_of, rings
 from parsw.kernels.smoothing import kernel_dwdr, kernel_w
 
@@ -33,11 +34,13 @@ def _sums(kind, dim, rbuf, mbuf, ncand, hsml):
 
 
 @njit
-def _collect(i, x, y, mass, radius, x0, y0, cell, nx, ny, cell_start, cell_index, rbuf, mbuf):
-    """Distances r_ij < radius and volumes m_j of the candidates of particle i (self included).
+def _collect(i, x, y, mass, radius, minv, amax, aniso, x0, y0, cell, nx, ny, cell_start,
+             cell_index, rbuf, mbuf):
+    """Distances r_ij < radius and volumes m_j of the candidates of particle i (self included);
+    with aniso, r_ij is the stretched distance sqrt(x^T M_i^-1 x) (kernels/anisotropic.py).
     Returns (rbuf, mbuf, count); the buffers grow when too small."""
     ix, iy = cell_of(x[i], y[i], x0, y0, cell, nx, ny)
-    k = rings(radius, cell)
+    k = rings(radius * amax[i], cell)
     n = 0
     for cx in range(max(ix - k, 0), min(ix + k + 1, nx)):
         for cy in range(max(iy - k, 0), min(iy + k + 1, ny)):
@@ -46,7 +49,10 @@ def _collect(i, x, y, mass, radius, x0, y0, cell, nx, ny, cell_start, cell_index
                 j = cell_index[kk]
                 dx = x[i] - x[j]
                 dy = y[i] - y[j]
-                r = np.sqrt(dx * dx + dy * dy)
+                if aniso:
+                    r = metric_distance(dx, dy, minv[i, 0], minv[i, 1], minv[i, 2])
+                else:
+                    r = np.sqrt(dx * dx + dy * dy)
                 if r < radius:
                     if n == rbuf.shape[0]:
                         rb = np.empty(2 * n)
@@ -63,7 +69,7 @@ def _collect(i, x, y, mass, radius, x0, y0, cell, nx, ny, cell_start, cell_index
 
 @njit
 def solve_depth(x, y, mass, hsml_coef, depth_guess, n_owned, kind, dim, tol, maxiter, hsml_max,
-                hsml_reach, x0, y0, cell, nx, ny, cell_start, cell_index,
+                hsml_reach, minv, amax, aniso, x0, y0, cell, nx, ny, cell_start, cell_index,
                 out_depth, out_hsml, out_alpha):
     """Newton-Raphson depth solve for the owned particles 0..n_owned-1.
 
@@ -75,8 +81,12 @@ def solve_depth(x, y, mass, hsml_coef, depth_guess, n_owned, kind, dim, tol, max
     Returns (iterations of the slowest particle, number not converged within maxiter, number whose
     smoothing length was held by hsml_reach below hsml_max: the caller must widen the ghost layer
     and solve again).
+
+    Elliptic kernel (aniso): the shape M_i (inverse minv, longest axis factor amax) is held, the
+    size l_i is solved as above with stretched distances; the caps apply to the longest semi-axis
+    l_i amax_i (the paper's section 3.5: Newton-Raphson at fixed shape).
     """
-    lim = min(hsml_max, hsml_reach)
+    lim_all = min(hsml_max, hsml_reach)
     held_by_reach = hsml_reach < hsml_max
     rbuf = np.empty(64)
     mbuf = np.empty(64)
@@ -86,14 +96,15 @@ def solve_depth(x, y, mass, hsml_coef, depth_guess, n_owned, kind, dim, tol, max
     inv_d = 1.0 / dim
     grow = 1.0 + 0.1
     for i in range(n_owned):
+        lim = lim_all / amax[i]
         h = depth_guess[i]
         if not h > 0.0:
-            rbuf, mbuf, ncand = _collect(i, x, y, mass, 2.0 * lim, x0, y0, cell, nx, ny,
-                                         cell_start, cell_index, rbuf, mbuf)
+            rbuf, mbuf, ncand = _collect(i, x, y, mass, 2.0 * lim, minv, amax, aniso, x0, y0, cell,
+                                         nx, ny, cell_start, cell_index, rbuf, mbuf)
             s, a = _sums(kind, dim, rbuf, mbuf, ncand, lim)
             h = s
         reach = min(2.0 * grow * hsml_coef[i] * h ** (-inv_d), 2.0 * lim)
-        rbuf, mbuf, ncand = _collect(i, x, y, mass, reach, x0, y0, cell, nx, ny,
+        rbuf, mbuf, ncand = _collect(i, x, y, mass, reach, minv, amax, aniso, x0, y0, cell, nx, ny,
                                      cell_start, cell_index, rbuf, mbuf)
         l = lim
         a = 0.0
@@ -107,8 +118,8 @@ def solve_depth(x, y, mass, hsml_coef, depth_guess, n_owned, kind, dim, tol, max
                 l = lim
             if 2.0 * l > reach:      # the support outgrew the candidates: collect again
                 reach = min(2.0 * grow * l, 2.0 * lim)
-                rbuf, mbuf, ncand = _collect(i, x, y, mass, reach, x0, y0, cell, nx, ny,
-                                             cell_start, cell_index, rbuf, mbuf)
+                rbuf, mbuf, ncand = _collect(i, x, y, mass, reach, minv, amax, aniso, x0, y0, cell,
+                                             nx, ny, cell_start, cell_index, rbuf, mbuf)
             s, a = _sums(kind, dim, rbuf, mbuf, ncand, l)
             if capped:
                 if hsml_coef[i] * s ** (-inv_d) >= lim:   # still at the cap: fixed point h = S(cap)

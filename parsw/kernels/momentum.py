@@ -15,7 +15,11 @@ Artificial viscosity, approaching pairs only (v_ij . x_ij < 0):
     mu_ij = l_ij v_ij.x_ij / (r_ij^2 + eps l_ij^2),  Pi_ij = (-alpha_pi c_ij mu_ij + beta mu_ij^2) / h_ij
 with l_ij, c_ij = sqrt(g h) and h_ij pair means (the paper's constants: alpha_pi in [0.5, 2], eps = 0.01).
 
-Pairs interact where r_ij < 2 max(l_i, l_j). Each pair is visited once, from the particle with the
+With the elliptic kernel (aniso) grad W(x_ij, l_i) is dW/dr(r'_i, l_i)/r'_i M_i^-1 x_ij with the
+stretched distance r'_i = sqrt(x_ij^T M_i^-1 x_ij) (kernels/anisotropic.py); M = I is the circular
+kernel, the same arithmetic.
+
+Pairs interact where r_ij < 2 max(l_i, l_j) (stretched distances with the elliptic kernel). Each pair is visited once, from the particle with the
 larger support (ties: the lower index), searching its own radius 2 l; every local particle (owned
 and ghost) searches, and the antisymmetric pair force is added to whichever of the two is owned.
 So smoothing lengths can differ widely between neighbours (fronts) without widening the cells.
@@ -23,6 +27,7 @@ So smoothing lengths can differ widely between neighbours (fronts) without widen
 import numpy as np
 
 from parsw.kernels import njit
+from parsw.kernels.anisotropic import metric_distance
 from parsw.kernels.neighbours import cell_of, rings
 from parsw.kernels.smoothing import kernel_dwdr
 
@@ -39,13 +44,23 @@ def viscosity_pi(dx, dy, dvx, dvy, r2, hsml_ij, c_ij, depth_ij, visc_alpha, visc
 
 @njit
 def _owns_pair(i, j, li, lj):
-    """True when the search from i handles pair (i, j): i has the larger support, ties by index."""
+    """True when the search from i handles pair (i, j): i has the larger reach, ties by index."""
     return li > lj or (li == lj and i < j)
 
 
 @njit
-def accel_variational(x, y, vx, vy, mass, depth, hsml, alpha, n_owned, kind, dim, g,
-                      visc_alpha, visc_beta, visc_eps,
+def _stretch(dx, dy, minv, i, aniso):
+    """(r', e) with r' the (stretched) distance and e = M_i^-1 x_ij (x_ij itself when circular)."""
+    if aniso:
+        ex = minv[i, 0] * dx + minv[i, 1] * dy
+        ey = minv[i, 1] * dx + minv[i, 2] * dy
+        return metric_distance(dx, dy, minv[i, 0], minv[i, 1], minv[i, 2]), ex, ey
+    return np.sqrt(dx * dx + dy * dy), dx, dy
+
+
+@njit
+def accel_variational(x, y, vx, vy, mass, depth, hsml, alpha, minv, amax, aniso, n_owned, kind,
+                      dim, g, visc_alpha, visc_beta, visc_eps,
                       x0, y0, cell, nx, ny, cell_start, cell_index, out_ax, out_ay):
     """Variational SWE-SPH acceleration of the owned particles. Returns interacting pairs counted."""
     half_gd = 0.5 * g * dim
@@ -55,11 +70,12 @@ def accel_variational(x, y, vx, vy, mass, depth, hsml, alpha, n_owned, kind, dim
     visc = visc_alpha != 0.0 or visc_beta != 0.0
     for i in range(x.shape[0]):
         li = hsml[i]
+        reach_i = li * amax[i]
         ix, iy = cell_of(x[i], y[i], x0, y0, cell, nx, ny)
-        k = rings(2.0 * li, cell)
+        k = rings(2.0 * reach_i, cell)
         fi = depth[i] / alpha[i]
         ci = np.sqrt(g * depth[i])
-        lim2 = 4.0 * li * li
+        lim2 = 4.0 * reach_i * reach_i
         for cx in range(max(ix - k, 0), min(ix + k + 1, nx)):
             for cy in range(max(iy - k, 0), min(iy + k + 1, ny)):
                 c = cx * ny + cy
@@ -68,34 +84,42 @@ def accel_variational(x, y, vx, vy, mass, depth, hsml, alpha, n_owned, kind, dim
                     if i >= n_owned and j >= n_owned:
                         continue
                     lj = hsml[j]
-                    if not _owns_pair(i, j, li, lj):
+                    if not _owns_pair(i, j, reach_i, lj * amax[j]):
                         continue
                     dx = x[i] - x[j]
                     dy = y[i] - y[j]
                     r2 = dx * dx + dy * dy
                     if r2 >= lim2 or r2 == 0.0:
                         continue
+                    ri, eix, eiy = _stretch(dx, dy, minv, i, aniso)
+                    rj, ejx, ejy = _stretch(dx, dy, minv, j, aniso)
+                    if ri >= 2.0 * li and rj >= 2.0 * lj:
+                        continue
                     npairs += 1
-                    r = np.sqrt(r2)
-                    gi = kernel_dwdr(kind, dim, r, li) / r        # grad_i W(l_i) = gi * x_ij
-                    gj = kernel_dwdr(kind, dim, r, lj) / r
-                    coef = half_gd * (fi * gi + depth[j] / alpha[j] * gj)
+                    gi = kernel_dwdr(kind, dim, ri, li) / ri        # grad_i W(l_i) = gi * e_i
+                    gj = kernel_dwdr(kind, dim, rj, lj) / rj
+                    ci_ = half_gd * fi * gi
+                    cj_ = half_gd * depth[j] / alpha[j] * gj
                     if visc:
-                        coef += 0.5 * (gi + gj) * viscosity_pi(
+                        pij = 0.5 * viscosity_pi(
                             dx, dy, vx[i] - vx[j], vy[i] - vy[j], r2, 0.5 * (li + lj),
                             0.5 * (ci + np.sqrt(g * depth[j])), 0.5 * (depth[i] + depth[j]),
                             visc_alpha, visc_beta, visc_eps)
+                        ci_ += pij * gi
+                        cj_ += pij * gj
+                    fx = ci_ * eix + cj_ * ejx
+                    fy = ci_ * eiy + cj_ * ejy
                     if i < n_owned:
-                        out_ax[i] -= mass[j] * coef * dx
-                        out_ay[i] -= mass[j] * coef * dy
+                        out_ax[i] -= mass[j] * fx
+                        out_ay[i] -= mass[j] * fy
                     if j < n_owned:
-                        out_ax[j] += mass[i] * coef * dx
-                        out_ay[j] += mass[i] * coef * dy
+                        out_ax[j] += mass[i] * fx
+                        out_ay[j] += mass[i] * fy
     return npairs
 
 
 @njit
-def renormalisation_matrix(x, y, mass, depth, hsml, n_owned, kind, dim,
+def renormalisation_matrix(x, y, mass, depth, hsml, minv, amax, aniso, n_owned, kind, dim,
                            x0, y0, cell, nx, ny, cell_start, cell_index, out_b):
     """B_i = [sum_j w_j grad_i W(x_ij, l_i) (x) (x_j - x_i)]^-1 (row-major bxx, bxy, byx, byy),
     so that sum_j w_j (f_j - f_i) B_i grad_i W_ij is exact for linear f. In 1D byy = 1.
@@ -103,7 +127,7 @@ def renormalisation_matrix(x, y, mass, depth, hsml, n_owned, kind, dim,
     for i in range(n_owned):
         ix, iy = cell_of(x[i], y[i], x0, y0, cell, nx, ny)
         li = hsml[i]
-        k = rings(2.0 * li, cell)
+        k = rings(2.0 * li * amax[i], cell)
         axx = 0.0
         axy = 0.0
         ayx = 0.0
@@ -111,18 +135,19 @@ def renormalisation_matrix(x, y, mass, depth, hsml, n_owned, kind, dim,
         for cx in range(max(ix - k, 0), min(ix + k + 1, nx)):
             for cy in range(max(iy - k, 0), min(iy + k + 1, ny)):
                 c = cx * ny + cy
-                for k in range(cell_start[c], cell_start[c + 1]):
-                    j = cell_index[k]
+                for kk in range(cell_start[c], cell_start[c + 1]):
+                    j = cell_index[kk]
+                    if j == i:
+                        continue
                     dx = x[i] - x[j]
                     dy = y[i] - y[j]
-                    r2 = dx * dx + dy * dy
-                    if r2 >= 4.0 * li * li or r2 == 0.0:
+                    r, ex, ey = _stretch(dx, dy, minv, i, aniso)
+                    if r >= 2.0 * li or r == 0.0:
                         continue
-                    r = np.sqrt(r2)
                     gw = kernel_dwdr(kind, dim, r, li) / r
                     wj = mass[j] / depth[j]
-                    gx = gw * dx
-                    gy = gw * dy
+                    gx = gw * ex
+                    gy = gw * ey
                     # (x_j - x_i) = -(dx, dy)
                     axx -= wj * gx * dx
                     axy -= wj * gx * dy
@@ -149,7 +174,7 @@ def renormalisation_matrix(x, y, mass, depth, hsml, n_owned, kind, dim,
 
 
 @njit
-def accel_vila(x, y, vx, vy, mass, depth, hsml, bmat, n_owned, kind, dim, g,
+def accel_vila(x, y, vx, vy, mass, depth, hsml, bmat, minv, amax, aniso, n_owned, kind, dim, g,
                visc_alpha, visc_beta, visc_eps,
                x0, y0, cell, nx, ny, cell_start, cell_index, out_ax, out_ay):
     """Vila / renormalised SWE-SPH acceleration of the owned particles. Returns interacting pairs."""
@@ -159,12 +184,13 @@ def accel_vila(x, y, vx, vy, mass, depth, hsml, bmat, n_owned, kind, dim, g,
     visc = visc_alpha != 0.0 or visc_beta != 0.0
     for i in range(x.shape[0]):
         li = hsml[i]
+        reach_i = li * amax[i]
         ix, iy = cell_of(x[i], y[i], x0, y0, cell, nx, ny)
-        k = rings(2.0 * li, cell)
+        k = rings(2.0 * reach_i, cell)
         hi = depth[i]
         pi_ = 0.5 * g * hi * hi
         ci = np.sqrt(g * hi)
-        lim2 = 4.0 * li * li
+        lim2 = 4.0 * reach_i * reach_i
         for cx in range(max(ix - k, 0), min(ix + k + 1, nx)):
             for cy in range(max(iy - k, 0), min(iy + k + 1, ny)):
                 c = cx * ny + cy
@@ -173,18 +199,21 @@ def accel_vila(x, y, vx, vy, mass, depth, hsml, bmat, n_owned, kind, dim, g,
                     if i >= n_owned and j >= n_owned:
                         continue
                     lj = hsml[j]
-                    if not _owns_pair(i, j, li, lj):
+                    if not _owns_pair(i, j, reach_i, lj * amax[j]):
                         continue
                     dx = x[i] - x[j]
                     dy = y[i] - y[j]
                     r2 = dx * dx + dy * dy
                     if r2 >= lim2 or r2 == 0.0:
                         continue
+                    ri, eix, eiy = _stretch(dx, dy, minv, i, aniso)
+                    rj, ejx, ejy = _stretch(dx, dy, minv, j, aniso)
+                    if ri >= 2.0 * li and rj >= 2.0 * lj:
+                        continue
                     npairs += 1
-                    r = np.sqrt(r2)
                     hj = depth[j]
-                    gi = kernel_dwdr(kind, dim, r, li) / r
-                    gj = kernel_dwdr(kind, dim, r, lj) / r
+                    gi = kernel_dwdr(kind, dim, ri, li) / ri
+                    gj = kernel_dwdr(kind, dim, rj, lj) / rj
                     pj = 0.5 * g * hj * hj
                     half_visc = 0.0
                     if visc:
@@ -193,9 +222,9 @@ def accel_vila(x, y, vx, vy, mass, depth, hsml, bmat, n_owned, kind, dim, g,
                             0.5 * (ci + np.sqrt(g * hj)), 0.5 * (hi + hj), visc_alpha, visc_beta, visc_eps)
                     si = (pi_ + half_visc) * gi
                     sj = (pj + half_visc) * gj
-                    # F = (P_i + V) B_i grad W(l_i) + (P_j + V) B_j grad W(l_j), grad W = g (dx, dy)
-                    fx = si * (bmat[i, 0] * dx + bmat[i, 1] * dy) + sj * (bmat[j, 0] * dx + bmat[j, 1] * dy)
-                    fy = si * (bmat[i, 2] * dx + bmat[i, 3] * dy) + sj * (bmat[j, 2] * dx + bmat[j, 3] * dy)
+                    # F = (P_i + V) B_i grad W(l_i) + (P_j + V) B_j grad W(l_j), grad W = g e
+                    fx = si * (bmat[i, 0] * eix + bmat[i, 1] * eiy) + sj * (bmat[j, 0] * ejx + bmat[j, 1] * ejy)
+                    fy = si * (bmat[i, 2] * eix + bmat[i, 3] * eiy) + sj * (bmat[j, 2] * ejx + bmat[j, 3] * ejy)
                     if i < n_owned:
                         out_ax[i] -= mass[j] / hj * fx / hi
                         out_ay[i] -= mass[j] / hj * fy / hi

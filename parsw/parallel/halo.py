@@ -9,6 +9,7 @@ A field is gathered with a *kind* that says how boundaries transform it:
   "vx", "vy"  vector components (the normal one changes sign at a wall)
   "s"         scalars (copied)
   "t"         2x2 tensors as (n, 4) rows xx, xy, yx, yy (off-diagonals change sign at a wall)
+  "m"         symmetric 2x2 tensors as (n, 3) rows xx, xy, yy (xy changes sign at a wall)
 """
 import numpy as np
 
@@ -109,6 +110,8 @@ class GhostPlan:
                 elif kind == "t" and bkind == "wall":
                     block[:, c + 1] = -block[:, c + 1]
                     block[:, c + 2] = -block[:, c + 2]
+                elif kind == "m" and bkind == "wall":
+                    block[:, c + 1] = -block[:, c + 1]
                 c += w
             full[n:n + src.size] = block
             n += src.size

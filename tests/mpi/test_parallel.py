@@ -95,7 +95,7 @@ def _compare(case, t_end, first, last):
     gp, gs = par.gather(), ser.gather()
     if comm.Get_rank() == 0:
         assert np.array_equal(gp["gid"], gs["gid"])
-        for k in ("x", "y", "vx", "vy", "depth", "hsml"):
+        for k in ("x", "y", "vx", "vy", "depth", "hsml", "mxx", "mxy", "myy"):
             scale = max(1.0, float(np.max(np.abs(gs[k]))))
             err = float(np.max(np.abs(gp[k] - gs[k]))) / scale
             assert err < 1e-10, (k, err)
@@ -107,6 +107,13 @@ def _compare(case, t_end, first, last):
 
 def test_dam_break_2d_equals_one_rank():
     _compare(small("dambreak_2d.toml", particles=dict(spacing=10.0)), t_end=10.0, first=800, last=1200)
+
+
+def test_dam_break_2d_elliptic_equals_one_rank():
+    # the kernel shapes cross strips with their particles and reach the ghosts every stage
+    case = small("dambreak_2d.toml", particles=dict(spacing=10.0),
+                 numerics=dict(kernel_shape="elliptic"))
+    _compare(case, t_end=10.0, first=800, last=1200)
 
 
 def test_dam_break_1d_vila_equals_one_rank():

@@ -25,3 +25,8 @@ def cells(x, y, cell):
     x0, y0, nx, ny = cell_grid(x, y, cell)
     start, index = bin_particles(x, y, x0, y0, cell, nx, ny)
     return x0, y0, cell, nx, ny, start, index
+
+
+def circle(n):
+    """Kernel-shape arguments (M^-1, a_max, aniso) of the circular kernel for n particles."""
+    return np.empty((0, 3)), np.ones(n), False

@@ -5,7 +5,7 @@ import pytest
 from parsw.kernels.depth import solve_depth, sum_depth
 from parsw.kernels.smoothing import CUBIC_SPLINE, WENDLAND_C2, kernel_dwdr, kernel_w
 
-from .lattice import cells, jittered
+from .lattice import cells, circle, jittered
 
 
 def brute_depth(i, x, y, mass, coef, dim, kind):
@@ -39,6 +39,7 @@ def test_matches_brute_force(dim, kind):
     depth, hsml, alpha = np.empty(n), np.empty(n), np.empty(n)
     guess = 0.5 * h0
     worst, nfail, nheld = solve_depth(x, y, mass, coef, guess, n, kind, dim, 1e-14, 50, 100.0, 100.0,
+                                      *circle(n),
                                       *cells(x, y, 2.0), depth, hsml, alpha)
     assert nfail == 0 and nheld == 0
     assert worst <= 12
@@ -62,7 +63,7 @@ def test_quadratic_convergence():
     res = []
     for maxiter in range(1, 7):
         d, l, a = np.empty(n), np.empty(n), np.empty(n)
-        solve_depth(x, y, mass, coef, 0.5 * h0, n, CUBIC_SPLINE, 2, 1e-300, maxiter, 100.0, 100.0,
+        solve_depth(x, y, mass, coef, 0.5 * h0, n, CUBIC_SPLINE, 2, 1e-300, maxiter, 100.0, 100.0, *circle(n),
                     *cells(x, y, 2.0), d, l, a)
         hb = brute_depth(i, x, y, mass, coef[i], 2, CUBIC_SPLINE)[0]
         res.append(abs(d[i] - hb) / hb)
@@ -81,7 +82,7 @@ def test_isolated_particle_and_cap():
     coef = np.array([1.3, 1.3])
     d, l, a = np.empty(2), np.empty(2), np.empty(2)
     worst, nfail, nheld = solve_depth(x, y, mass, coef, np.array([1.0, 1.0]), 2, CUBIC_SPLINE, 1,
-                                      1e-14, 50, 5.0, 5.0, *cells(x, y, 10.0), d, l, a)
+                                      1e-14, 50, 5.0, 5.0, *circle(2), *cells(x, y, 10.0), d, l, a)
     assert nfail == 0
     assert np.all(l == 5.0)
     assert d == pytest.approx(2.0 * kernel_w(CUBIC_SPLINE, 1, 0.0, 5.0) * np.ones(2))

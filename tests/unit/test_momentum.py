@@ -9,7 +9,7 @@ from parsw.kernels.momentum import (accel_variational, accel_vila, renormalisati
                                     viscosity_pi)
 from parsw.kernels.smoothing import CUBIC_SPLINE, WENDLAND_C2, kernel_dwdr
 
-from .lattice import cells, jittered
+from .lattice import cells, circle, jittered
 
 G = 9.81
 
@@ -17,7 +17,7 @@ G = 9.81
 def solve(x, y, mass, coef, dim, kind):
     n = x.size
     d, l, a = np.full(n, 1.0), np.empty(n), np.empty(n)
-    _, nfail, _ = solve_depth(x, y, mass, coef, d.copy(), n, kind, dim, 1e-15, 100, 50.0, 50.0,
+    _, nfail, _ = solve_depth(x, y, mass, coef, d.copy(), n, kind, dim, 1e-15, 100, 50.0, 50.0, *circle(n),
                               *cells(x, y, 4.0), d, l, a)
     assert nfail == 0
     return d, l, a
@@ -30,11 +30,11 @@ def accel(x, y, mass, coef, dim, kind, form="variational", visc=(0.0, 0.0, 0.01)
     ax, ay = np.empty(n), np.empty(n)
     grid = cells(x, y, 4.0)
     if form == "variational":
-        accel_variational(x, y, vx, vy, mass, d, l, a, n, kind, dim, G, *visc, *grid, ax, ay)
+        accel_variational(x, y, vx, vy, mass, d, l, a, *circle(n), n, kind, dim, G, *visc, *grid, ax, ay)
     else:
         b = np.empty((n, 4))
-        renormalisation_matrix(x, y, mass, d, l, n, kind, dim, *grid, b)
-        accel_vila(x, y, vx, vy, mass, d, l, b, n, kind, dim, G, *visc, *grid, ax, ay)
+        renormalisation_matrix(x, y, mass, d, l, *circle(n), n, kind, dim, *grid, b)
+        accel_vila(x, y, vx, vy, mass, d, l, b, *circle(n), n, kind, dim, G, *visc, *grid, ax, ay)
     return ax, ay, d
 
 
@@ -90,7 +90,7 @@ def test_renormalised_gradient_exact_for_linear_fields():
     d, l, a = solve(x, y, mass, coef, 2, CUBIC_SPLINE)
     n = x.size
     b = np.empty((n, 4))
-    renormalisation_matrix(x, y, mass, d, l, n, CUBIC_SPLINE, 2, *cells(x, y, 4.0), b)
+    renormalisation_matrix(x, y, mass, d, l, *circle(n), n, CUBIC_SPLINE, 2, *cells(x, y, 4.0), b)
     f = 3.0 * x - 2.0 * y
     w = mass / d
     for i in range(n):   # every particle, edges included: B restores first-order consistency
