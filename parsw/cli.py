@@ -11,7 +11,8 @@ def _parser():
     run = sub.add_parser("run", help="run a case file")
     run.add_argument("case", help="case file (TOML), e.g. cases/dambreak_2d.toml")
     run.add_argument("--out", help="output folder (default: out/<case name>)")
-    run.add_argument("--quiet", action="store_true", help="no progress lines")
+    run.add_argument("--quiet", action="store_true", help="no progress reports")
+    run.add_argument("--restart", metavar="CHECKPOINT", help="continue from a checkpoint file")
     sub.add_parser("keys", help="list every case-file key with its default and meaning")
     bench = sub.add_parser("bench", help="throughput benchmark on a 2D dam break")
     bench.add_argument("--particles", type=int, default=100_000, help="about this many particles")
@@ -45,28 +46,6 @@ def main(argv=None):
         return 1
 
 
-class Progress:
-    """Rank 0 prints time, step, dt, particles, wall time and ETA every `every` wall seconds."""
-
-    def __init__(self, t_end, every=5.0):
-        self.t_end = t_end
-        self.every = every
-        self.start = time.perf_counter()
-        self.last = self.start
-
-    def __call__(self, sim, dt):
-        now = time.perf_counter()
-        if now - self.last < self.every:
-            return
-        self.last = now
-        n = sim.count()
-        if sim.domain.rank == 0:
-            wall = now - self.start
-            eta = wall * (self.t_end - sim.t) / max(sim.t, 1e-300)
-            print(f"t = {sim.t:9.3f} s  step {sim.step:7d}  dt = {dt:.3e} s  {n} particles  "
-                  f"wall {wall:7.1f} s  ETA {eta:7.1f} s", flush=True)
-
-
 def keys():
     """Print the case-file schema: [section] key = default  # meaning."""
     from parsw.config import REQUIRED, SCHEMA
@@ -81,49 +60,72 @@ def keys():
 def run(args, comm):
     from parsw import config
     from parsw.io.atomic import check_writable
+    from parsw.io.checkpoint import CheckpointError, check_checkpoint, read_checkpoint
     try:
         case = config.load(args.case)
     except config.CaseError as e:
         return _fail(comm, str(e))
     out = Path(args.out) if args.out else Path("out") / case.case.name
-    ok = None
+    problem = None
     if comm.Get_rank() == 0:
         try:
             check_writable(out)
         except OSError as e:
-            ok = f"{out}: output folder cannot be written ({e.strerror or e})"
-    ok = comm.bcast(ok, root=0)
-    if ok is not None:
-        return _fail(comm, ok)
+            problem = f"{out}: output folder cannot be written ({e.strerror or e})"
+        if problem is None and args.restart:
+            try:
+                check_checkpoint(args.restart, case)
+            except CheckpointError as e:
+                problem = str(e)
+    problem = comm.bcast(problem, root=0)
+    if problem is not None:
+        return _fail(comm, problem)
 
     from parsw.io.state import write_profile_csv, write_state
+    from parsw.output import Output
     from parsw.plot import plot_dam_break
+    from parsw.progress import Progress
     from parsw.report import dam_break_l1
     from parsw.simulation import Simulation
 
+    case_text = Path(args.case).read_text()
     t0 = time.perf_counter()
-    sim = Simulation(case, comm=comm.Dup(),
-                     progress=None if args.quiet else Progress(case.run.t_end))
+    progress = None if args.quiet else Progress(case.run.t_end, case.output.progress_every)
+    restart = read_checkpoint(args.restart, comm) if args.restart else None
+    sim = Simulation(case, comm=comm.Dup(), progress=progress, restart=restart)
+    output = Output(case, out, sim.domain.comm, case_text)
+    if restart is None:
+        output.begin(sim)
+    else:
+        output.restore(restart)
+        if comm.Get_rank() == 0:
+            print(f"restarted from {args.restart} at t = {sim.t:g} s, step {sim.step}", flush=True)
     volume0 = sim.total("mass")
     t1 = time.perf_counter()
-    sim.run()
+    sim.run(hooks=[output])
     t2 = time.perf_counter()
+    if progress is not None:
+        progress.close(sim)
+    written = output.finish(sim)
     volume1 = sim.total("mass")
     n = sim.count()
     parts = sim.gather()
     if comm.Get_rank() == 0:
         state = out / "final.h5"
-        write_state(state, parts, sim.t, sim.step, Path(args.case).read_text())
+        write_state(state, parts, sim.t, sim.step, case_text)
         l1h, l1u, prof = dam_break_l1(case, parts, sim.t)
         write_profile_csv(out / "profile.csv", prof)
         png = out / "depth.png"
         pictured = plot_dam_break(png, case, parts, prof, sim.t)
+        steps = sim.step - (restart["step"] if restart else 0)
         print(f"{case.case.name}: {n} particles, {sim.step} steps to t = {sim.t:.3f} s on "
               f"{comm.Get_size()} rank(s): setup {t1 - t0:.2f} s, run {t2 - t1:.2f} s "
-              f"({n * sim.step / max(t2 - t1, 1e-300):.3g} particle-steps/s)")
+              f"({n * steps / max(t2 - t1, 1e-300):.3g} particle-steps/s)")
         print(f"L1 error of depth / h0 = {l1h:.4%}, of velocity / c0 = {l1u:.4%}; "
               f"volume change {volume1 / volume0 - 1:.1e}")
-        print(f"state:   {state}")
-        print(f"profile: {out / 'profile.csv'}")
-        print(f"picture: {png}" if pictured else "picture: none (matplotlib is not installed)")
+        print(f"state:   {state.resolve()}")
+        print(f"profile: {(out / 'profile.csv').resolve()}")
+        for p in written:
+            print(f"output:  {Path(p).resolve()}")
+        print(f"picture: {png.resolve()}" if pictured else "picture: none (matplotlib is not installed)")
     return 0

@@ -38,6 +38,16 @@ def _pair(v):
     return (isinstance(v, list) and len(v) == 2 and all(_finite(t) for t in v))
 
 
+def _bool(v):
+    return isinstance(v, bool)
+
+
+def _point(v):
+    if _finite(v):
+        return True
+    return isinstance(v, list) and 1 <= len(v) <= 2 and all(_finite(t) for t in v)
+
+
 def _choice(*options):
     def check(v):
         return isinstance(v, str) and v in options
@@ -59,6 +69,8 @@ def _int_in(lo, hi):
 _positive.expected = "a positive number"
 _nonneg.expected = "a number >= 0"
 _finite.expected = "a finite number"
+_bool.expected = "true or false"
+_point.expected = "a position [x, y] (2D) or x (1D)"
 _pair.expected = "a list of two numbers [lo, hi]"
 _str.expected = "a non-empty string"
 
@@ -90,6 +102,9 @@ SCHEMA = {
     "numerics": {
         "kernel": (_choice(*KERNEL_IDS), "cubic_spline", "smoothing kernel"),
         "momentum": (_choice("variational", "vila"), "variational", "form of the momentum equation"),
+        "kernel_shape": (_choice("circular", "elliptic"), "circular",
+                         "circular kernel, or elliptic (2D: shape follows the flow's stretching)"),
+        "axis_ratio_max": (_positive, 4.0, "largest axis ratio of the elliptic kernel (paper: 3..5)"),
         "cfl": (_positive, 0.4, "CFL number of the time step"),
         "depth_tol": (_positive, 1e-14, "Newton-Raphson tolerance |R|/h of the depth solve"),
         "depth_maxiter": (_int_in(1, 1000), 50, "Newton-Raphson iteration limit"),
@@ -108,6 +123,21 @@ SCHEMA = {
         "t_end": (_positive, REQUIRED, "simulated time [s]"),
         "max_steps": (_int_in(1, 10**12), 10**9, "step limit"),
     },
+    "output": {
+        "snapshot_every": (_nonneg, 0.0, "simulated time between particle snapshots (HDF5 + XDMF) "
+                           "[s]; 0: only the final state"),
+        "checkpoint_every": (_nonneg, 0.0, "simulated time between checkpoints [s]; 0: none"),
+        "checkpoint_keep": (_int_in(1, 1000), 2, "how many of the latest checkpoints are kept"),
+        "gauge_every": (_nonneg, 0.0, "simulated time between gauge samples [s]; 0: every step"),
+        "flood_map": (_bool, True, "accumulate the maximum depth and surface elevation on a raster"),
+        "flood_cell": (_nonneg, 0.0, "flood-map raster cell [m]; 0: twice the particle spacing"),
+        "progress_every": (_positive, 5.0, "wall seconds between progress reports"),
+    },
+}
+
+# sections whose keys are names chosen by the user: section -> (check, meaning)
+FREE_SECTIONS = {
+    "gauges": (_point, "gauge position [x, y] in 2D, [x] or x in 1D [m]"),
 }
 
 
@@ -131,12 +161,20 @@ class Case:
     viscosity: object
     friction: object
     run: object
+    output: object
+    gauges: dict        # name -> (x, y)
 
     def replace(self, section, **values):
         """A copy with some keys of one section changed (checked like the file)."""
-        raw = {s: dataclasses.asdict(getattr(self, s)) for s in SCHEMA}
+        raw = self.as_dict()
         raw[section].update(values)
         return from_dict(raw, self.path)
+
+    def as_dict(self):
+        """The case as TOML-like tables (every key, defaults filled in)."""
+        raw = {s: dataclasses.asdict(getattr(self, s)) for s in SCHEMA}
+        raw["gauges"] = {k: list(v) for k, v in self.gauges.items()}
+        return raw
 
 
 def _err(path, where, msg):
@@ -147,9 +185,10 @@ def from_dict(raw, path="<case>"):
     """Validate a parsed TOML table and build the Case."""
     if not isinstance(raw, dict):
         raise _err(path, "file", "expected a TOML table")
+    known = list(SCHEMA) + list(FREE_SECTIONS)
     for section in raw:
-        if section not in SCHEMA:
-            raise _err(path, f"[{section}]", f"unknown section; expected one of {', '.join(SCHEMA)}")
+        if section not in known:
+            raise _err(path, f"[{section}]", f"unknown section; expected one of {', '.join(known)}")
     values = {}
     for section, keys in SCHEMA.items():
         table = raw.get(section, {})
@@ -173,11 +212,25 @@ def from_dict(raw, path="<case>"):
             else:
                 sec[key] = default
         values[section] = SECTIONS[section](**sec)
+    values["gauges"] = _gauges(raw.get("gauges", {}), path, values["case"].dim)
     if values["case"].name is None:
         values["case"] = dataclasses.replace(values["case"], name=Path(path).stem)
     case = Case(path=str(path), **values)
     _check_consistency(case)
     return case
+
+
+def _gauges(table, path, dim):
+    if not isinstance(table, dict):
+        raise _err(path, "[gauges]", "expected a table of name = [x, y]")
+    check, meaning = FREE_SECTIONS["gauges"]
+    out = {}
+    for name, v in table.items():
+        if not check(v) or (dim == 2 and not (isinstance(v, list) and len(v) == 2)):
+            raise _err(path, f"[gauges] {name} = {v!r}", f"expected {check.expected} ({meaning})")
+        v = [float(v)] if _finite(v) else [float(t) for t in v]
+        out[name] = (v[0], v[1] if len(v) == 2 else 0.0)
+    return out
 
 
 def _check_consistency(c):
@@ -208,6 +261,10 @@ def _check_consistency(c):
         object.__setattr__(c.particles, "hsml_max_factor", 200.0 if c.case.dim == 1 else 20.0)
     if c.particles.hsml_max_factor < 1.0:
         raise _err(p, f"[particles] hsml_max_factor = {c.particles.hsml_max_factor}", "expected >= 1")
+    if c.numerics.kernel_shape == "elliptic" and c.case.dim != 2:
+        raise _err(p, '[numerics] kernel_shape = "elliptic"', "expected a 2D case (dim = 2)")
+    if c.numerics.axis_ratio_max < 1.0:
+        raise _err(p, f"[numerics] axis_ratio_max = {c.numerics.axis_ratio_max}", "expected >= 1")
     if c.numerics.cfl > 2.0:
         raise _err(p, f"[numerics] cfl = {c.numerics.cfl}", "expected at most 2 (RK4 is unstable beyond)")
 

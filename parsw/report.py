@@ -2,35 +2,7 @@
 import numpy as np
 
 from parsw.analytic import stoker
-from parsw.kernels.interpolate import interpolate_points
-from parsw.kernels.neighbours import bin_particles, cell_grid
-from parsw.kernels.smoothing import KERNEL_IDS
-
-
-def interpolate(case, parts, px, py):
-    """SPH depth and velocity at points from gathered particles (dict of arrays)."""
-    x, y = parts["x"], parts["y"]
-    cell = 2.0 * float(parts["hsml"].max())
-    # images across periodic y sides so that points near the sides see the whole support
-    if case.case.dim == 2 and case.domain.y_sides == "periodic":
-        y0, y1 = case.domain.y
-        L = y1 - y0
-        sel_lo = y < y0 + cell
-        sel_hi = y > y1 - cell
-        idx = np.concatenate([np.arange(x.size), np.flatnonzero(sel_lo), np.flatnonzero(sel_hi)])
-        y = np.concatenate([y, y[sel_lo] + L, y[sel_hi] - L])
-        x = x[idx]
-    else:
-        idx = np.arange(x.size)
-    grid = cell_grid(x, y, cell)
-    cs, ci = bin_particles(x, y, grid[0], grid[1], cell, grid[2], grid[3])
-    h = np.empty(px.size)
-    u = np.empty(px.size)
-    v = np.empty(px.size)
-    interpolate_points(px, py, x, y, parts["vx"][idx], parts["vy"][idx], parts["mass"][idx],
-                       parts["depth"][idx], parts["hsml"][idx], KERNEL_IDS[case.numerics.kernel], case.case.dim,
-                       grid[0], grid[1], cell, grid[2], grid[3], cs, ci, h, u, v)
-    return h, u, v
+from parsw.sampling import interpolate
 
 
 def dam_break_profile(case, parts, t, n_points=2000, n_lines=4):

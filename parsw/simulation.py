@@ -5,6 +5,7 @@ import numpy as np
 
 from parsw.cases import global_particles
 from parsw.integrator import rk4_step
+from parsw.kernels.anisotropic import evolve_metric
 from parsw.kernels.cfl import min_cfl_time
 from parsw.kernels.friction import apply_manning
 from parsw.parallel.domain import Domain
@@ -31,29 +32,50 @@ class Simulation:
     """One run of a case on a communicator. `run()` advances to t_end; `state` is the owned
     particles of this rank."""
 
-    def __init__(self, case, comm=None, progress=None, edges=None):
+    def __init__(self, case, comm=None, progress=None, edges=None, restart=None):
+        """restart: the dict of io.checkpoint.read_checkpoint, to continue a run from it."""
         self.case = case
-        allp = global_particles(case)
+        self.progress = progress
+        self.wall = 0.0
+        if restart is None:
+            allp = global_particles(case)
+            self.t, self.step = 0.0, 0
+        else:
+            allp = Particles(**restart["fields"])
+            self.t, self.step = restart["time"], restart["step"]
+            if restart["edges"] is not None:
+                edges = restart["edges"]
         self.domain = make_domain(case, allp.x, comm, edges)
+        if restart is not None and restart["edges"] is not None:
+            self.state = allp               # this rank's own block, in its own order
+            self.physics = ShallowWater(case, self.domain)
+            self.acc = (restart["ax"], restart["ay"])
+            self.physics.grad = restart["grad"]
+            return
         mine = owner_of(allp.x, self.domain.edges) == self.domain.rank
         self.state = allp.subset(np.flatnonzero(mine))
         self.physics = ShallowWater(case, self.domain)
-        self.t = 0.0
-        self.step = 0
-        self.progress = progress
-        self.wall = 0.0
         self.acc = self.physics.evaluate(self.state)      # depth at t = 0, k1 of the first step
 
     def time_step(self):
         """Global CFL step: CFL min_i l_i / (c_i + |v_i|)."""
         p = self.state
-        local = min_cfl_time(p.vx, p.vy, p.depth, p.hsml, p.n, self.case.numerics.gravity)
+        hsml = p.hsml
+        if self.physics.aniso:               # the smallest semi-axis l / a_max (det A = 1)
+            hsml = p.hsml / self.physics.shape(p.metric())[1]
+        local = min_cfl_time(p.vx, p.vy, p.depth, hsml, p.n, self.case.numerics.gravity)
         return self.case.numerics.cfl * self.domain.min(local)
 
     def advance(self, dt):
         """One RK4 step of length dt, then friction, periodic wrap and migration."""
         p = self.state
+        grad = self.physics.grad              # velocity gradient at the start of the step
         rk4_step(p, self.physics.evaluate, dt, self.acc)
+        if self.physics.aniso:
+            # the kernel shape follows the stretching: dM/dt = G M + M G^T over the step
+            m = p.metric()
+            evolve_metric(m, grad, p.n, dt, self.case.numerics.axis_ratio_max)
+            p.set_metric(m)
         fr = self.case.friction
         if fr.manning > 0.0:
             apply_manning(p.vx, p.vy, p.depth, p.n, dt, self.case.numerics.gravity, fr.manning,
@@ -67,15 +89,24 @@ class Simulation:
         self.step += 1
         self.acc = self.physics.evaluate(p)
 
-    def run(self, t_end=None, max_steps=None):
+    def run(self, t_end=None, max_steps=None, hooks=()):
+        """Advance to t_end (or max_steps). hooks: callables hook(sim, dt) run after each step;
+        a hook with a next_stop() method (the next output time, or None) gets a step that ends
+        exactly there."""
         t_end = self.case.run.t_end if t_end is None else t_end
         max_steps = self.case.run.max_steps if max_steps is None else max_steps
+        hooks = list(hooks) + ([self.progress] if self.progress is not None else [])
+        stops = [h.next_stop for h in hooks if hasattr(h, "next_stop")]
         start = time.perf_counter()
         while self.t < t_end * (1 - 1e-12) and self.step < max_steps:
             dt = min(self.time_step(), t_end - self.t)
+            for stop in stops:
+                ts = stop()
+                if ts is not None and self.t < ts < self.t + dt:
+                    dt = ts - self.t
             self.advance(dt)
-            if self.progress is not None:
-                self.progress(self, dt)
+            for h in hooks:
+                h(self, dt)
         self.wall += time.perf_counter() - start
         return self
 

@@ -3,31 +3,31 @@
     S(p) = sum_j w_j W(|p - x_j|, l_j)  (w_j = m_j / h_j),   H(p) = sum_j m_j W(|p - x_j|, l_j)
     h(p) = H / S where S >= 1/2 (Shepard: exact for still water, free of the lattice aliasing of H),
            H     where S < 1/2 (the fading edge of the wet area; 0 on dry ground)
-    v(p) = sum_j m_j v_j W / H  (depth-weighted mean)"""
+    v(p) = sum_j m_j v_j W / H  (depth-weighted mean)
+
+The sums are additive over particles, so each rank can add its own particles' share
+(point_sums) and a sum over ranks followed by finish_points gives the same answer wherever the
+point lies."""
 import numpy as np
 
 from parsw.kernels import njit
+from parsw.kernels.anisotropic import metric_distance
 from parsw.kernels.neighbours import cell_of
 from parsw.kernels.smoothing import kernel_w
 
 
 @njit
-def interpolate_points(px, py, x, y, vx, vy, mass, depth, hsml, kind, dim,
-                       x0, y0, cell, nx, ny, cell_start, cell_index, out_depth, out_vx, out_vy):
-    """Depth and velocity at points (px, py) from particles binned with cell >= 2 max l."""
+def point_sums(px, py, x, y, vx, vy, mass, depth, hsml, minv, aniso, kind, dim,
+               x0, y0, cell, nx, ny, cell_start, cell_index, out):
+    """Adds (H, S, H vx, H vy) at points (px, py) to out (npts, 4), from particles binned with
+    cell >= 2 max l a_max (3x3 cells searched). With aniso, W is each particle's elliptic kernel
+    (stretched distance with its M_j^-1, kernels/anisotropic.py)."""
     for p in range(px.shape[0]):
-        ix, iy = cell_of(px[p], py[p], x0, y0, cell, nx, ny)
         # points outside the grid by more than one cell see no particle
         if (px[p] < x0 - cell or px[p] > x0 + (nx + 1) * cell
                 or py[p] < y0 - cell or py[p] > y0 + (ny + 1) * cell):
-            out_depth[p] = 0.0
-            out_vx[p] = 0.0
-            out_vy[p] = 0.0
             continue
-        h = 0.0
-        sw = 0.0
-        qx = 0.0
-        qy = 0.0
+        ix, iy = cell_of(px[p], py[p], x0, y0, cell, nx, ny)
         for cx in range(max(ix - 1, 0), min(ix + 2, nx)):
             for cy in range(max(iy - 1, 0), min(iy + 2, ny)):
                 c = cx * ny + cy
@@ -35,14 +35,33 @@ def interpolate_points(px, py, x, y, vx, vy, mass, depth, hsml, kind, dim,
                     j = cell_index[k]
                     dx = px[p] - x[j]
                     dy = py[p] - y[j]
-                    r = np.sqrt(dx * dx + dy * dy)
+                    if aniso:
+                        r = metric_distance(dx, dy, minv[j, 0], minv[j, 1], minv[j, 2])
+                    else:
+                        r = np.sqrt(dx * dx + dy * dy)
                     if r < 2.0 * hsml[j]:
                         wk = kernel_w(kind, dim, r, hsml[j])
                         w = mass[j] * wk
-                        sw += mass[j] / depth[j] * wk
-                        h += w
-                        qx += w * vx[j]
-                        qy += w * vy[j]
-        out_depth[p] = h / sw if sw >= 0.5 else h
-        out_vx[p] = qx / h if h > 0.0 else 0.0
-        out_vy[p] = qy / h if h > 0.0 else 0.0
+                        out[p, 0] += w
+                        out[p, 1] += mass[j] / depth[j] * wk
+                        out[p, 2] += w * vx[j]
+                        out[p, 3] += w * vy[j]
+
+
+@njit
+def finish_points(sums, out_depth, out_vx, out_vy):
+    """Depth and velocity from the summed (H, S, H vx, H vy); 0 where no particle reaches."""
+    for p in range(sums.shape[0]):
+        h, s = sums[p, 0], sums[p, 1]
+        out_depth[p] = h / s if s >= 0.5 else h
+        out_vx[p] = sums[p, 2] / h if h > 0.0 else 0.0
+        out_vy[p] = sums[p, 3] / h if h > 0.0 else 0.0
+
+
+def interpolate_points(px, py, x, y, vx, vy, mass, depth, hsml, minv, aniso, kind, dim,
+                       x0, y0, cell, nx, ny, cell_start, cell_index, out_depth, out_vx, out_vy):
+    """Depth and velocity at points (px, py) from all the particles given."""
+    sums = np.zeros((px.shape[0], 4))
+    point_sums(px, py, x, y, vx, vy, mass, depth, hsml, minv, aniso, kind, dim,
+               x0, y0, cell, nx, ny, cell_start, cell_index, sums)
+    finish_points(sums, out_depth, out_vx, out_vy)

@@ -1,0 +1,123 @@
+"""Checkpoints: everything a run needs to go on exactly where it stopped.
+
+A checkpoint is one HDF5 file written by all ranks (io/parallel_h5.py), whole or not at all:
+  /fields/<name>   every particle field (particles.FIELDS) at full precision, rank blocks in rank order
+  /stage/ax, ay    the accelerations of the current state (the next step's first RK4 stage)
+  /stage/grad      the velocity gradient (elliptic kernel only)
+  /ranks/counts    particles per rank; /ranks/edges the strip edges
+  /output/...      the flood-map maxima and gauge records so far
+  attrs: time, step, case (the case file's text), n_ranks, format, schedule (JSON)
+Restarted at the same rank count, each rank takes back its own block in its own order, so the
+run continues bit for bit. At another rank count the particles are re-partitioned (same physics,
+summation order differs at round-off)."""
+import json
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+from parsw.io.parallel_h5 import write_blocks
+from parsw.particles import FIELDS
+
+FORMAT = "parsw-checkpoint-1"
+
+
+class CheckpointError(ValueError):
+    """A checkpoint that cannot be used; the message says what differs."""
+
+
+def write_checkpoint(path, sim, case_text, output_state, parallel=None):
+    """Collective. output_state: dict of rank-0 arrays ('name' -> array) and 'schedule' (JSON-able)."""
+    p = sim.state
+    comm = sim.domain.comm
+    blocks = {f"fields/{k}": getattr(p, k) for k in FIELDS}
+    blocks["stage/ax"], blocks["stage/ay"] = sim.acc
+    if sim.physics.grad is not None:
+        blocks["stage/grad"] = sim.physics.grad
+    counts = np.array(comm.allgather(p.n), dtype=np.int64)
+    extra = {"ranks/counts": counts, "ranks/edges": np.asarray(sim.domain.edges, dtype=float)}
+    extra.update({f"output/{k}": np.asarray(v) for k, v in output_state.get("arrays", {}).items()})
+    attrs = dict(time=sim.t, step=sim.step, case=case_text, n_ranks=comm.Get_size(), format=FORMAT,
+                 schedule=json.dumps(output_state.get("schedule", {})))
+    write_blocks(path, comm, blocks, attrs=attrs, extra=extra, parallel=parallel)
+
+
+def _differences(case, text):
+    """'[section] key = there vs here' lines where the checkpoint's case differs from `case`
+    (the [run] and [output] sections may differ: a restart may run longer or write otherwise)."""
+    from parsw import config
+    try:
+        old = config.from_dict(tomllib.loads(text), "<checkpoint case>").as_dict()
+    except (tomllib.TOMLDecodeError, config.CaseError) as e:
+        return [f"its case text is not a valid case ({e})"]
+    new = case.as_dict()
+    out = []
+    for section in new:
+        if section in ("run", "output"):
+            continue
+        a, b = old.get(section, {}), new[section]
+        for key in sorted(set(a) | set(b)):
+            if section == "case" and key == "name":
+                continue
+            if a.get(key) != b.get(key):
+                out.append(f"[{section}] {key} = {a.get(key)!r} in the checkpoint, {b.get(key)!r} here")
+    return out
+
+
+def check_checkpoint(path, case):
+    """Open and validate a checkpoint for `case` (one process). Returns its attributes; raises
+    CheckpointError saying what is wrong."""
+    import h5py
+    path = Path(path)
+    if not path.is_file():
+        raise CheckpointError(f"{path}: no such checkpoint file")
+    try:
+        with h5py.File(path, "r") as f:
+            attrs = {k: f.attrs[k] for k in f.attrs}
+            if attrs.get("format") != FORMAT:
+                raise CheckpointError(f"{path}: not a parsw checkpoint (format attribute "
+                                      f"{attrs.get('format')!r}, expected {FORMAT!r})")
+            missing = [k for k in FIELDS if f"fields/{k}" not in f]
+            missing += [k for k in ("stage/ax", "stage/ay", "ranks/counts", "ranks/edges") if k not in f]
+            if case.numerics.kernel_shape == "elliptic" and "stage/grad" not in f:
+                missing.append("stage/grad")
+            if missing:
+                raise CheckpointError(f"{path}: incompatible checkpoint: missing {', '.join(missing)}")
+            n = int(f["ranks/counts"][...].sum())
+            bad = [k for k in FIELDS if f[f"fields/{k}"].shape[0] != n]
+            if bad:
+                raise CheckpointError(f"{path}: corrupt checkpoint: fields {', '.join(bad)} do not "
+                                      f"hold the {n} particles of /ranks/counts")
+            for k in FIELDS:          # read everything once: a damaged file fails here
+                f[f"fields/{k}"][...]
+    except CheckpointError:
+        raise
+    except Exception as e:              # noqa: BLE001 - h5py raises OSError, KeyError, ...
+        raise CheckpointError(f"{path}: not a readable checkpoint ({type(e).__name__}: {e})") from None
+    diff = _differences(case, str(attrs.get("case", "")))
+    if diff:
+        raise CheckpointError(f"{path}: made for another case: " + "; ".join(diff))
+    return attrs
+
+
+def read_checkpoint(path, comm):
+    """Collective, after check_checkpoint: this rank's share. Returns dict(fields, ax, ay, grad,
+    edges (None when re-partitioned), time, step, output arrays, schedule)."""
+    import h5py
+    rank, size = comm.Get_rank(), comm.Get_size()
+    with h5py.File(path, "r") as f:
+        counts = f["ranks/counts"][...]
+        same = len(counts) == size
+        if same:
+            lo = int(counts[:rank].sum())
+            sl = slice(lo, lo + int(counts[rank]))
+        else:
+            sl = slice(None)
+        fields = {k: f[f"fields/{k}"][sl] for k in FIELDS}
+        ax, ay = f["stage/ax"][sl], f["stage/ay"][sl]
+        grad = f["stage/grad"][sl] if "stage/grad" in f else None
+        out = {k: f[f"output/{k}"][...] for k in f["output"]} if "output" in f else {}
+        return dict(fields=fields, ax=ax, ay=ay, grad=grad,
+                    edges=f["ranks/edges"][...] if same else None,
+                    time=float(f.attrs["time"]), step=int(f.attrs["step"]), output=out,
+                    schedule=json.loads(str(f.attrs["schedule"])))

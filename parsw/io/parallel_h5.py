@@ -1,0 +1,90 @@
+"""One HDF5 file from all ranks: each rank writes its block of every per-particle dataset.
+
+With h5py built on parallel HDF5 the ranks open the file together (driver "mpio") and each writes
+its own rows. Without it, the blocks are gathered to rank 0, which writes the file alone (one
+notice per run). Either way the file is written under a temporary name and renamed when complete,
+so a reader never sees half a file (io/atomic.py)."""
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+
+_noticed = False
+
+
+def has_mpio():
+    import h5py
+    return bool(h5py.get_config().mpi)
+
+
+def _notice(comm):
+    global _noticed
+    if not _noticed and comm.Get_rank() == 0:
+        print("parsw: h5py has no MPI support here: snapshots are gathered to rank 0 and written "
+              "there", file=sys.stderr, flush=True)
+    _noticed = True
+
+
+def write_blocks(path, comm, blocks, attrs=None, extra=None, parallel=None):
+    """Write `blocks` (name -> this rank's rows, same names and trailing shapes on every rank)
+    as datasets concatenated in rank order, file attributes `attrs`, and rank 0's `extra`
+    (name -> array, written as given). Collective; returns the row offset of this rank's block.
+    A dataset name may contain '/' (groups). `parallel`: None = mpio when available."""
+    import h5py
+    path = Path(path)
+    rank, size = comm.Get_rank(), comm.Get_size()
+    counts = np.array(comm.allgather(int(next(iter(blocks.values())).shape[0])), dtype=np.int64)
+    offset = int(counts[:rank].sum())
+    total = int(counts.sum())
+    tmp = path.with_name(f".{path.name}.tmp") if rank == 0 else None
+    tmp = comm.bcast(str(tmp) if tmp is not None else None, root=0)
+    use_mpio = has_mpio() if parallel is None else parallel
+    err = None
+    if use_mpio:
+        try:
+            with h5py.File(tmp, "w", driver="mpio", comm=comm) as f:
+                _attrs(f, attrs)
+                dsets = {}
+                for name, a in blocks.items():   # creation is collective: same order everywhere
+                    a = np.asarray(a)
+                    dsets[name] = f.create_dataset(name, shape=(total,) + a.shape[1:], dtype=a.dtype)
+                for name, a in (extra or {}).items():
+                    a = np.asarray(a)
+                    dsets[name] = f.create_dataset(name, shape=a.shape, dtype=a.dtype)
+                for name, a in blocks.items():
+                    if a.shape[0]:
+                        dsets[name][offset:offset + a.shape[0]] = a
+                if rank == 0:
+                    for name, a in (extra or {}).items():
+                        dsets[name][...] = a
+        except Exception as e:          # noqa: BLE001 - reported on every rank below
+            err = f"{type(e).__name__}: {e}"
+    else:
+        if size > 1:
+            _notice(comm)
+        gathered = comm.gather(blocks, root=0)
+        if rank == 0:
+            try:
+                with h5py.File(tmp, "w") as f:
+                    _attrs(f, attrs)
+                    for name in blocks:
+                        f.create_dataset(name, data=np.concatenate([g[name] for g in gathered]))
+                    for name, a in (extra or {}).items():
+                        f.create_dataset(name, data=np.asarray(a))
+            except Exception as e:      # noqa: BLE001
+                err = f"{type(e).__name__}: {e}"
+    errs = [e for e in comm.allgather(err) if e]
+    if errs:
+        if rank == 0 and os.path.exists(tmp):
+            os.unlink(tmp)
+        raise OSError(f"{path}: could not be written: {errs[0]}")
+    if rank == 0:
+        os.replace(tmp, path)
+    comm.Barrier()
+    return offset
+
+
+def _attrs(f, attrs):
+    for k, v in (attrs or {}).items():
+        f.attrs[k] = v

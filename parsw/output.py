@@ -1,0 +1,128 @@
+"""What a run writes while it runs: snapshots, checkpoints, gauges and the flood map, on the
+schedule of the case's [output] section. A run-loop hook (Simulation.run): called after every
+step, and asking for steps that end exactly at snapshot and checkpoint times."""
+from pathlib import Path
+
+import numpy as np
+
+from parsw.floodmap import FloodMap
+from parsw.gauges import Gauges
+from parsw.io.checkpoint import write_checkpoint
+from parsw.io.snapshots import Snapshots
+
+TOL = 1e-9
+
+
+class Output:
+    def __init__(self, case, out, comm, case_text, parallel=None):
+        self.case = case
+        self.out = Path(out)
+        self.comm = comm
+        self.case_text = case_text
+        self.parallel = parallel
+        o = case.output
+        self.snap_every = o.snapshot_every
+        self.ckpt_every = o.checkpoint_every
+        self.keep = o.checkpoint_keep
+        self.snapshots = Snapshots(out, comm, case_text, parallel) if self.snap_every > 0 else None
+        self.gauges = Gauges(case)
+        self.flood = FloodMap(case) if o.flood_map else None
+        self.next_snap = 0.0
+        self.next_ckpt = self.ckpt_every
+        self.checkpoints = []         # paths written, oldest first (rank 0)
+        self.written = []
+
+    # -- the run-loop hook ------------------------------------------------------------------
+    def begin(self, sim):
+        """At t = 0 (not after a restart): first gauge reading, first snapshot."""
+        self._observe(sim)
+
+    def next_stop(self):
+        stops = [t for t, on in ((self.next_snap, self.snapshots is not None),
+                                 (self.next_ckpt, self.ckpt_every > 0)) if on]
+        return min(stops) if stops else None
+
+    def __call__(self, sim, dt):
+        self._observe(sim)
+        if self.ckpt_every > 0 and sim.t >= self.next_ckpt - TOL * max(1.0, self.next_ckpt):
+            while self.next_ckpt <= sim.t + TOL * max(1.0, sim.t):
+                self.next_ckpt += self.ckpt_every
+            self.checkpoint(sim)
+
+    def _observe(self, sim):
+        if self.flood is not None:
+            self.flood.update(sim.state)
+        self.gauges.sample(sim)
+        if self.snapshots is not None and sim.t >= self.next_snap - TOL * max(1.0, self.next_snap):
+            self.snapshots.write(sim)
+            while self.next_snap <= sim.t + TOL * max(1.0, sim.t):
+                self.next_snap += self.snap_every
+
+    # -- checkpoints --------------------------------------------------------------------------
+    def state(self):
+        arrays = {}
+        if self.flood is not None:
+            arrays.update({f"flood_{k}": v for k, v in self.flood.state().items()})
+        g = self.gauges.state()
+        arrays["gauge_times"] = g["times"]
+        arrays["gauge_values"] = g["values"]
+        sched = dict(next_snap=self.next_snap, next_ckpt=self.next_ckpt,
+                     gauge_next=g["next_t"], checkpoints=[str(p) for p in self.checkpoints],
+                     series=self.snapshots.state() if self.snapshots is not None else [])
+        return dict(arrays=arrays, schedule=sched)
+
+    def checkpoint(self, sim):
+        """Collective: write checkpoints/ckpt_<step>.h5 and drop the oldest beyond `keep`."""
+        folder = self.out / "checkpoints"
+        if self.comm.Get_rank() == 0:
+            folder.mkdir(parents=True, exist_ok=True)
+        self.comm.Barrier()
+        path = folder / f"ckpt_{sim.step:09d}.h5"
+        st = self.state()
+        if self.flood is not None:    # the maxima over all ranks, so any rank count can restart
+            md, me = self.flood.reduced(self.comm)
+            st["arrays"]["flood_max_depth"] = np.where(np.isnan(md), -np.inf, md)
+            st["arrays"]["flood_max_eta"] = np.where(np.isnan(me), -np.inf, me)
+        write_checkpoint(path, sim, self.case_text, st, self.parallel)
+        self.checkpoints.append(path)
+        if self.comm.Get_rank() == 0:
+            while len(self.checkpoints) > self.keep:
+                old = Path(self.checkpoints.pop(0))
+                if old.exists():
+                    old.unlink()
+        else:
+            self.checkpoints = self.checkpoints[-self.keep:]
+        return path
+
+    def restore(self, ck):
+        """Continue the schedule and the records of a checkpoint (read_checkpoint's dict)."""
+        s = ck["schedule"]
+        self.next_snap = s["next_snap"]
+        self.next_ckpt = s["next_ckpt"]
+        self.checkpoints = [Path(p) for p in s["checkpoints"]]
+        if self.snapshots is not None:
+            self.snapshots.restore(s["series"])
+        a = ck["output"]
+        self.gauges.restore(dict(times=a.get("gauge_times", []), values=a.get("gauge_values", []),
+                                 next_t=s["gauge_next"]))
+        if self.flood is not None and "flood_max_depth" in a:
+            # the maxima so far live on rank 0; the others start empty (a max of maxima)
+            if self.comm.Get_rank() == 0:
+                self.flood.restore(dict(max_depth=a["flood_max_depth"], max_eta=a["flood_max_eta"]))
+
+    # -- the end of the run -------------------------------------------------------------------
+    def finish(self, sim):
+        """Collective: the last snapshot (unless one was just written), gauges and flood map.
+        Returns the paths written (rank 0)."""
+        paths = []
+        if self.snapshots is not None and (not self.snapshots.series
+                                           or abs(self.snapshots.series[-1][0] - sim.t) > TOL):
+            self.snapshots.write(sim)
+        if self.snapshots is not None and self.comm.Get_rank() == 0:
+            paths.append(self.out / "snapshots.xdmf")
+        maps = self.flood.reduced(self.comm) if self.flood is not None else None
+        if self.comm.Get_rank() == 0:
+            paths += self.gauges.write(self.out)
+            if maps is not None:
+                paths += self.flood.write(self.out, maps)
+        return paths

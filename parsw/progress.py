@@ -1,0 +1,53 @@
+"""Progress reports on rank 0: simulated time, step, dt, particles, wall time and ETA.
+
+In a terminal a live bar is redrawn in place; in a log or CI, plain lines. Either way at most one
+report every `every` seconds of wall time (plus one at the end), never once per step. The
+particle count is a collective sum, taken only when a report is due (every rank agrees on when,
+by rank 0's clock)."""
+import sys
+import time
+
+
+class Progress:
+    def __init__(self, t_end, every=5.0, stream=None, live=None):
+        self.t_end = t_end
+        self.every = every
+        self.stream = sys.stdout if stream is None else stream
+        self.live = self.stream.isatty() if live is None else live
+        self.start = time.perf_counter()
+        self.last = self.start
+        self.t0 = None
+
+    def __call__(self, sim, dt):
+        self.dt = dt
+        if self.t0 is None:
+            self.t0 = sim.t - dt
+        now = time.perf_counter()
+        due = now - self.last >= self.every
+        due = sim.domain.comm.bcast(due, root=0) if sim.domain.size > 1 else due
+        if due:
+            self.last = now
+            self.report(sim, dt, now)
+
+    def report(self, sim, dt, now=None, final=False):
+        n = sim.count()
+        if sim.domain.rank != 0:
+            return
+        now = time.perf_counter() if now is None else now
+        wall = now - self.start
+        done = sim.t - (self.t0 or 0.0)
+        left = self.t_end - sim.t
+        eta = wall * left / done if done > 0 else float("inf")
+        text = (f"t = {sim.t:9.3f} / {self.t_end:g} s  step {sim.step:7d}  dt = {dt:.3e} s  "
+                f"{n} particles  wall {wall:7.1f} s  ETA {eta:7.1f} s")
+        if self.live:
+            frac = min(max(sim.t / self.t_end, 0.0), 1.0)
+            bar = "#" * int(30 * frac) + "-" * (30 - int(30 * frac))
+            self.stream.write(f"\r[{bar}] {100 * frac:5.1f}%  {text}" + ("\n" if final else ""))
+        else:
+            self.stream.write(text + "\n")
+        self.stream.flush()
+
+    def close(self, sim):
+        """The last report (ends the live bar's line)."""
+        self.report(sim, getattr(self, "dt", 0.0), final=True)

@@ -1,0 +1,68 @@
+"""Depth and velocity at points (gauges, profiles) by SPH interpolation from particles.
+
+Each rank adds its own particles' share of the sums (kernels/interpolate.py) and a sum over the
+ranks finishes them, so a point reads the same wherever it lies relative to the strips. Periodic
+sides are handled by image particles."""
+import numpy as np
+
+from parsw.kernels.anisotropic import inverse_metric
+from parsw.kernels.interpolate import finish_points, point_sums
+from parsw.kernels.neighbours import bin_particles, cell_grid
+from parsw.kernels.smoothing import KERNEL_IDS
+
+
+def local_sums(case, parts, px, py):
+    """(npts, 4) partial sums (H, S, H vx, H vy) at (px, py) of the particles in `parts`
+    (a dict of arrays or a Particles)."""
+    get = parts.__getitem__ if isinstance(parts, dict) else lambda k: getattr(parts, k)
+    x, y = get("x"), get("y")
+    sums = np.zeros((px.size, 4))
+    if x.size == 0:
+        return sums
+    aniso = case.numerics.kernel_shape == "elliptic"
+    if aniso:
+        m = np.column_stack([get("mxx"), get("mxy"), get("myy")])
+        minv, amax = np.empty((x.size, 3)), np.empty(x.size)
+        inverse_metric(m, minv, amax)
+    else:
+        minv, amax = np.empty((0, 3)), np.ones(x.size)
+    cell = 2.0 * float((get("hsml") * amax).max())
+    if case.case.dim == 2 and case.domain.y_sides == "periodic":
+        y0, y1 = case.domain.y
+        L = y1 - y0
+        lo = np.flatnonzero(y < y0 + cell)
+        hi = np.flatnonzero(y > y1 - cell)
+        idx = np.concatenate([np.arange(x.size), lo, hi])
+        y = np.concatenate([y, y[lo] + L, y[hi] - L])
+        x = x[idx]
+    else:
+        idx = np.arange(x.size)
+    grid = cell_grid(x, y, cell)
+    cs, ci = bin_particles(x, y, grid[0], grid[1], cell, grid[2], grid[3])
+    point_sums(np.ascontiguousarray(px, dtype=float), np.ascontiguousarray(py, dtype=float), x, y,
+               get("vx")[idx], get("vy")[idx], get("mass")[idx], get("depth")[idx],
+               get("hsml")[idx], minv[idx] if aniso else minv, aniso, KERNEL_IDS[case.numerics.kernel], case.case.dim,
+               grid[0], grid[1], cell, grid[2], grid[3], cs, ci, sums)
+    return sums
+
+
+def finish(sums):
+    """(depth, vx, vy) at the points from summed partial sums."""
+    n = sums.shape[0]
+    h, u, v = np.empty(n), np.empty(n), np.empty(n)
+    finish_points(sums, h, u, v)
+    return h, u, v
+
+
+def interpolate(case, parts, px, py):
+    """Depth and velocity at points from all the particles given (one rank's view)."""
+    return finish(local_sums(case, parts, px, py))
+
+
+def interpolate_global(case, comm, parts, px, py):
+    """Depth and velocity at points from the particles of all ranks (collective)."""
+    from mpi4py import MPI
+    sums = local_sums(case, parts, px, py)
+    total = np.empty_like(sums)
+    comm.Allreduce(sums, total, op=MPI.SUM)
+    return finish(total)
