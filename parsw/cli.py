@@ -58,23 +58,32 @@ def keys():
 
 
 def run(args, comm):
+    return run_case(args.case, args.out, comm, args.restart, args.quiet)
+
+
+def run_case(case_path, out=None, comm=None, restart_path=None, quiet=False):
+    """`parsw run` on a communicator (default: the world): validate, run, write. Returns the exit
+    status (0, or 2 for bad input, reported on rank 0)."""
+    if comm is None:
+        from mpi4py import MPI
+        comm = MPI.COMM_WORLD
     from parsw import config
     from parsw.io.atomic import check_writable
     from parsw.io.checkpoint import CheckpointError, check_checkpoint, read_checkpoint
     try:
-        case = config.load(args.case)
+        case = config.load(case_path)
     except config.CaseError as e:
         return _fail(comm, str(e))
-    out = Path(args.out) if args.out else Path("out") / case.case.name
+    out = Path(out) if out else Path("out") / case.case.name
     problem = None
     if comm.Get_rank() == 0:
         try:
             check_writable(out)
         except OSError as e:
             problem = f"{out}: output folder cannot be written ({e.strerror or e})"
-        if problem is None and args.restart:
+        if problem is None and restart_path:
             try:
-                check_checkpoint(args.restart, case)
+                check_checkpoint(restart_path, case)
             except CheckpointError as e:
                 problem = str(e)
     problem = comm.bcast(problem, root=0)
@@ -88,10 +97,10 @@ def run(args, comm):
     from parsw.report import dam_break_l1
     from parsw.simulation import Simulation
 
-    case_text = Path(args.case).read_text()
+    case_text = Path(case_path).read_text()
     t0 = time.perf_counter()
-    progress = None if args.quiet else Progress(case.run.t_end, case.output.progress_every)
-    restart = read_checkpoint(args.restart, comm) if args.restart else None
+    progress = None if quiet else Progress(case.run.t_end, case.output.progress_every)
+    restart = read_checkpoint(restart_path, comm) if restart_path else None
     sim = Simulation(case, comm=comm.Dup(), progress=progress, restart=restart)
     output = Output(case, out, sim.domain.comm, case_text)
     if restart is None:
@@ -99,7 +108,7 @@ def run(args, comm):
     else:
         output.restore(restart)
         if comm.Get_rank() == 0:
-            print(f"restarted from {args.restart} at t = {sim.t:g} s, step {sim.step}", flush=True)
+            print(f"restarted from {restart_path} at t = {sim.t:g} s, step {sim.step}", flush=True)
     volume0 = sim.total("mass")
     t1 = time.perf_counter()
     sim.run(hooks=[output])

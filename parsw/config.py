@@ -265,6 +265,11 @@ def _check_consistency(c):
         raise _err(p, '[numerics] kernel_shape = "elliptic"', "expected a 2D case (dim = 2)")
     if c.numerics.axis_ratio_max < 1.0:
         raise _err(p, f"[numerics] axis_ratio_max = {c.numerics.axis_ratio_max}", "expected >= 1")
+    for name, (gx, gy) in c.gauges.items():
+        inside = x0 <= gx <= x1 and (c.case.dim == 1 or c.domain.y[0] <= gy <= c.domain.y[1])
+        if not inside:
+            raise _err(p, f"[gauges] {name} = {[gx, gy] if c.case.dim == 2 else gx}",
+                       "expected a point inside the domain")
     if c.numerics.cfl > 2.0:
         raise _err(p, f"[numerics] cfl = {c.numerics.cfl}", "expected at most 2 (RK4 is unstable beyond)")
 

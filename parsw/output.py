@@ -99,7 +99,9 @@ class Output:
         s = ck["schedule"]
         self.next_snap = s["next_snap"]
         self.next_ckpt = s["next_ckpt"]
-        self.checkpoints = [Path(p) for p in s["checkpoints"]]
+        mine = (self.out / "checkpoints").resolve()     # prune only this folder's checkpoints
+        self.checkpoints = [Path(p) for p in s["checkpoints"]
+                            if Path(p).resolve().parent == mine and Path(p).exists()]
         if self.snapshots is not None:
             self.snapshots.restore(s["series"])
         a = ck["output"]

@@ -48,13 +48,15 @@ class Snapshots:
         self.case_text = case_text
         self.parallel = parallel
         self.series = []          # (time, file name, count), on every rank
+        self.number = 0           # of the next snapshot
         if comm.Get_rank() == 0:
             self.dir.mkdir(parents=True, exist_ok=True)
         comm.Barrier()
 
     def write(self, sim, bed=None):
         """Collective: one snapshot of sim's particles at sim.t. Returns its path."""
-        k = len(self.series)
+        k = self.number
+        self.number += 1
         name = f"snap_{k:06d}.h5"
         path = self.dir / name
         blocks = particle_blocks(sim.state, self.comm.Get_rank(), bed)
@@ -73,7 +75,10 @@ class Snapshots:
         return list(self.series)
 
     def restore(self, series):
-        self.series = [tuple(s) for s in series]
+        """Continue a series after a restart: numbering goes on; entries whose files are not in
+        this output folder (a restart into a new folder) are left out of the index."""
+        self.number = len(series)
+        self.series = [tuple(s) for s in series if (self.dir / s[1]).exists()]
 
 
 def _grid(t, file, n, timed=True):

@@ -1,0 +1,105 @@
+"""Run output at N ranks: collective snapshots read by meshio, gauges and flood maps equal to the
+1-rank run, restart at N ranks bit for bit, and the gather-to-rank-0 fallback writing the same
+file as the mpio driver."""
+import tempfile
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+from mpi4py import MPI
+
+from parsw.cli import run_case
+from parsw.floodmap import read_esri_ascii
+from parsw.io.parallel_h5 import has_mpio, write_blocks
+from parsw.io.state import read_state
+from tests.output_case import write_case
+
+pytestmark = pytest.mark.mpi(min_size=2)
+meshio = pytest.importorskip("meshio")
+COMM = MPI.COMM_WORLD
+
+
+def shared_dir():
+    d = tempfile.mkdtemp(prefix="parsw-mpi-") if COMM.rank == 0 else None
+    return Path(COMM.bcast(d, root=0))
+
+
+@pytest.fixture(scope="module")
+def runs():
+    d = shared_dir()
+    case = d / "case.toml"
+    if COMM.rank == 0:
+        write_case(d)
+    COMM.Barrier()
+    assert run_case(case, d / "par", comm=COMM, quiet=True) == 0
+    if COMM.rank == 0:
+        assert run_case(case, d / "ser", comm=MPI.COMM_SELF, quiet=True) == 0
+    COMM.Barrier()
+    return case, d
+
+
+def test_snapshots_collective_and_readable(runs):
+    case, d = runs
+    if COMM.rank != 0:
+        return
+    final, _ = read_state(d / "par" / "final.h5")
+    m = meshio.read(d / "par" / "snapshots" / "snap_000004.xdmf")
+    assert m.points.shape[0] == final["gid"].size
+    assert set(np.unique(m.point_data["rank"])) == set(range(COMM.size))
+    order = np.argsort(m.point_data["gid"])
+    assert np.array_equal(m.point_data["gid"][order], final["gid"])
+    assert np.array_equal(m.point_data["depth"][order], final["depth"])
+    with meshio.xdmf.TimeSeriesReader(d / "par" / "snapshots.xdmf") as r:
+        r.read_points_cells()
+        assert [r.read_data(k)[0] for k in range(r.num_steps)] == pytest.approx([0, 2.5, 5, 7.5, 10])
+
+
+def test_gauges_and_flood_map_equal_one_rank(runs):
+    case, d = runs
+    if COMM.rank != 0:
+        return
+    with h5py.File(d / "par" / "gauges.h5") as fp, h5py.File(d / "ser" / "gauges.h5") as fs:
+        assert np.allclose(fp["time"][...], fs["time"][...], rtol=1e-12)
+        for g in ("reservoir", "front", "edge", "dry"):
+            for q in ("eta", "depth", "vx", "vy"):
+                assert np.allclose(fp[g][q][...], fs[g][q][...], rtol=1e-10, atol=1e-10), (g, q)
+        assert np.max(fp["front/depth"][...]) > 1.0
+    with h5py.File(d / "par" / "flood.h5") as fp, h5py.File(d / "ser" / "flood.h5") as fs:
+        a, b = fp["max_depth"][...], fs["max_depth"][...]
+        assert np.array_equal(np.isnan(a), np.isnan(b))
+        assert np.allclose(a[~np.isnan(a)], b[~np.isnan(b)], rtol=1e-10)
+    assert read_esri_ascii(d / "par" / "flood_max_depth.asc")[0].shape == (100, 3)
+
+
+def test_restart_at_n_ranks_bit_for_bit(runs):
+    case, d = runs
+    ckpt = sorted((d / "par" / "checkpoints").glob("ckpt_*.h5"))[0]
+    assert run_case(case, d / "restarted", comm=COMM, restart_path=ckpt, quiet=True) == 0
+    if COMM.rank == 0:
+        a, aa = read_state(d / "par" / "final.h5")
+        b, ab = read_state(d / "restarted" / "final.h5")
+        assert aa["step"] == ab["step"]
+        for k in a:
+            assert np.array_equal(a[k], b[k]), k
+
+
+@pytest.mark.skipif(not has_mpio(), reason="h5py without MPI: only the fallback exists")
+def test_fallback_writes_the_same_file():
+    d = shared_dir()
+    rng = np.random.default_rng(COMM.rank)
+    n = 5 + 3 * COMM.rank
+    blocks = {"particles/depth": rng.random(n), "particles/xyz": rng.random((n, 3)),
+              "particles/gid": np.arange(n, dtype=np.int64) + 100 * COMM.rank}
+    for mode in (True, False):
+        write_blocks(d / f"f{mode}.h5", COMM, blocks, attrs=dict(time=1.5),
+                     extra={"particles/vertex": np.arange(3)}, parallel=mode)
+    allb = COMM.gather(blocks, root=0)
+    if COMM.rank == 0:
+        with h5py.File(d / "fTrue.h5") as a, h5py.File(d / "fFalse.h5") as b:
+            for k in blocks:
+                want = np.concatenate([x[k] for x in allb])
+                assert np.array_equal(a[k][...], want) and np.array_equal(b[k][...], want)
+            assert a.attrs["time"] == b.attrs["time"] == 1.5
+            assert np.array_equal(a["particles/vertex"][...], b["particles/vertex"][...])
+        assert not list(d.glob(".*tmp*"))

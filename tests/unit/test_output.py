@@ -1,0 +1,227 @@
+"""Run output (1 rank): snapshots read back by meshio's XDMF reader, gauges against interpolation
+of the saved particles, the flood map, checkpoint/restart bit for bit, refusal of bad
+checkpoints, SIGKILL leaving earlier files whole, and the progress reports."""
+import io
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import h5py
+import numpy as np
+import pytest
+
+from parsw import config
+from parsw.cli import run_case
+from parsw.floodmap import read_esri_ascii
+from parsw.gauges import read_gauges_csv
+from parsw.io.state import read_state
+from parsw.progress import Progress
+from parsw.sampling import interpolate
+from tests.conftest import ROOT
+from tests.output_case import write_case
+
+meshio = pytest.importorskip("meshio")
+
+
+@pytest.fixture(scope="module")
+def full_run(tmp_path_factory):
+    d = tmp_path_factory.mktemp("full")
+    case = write_case(d)
+    assert run_case(case, d / "out", quiet=True) == 0
+    return case, d / "out"
+
+
+def test_snapshots_open_in_an_independent_xdmf_reader(full_run):
+    case, out = full_run
+    final, attrs = read_state(out / "final.h5")
+    with meshio.xdmf.TimeSeriesReader(out / "snapshots.xdmf") as r:
+        r.read_points_cells()
+        times = [r.read_data(k)[0] for k in range(r.num_steps)]
+        _, last, _ = r.read_data(r.num_steps - 1)
+    assert times == pytest.approx([0.0, 2.5, 5.0, 7.5, 10.0])
+    m = meshio.read(out / "snapshots" / "snap_000004.xdmf")     # the last one, complete
+    n = final["gid"].size
+    assert m.points.shape == (n, 3)
+    assert m.cells[0].type == "vertex" and len(m.cells[0].data) == n
+    order = np.argsort(m.point_data["gid"])
+    assert np.array_equal(m.point_data["gid"][order], final["gid"])
+    assert np.array_equal(m.points[order, 0], final["x"])
+    assert np.array_equal(m.points[order, 1], final["y"])
+    assert np.array_equal(m.point_data["depth"][order], final["depth"])
+    assert np.array_equal(m.point_data["velocity"][order, 0], final["vx"])
+    assert np.array_equal(m.point_data["volume"][order], final["mass"])
+    assert np.array_equal(m.point_data["hsml"][order], final["hsml"])
+    assert set(np.unique(m.point_data["rank"])) == {0}
+    for k in ("depth", "eta", "velocity", "rank", "gid"):
+        assert last[k].shape[0] == n
+    assert not list(out.rglob(".*tmp*"))
+
+
+def test_gauges_read_the_interpolated_particles(full_run):
+    case_path, out = full_run
+    case = config.load(case_path)
+    names, t, val = read_gauges_csv(out / "gauges.csv")
+    assert names == ["reservoir", "front", "edge", "dry"]
+    assert t[0] == 0.0 and t[-1] == pytest.approx(10.0) and np.all(np.diff(t) > 0)
+    final, _ = read_state(out / "final.h5")
+    px = np.array([case.gauges[g][0] for g in names])
+    py = np.array([case.gauges[g][1] for g in names])
+    h, u, v = interpolate(case, final, px, py)
+    with h5py.File(out / "gauges.h5") as f:
+        exact = np.array([[f[g]["depth"][-1], f[g]["vx"][-1]] for g in names])
+    assert exact[:, 0] == pytest.approx(h, rel=1e-12, abs=1e-14)
+    assert exact[:, 1] == pytest.approx(u, rel=1e-12, abs=1e-14)
+    assert val[-1, :, 1] == pytest.approx(h, rel=1e-9, abs=1e-12)     # the CSV: 10 digits
+    assert val[0, 0, 1] == pytest.approx(10.0, rel=1e-6)            # still reservoir at t = 0
+    assert np.all(val[:, 3, 1] == 0.0) and np.all(val[:, 3, 0] == 0.0)   # the dry gauge
+    assert val[0, 1, 1] == 0.0 and val[-1, 1, 1] > 1.0                 # the front arrives
+    assert val[-1, 1, 2] > 5.0
+    with h5py.File(out / "gauges.h5") as f:
+        assert np.allclose(f["time"][...], t, rtol=1e-9)
+        assert np.allclose(f["front/depth"][...], val[:, 1, 1], rtol=1e-9, atol=1e-12)
+        assert f["front"].attrs["x"] == 1100.0
+
+
+def test_flood_map_holds_the_maxima(full_run):
+    case_path, out = full_run
+    a, x0, y0, cell = read_esri_ascii(out / "flood_max_depth.asc")
+    e, *_ = read_esri_ascii(out / "flood_max_eta.asc")
+    assert cell == 20.0 and (x0, y0) == (0.0, 0.0) and a.shape == (100, 3)
+    xc = x0 + (np.arange(a.shape[0]) + 0.5) * cell
+    assert np.allclose(a[xc < 600], 10.0, rtol=1e-3)          # the reservoir, never higher
+    assert np.all(np.isnan(a[xc > 1400]))                     # never wet at t <= 10 s
+    assert np.all(a[(xc > 1000) & (xc < 1100)] > 2.0)         # flooded below the dam
+    assert np.array_equal(np.isnan(a), np.isnan(e))
+    with h5py.File(out / "flood.h5") as f:
+        full = f["max_depth"][...].T                  # full precision; the grid has 6 digits
+    assert np.array_equal(np.isnan(full), np.isnan(a))
+    assert np.allclose(full[~np.isnan(a)], a[~np.isnan(a)], rtol=1e-5)
+    a = full
+    # the maximum over the run is at least the depth any snapshot puts in the cell
+    for k in range(5):
+        with h5py.File(out / "snapshots" / f"snap_{k:06d}.h5") as f:
+            x, d = f["particles/xyz"][:, 0], f["particles/depth"][...]
+        ix = np.minimum((x / cell).astype(int), a.shape[0] - 1)
+        iy = np.minimum((f_y(out, k) / cell).astype(int), a.shape[1] - 1)
+        assert np.all(d <= a[ix, iy] + 1e-12)
+
+
+def f_y(out, k):
+    with h5py.File(out / "snapshots" / f"snap_{k:06d}.h5") as f:
+        return f["particles/xyz"][:, 1]
+
+
+def _finals_equal(a, b):
+    fa, aa = read_state(a)
+    fb, ab = read_state(b)
+    assert aa["step"] == ab["step"] and aa["time"] == ab["time"]
+    for k in fa:
+        assert np.array_equal(fa[k], fb[k]), k
+
+
+def test_restart_continues_bit_for_bit(full_run, tmp_path):
+    case, out = full_run
+    ckpts = sorted((out / "checkpoints").glob("ckpt_*.h5"))
+    assert len(ckpts) == 2          # t = 4 and 8
+    res = tmp_path / "restarted"
+    assert run_case(case, res, restart_path=ckpts[0], quiet=True) == 0
+    _finals_equal(out / "final.h5", res / "final.h5")
+    # gauges and flood map continue too
+    assert np.array_equal(np.loadtxt(out / "gauges.csv", delimiter=",", skiprows=1),
+                          np.loadtxt(res / "gauges.csv", delimiter=",", skiprows=1))
+    assert (out / "flood_max_depth.asc").read_text() == (res / "flood_max_depth.asc").read_text()
+
+
+def _cli(*args, cwd):
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    return subprocess.run([sys.executable, "-m", "parsw", *args], cwd=cwd, env=env,
+                          capture_output=True, text=True, timeout=300)
+
+
+def test_bad_checkpoints_are_refused(full_run, tmp_path):
+    case, out = full_run
+    good = sorted((out / "checkpoints").glob("ckpt_*.h5"))[0]
+    truncated = tmp_path / "truncated.h5"
+    truncated.write_bytes(good.read_bytes()[:5000])
+    other = write_case(tmp_path, name="other.toml")
+    other.write_text(other.read_text().replace("spacing = 10.0", "spacing = 12.5"))
+    missing = tmp_path / "missing.h5"
+    missing.write_bytes(good.read_bytes())
+    with h5py.File(missing, "a") as f:
+        del f["fields/depth"]
+    for ckpt, case_file, words in [
+            (truncated, case, ["truncated.h5", "not a readable checkpoint"]),
+            (good, other, ["made for another case", "[particles] spacing = 10.0 in the checkpoint, 12.5 here"]),
+            (missing, case, ["incompatible checkpoint", "missing depth"]),
+            (tmp_path / "nope.h5", case, ["no such checkpoint"])]:
+        res = tmp_path / f"res_{ckpt.stem}_{case_file.stem}"
+        r = _cli("run", str(case_file), "--out", str(res), "--restart", str(ckpt), "--quiet", cwd=tmp_path)
+        assert r.returncode == 2, r.stderr
+        assert "Traceback" not in r.stderr
+        for w in words:
+            assert w in r.stderr, r.stderr
+        assert not (res / "final.h5").exists()
+
+
+def test_sigkill_leaves_earlier_checkpoints_whole(tmp_path):
+    case = write_case(tmp_path, t_end=200.0, ckpt=1.0)
+    out = tmp_path / "out"
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    proc = subprocess.Popen([sys.executable, "-m", "parsw", "run", str(case), "--out", str(out),
+                             "--quiet"], cwd=tmp_path, env=env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.time() + 240
+        while time.time() < deadline and len(list((out / "checkpoints").glob("ckpt_*.h5"))) < 3:
+            time.sleep(0.05)
+        time.sleep(0.3)
+    finally:
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+    ckpts = sorted((out / "checkpoints").glob("ckpt_*.h5"))
+    assert len(ckpts) >= 3
+    from parsw.io.checkpoint import check_checkpoint
+    c = config.load(case)
+    for p in ckpts:                 # every file under its final name is complete and usable
+        check_checkpoint(p, c)
+    for p in sorted((out / "snapshots").glob("snap_*.h5")):
+        with h5py.File(p) as f:
+            assert f["particles/depth"].shape[0] == f["particles/gid"].shape[0] > 0
+    # and the run goes on from the latest one
+    res = tmp_path / "again"
+    short = write_case(tmp_path, t_end=float(h5py.File(ckpts[-1])["/"].attrs["time"]) + 1.0,
+                       ckpt=1.0, name="short.toml")
+    assert run_case(short, res, restart_path=ckpts[-1], quiet=True) == 0
+
+
+class _Sim:
+    class domain:
+        rank, size, comm = 0, 1, None
+
+    def __init__(self):
+        self.t, self.step = 0.0, 0
+
+    def count(self):
+        return 7
+
+
+def test_progress_reports_every_few_seconds_not_every_step():
+    buf = io.StringIO()
+    p = Progress(10.0, every=0.05, stream=buf, live=False)
+    sim = _Sim()
+    start = time.perf_counter()
+    while time.perf_counter() - start < 0.3:
+        sim.t += 0.001
+        sim.step += 1
+        p(sim, 0.001)
+    p.close(sim)
+    lines = buf.getvalue().splitlines()
+    assert sim.step > 100 and 3 <= len(lines) <= 9
+    assert "ETA" in lines[-1] and "7 particles" in lines[-1] and "\r" not in buf.getvalue()
+    live = io.StringIO()
+    q = Progress(10.0, every=0.0, stream=live, live=True)
+    q(sim, 0.001)
+    q.close(sim)
+    assert live.getvalue().startswith("\r[") and live.getvalue().endswith("\n")
