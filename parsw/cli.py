@@ -13,7 +13,19 @@ def _parser():
     run.add_argument("--out", help="output folder (default: out/<case name>)")
     run.add_argument("--quiet", action="store_true", help="no progress reports")
     run.add_argument("--restart", metavar="CHECKPOINT", help="continue from a checkpoint file")
+    run.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                     help="override a case key (repeatable), e.g. --set particles.spacing=5")
     sub.add_parser("keys", help="list every case-file key with its default and meaning")
+    plot = sub.add_parser("plot", help="PNG map of the depth of a snapshot (or final.h5)")
+    plot.add_argument("snapshot", help="snapshots/snap_NNNNNN.h5 or final.h5 of a run")
+    plot.add_argument("--out", help="PNG file (default: beside the snapshot, .png)")
+    pg = sub.add_parser("plot-gauges", help="PNG of gauge series, against a measured record")
+    pg.add_argument("gauges", help="gauges.csv of a run")
+    pg.add_argument("--measured", help="measured record, NTHMP column format (e.g. ts2b.txt)")
+    pg.add_argument("--shift", type=float, default=0.0,
+                    help="model time = measured time - SHIFT [s] (conical island: 22)")
+    pg.add_argument("--quantity", default="eta", choices=["eta", "depth", "vx", "vy"])
+    pg.add_argument("--out", help="PNG file (default: beside gauges.csv, gauges.png)")
     bench = sub.add_parser("bench", help="throughput benchmark on a 2D dam break")
     bench.add_argument("--particles", type=int, default=100_000, help="about this many particles")
     bench.add_argument("--steps", type=int, default=5, help="RK4 steps timed")
@@ -36,6 +48,8 @@ def main(argv=None):
             return run(args, comm)
         if args.command == "keys":
             return keys()
+        if args.command in ("plot", "plot-gauges"):
+            return plot(args, comm)
         from parsw.bench import bench
         return bench(args, comm)
     except Exception as e:   # an error on one rank ends all ranks, never a hang
@@ -44,6 +58,31 @@ def main(argv=None):
         if comm.Get_size() > 1:
             comm.Abort(1)
         return 1
+
+
+def plot(args, comm):
+    """`parsw plot` and `parsw plot-gauges` (rank 0 draws)."""
+    from parsw.plot import plot_gauges, plot_snapshot
+    if comm.Get_rank() != 0:
+        return 0
+    src = Path(args.snapshot if args.command == "plot" else args.gauges)
+    if not src.is_file():
+        return _fail(comm, f"{src}: no such file")
+    if args.command == "plot":
+        png = Path(args.out) if args.out else src.with_suffix(".png")
+        ok = plot_snapshot(png, src)
+    else:
+        if args.measured and not Path(args.measured).is_file():
+            return _fail(comm, f"{args.measured}: no such measured file")
+        png = Path(args.out) if args.out else src.with_name("gauges.png")
+        try:
+            ok = plot_gauges(png, src, args.measured, args.shift, args.quantity)
+        except ValueError as e:
+            return _fail(comm, str(e))
+    if not ok:
+        return _fail(comm, "matplotlib is not installed: no picture", 1)
+    print(f"picture: {png.resolve()}")
+    return 0
 
 
 def keys():
@@ -58,10 +97,10 @@ def keys():
 
 
 def run(args, comm):
-    return run_case(args.case, args.out, comm, args.restart, args.quiet)
+    return run_case(args.case, args.out, comm, args.restart, args.quiet, args.set)
 
 
-def run_case(case_path, out=None, comm=None, restart_path=None, quiet=False):
+def run_case(case_path, out=None, comm=None, restart_path=None, quiet=False, overrides=()):
     """`parsw run` on a communicator (default: the world): validate, run, write. Returns the exit
     status (0, or 2 for bad input, reported on rank 0)."""
     if comm is None:
@@ -71,7 +110,7 @@ def run_case(case_path, out=None, comm=None, restart_path=None, quiet=False):
     from parsw.io.atomic import check_writable
     from parsw.io.checkpoint import CheckpointError, check_checkpoint, read_checkpoint
     try:
-        case = config.load(case_path)
+        case = config.with_overrides(config.load(case_path), overrides)
     except config.CaseError as e:
         return _fail(comm, str(e))
     out = Path(out) if out else Path("out") / case.case.name
@@ -90,14 +129,14 @@ def run_case(case_path, out=None, comm=None, restart_path=None, quiet=False):
     if problem is not None:
         return _fail(comm, problem)
 
-    from parsw.io.state import write_profile_csv, write_state
+    from parsw.io.state import write_json, write_profile_csv, write_state
     from parsw.output import Output
     from parsw.plot import plot_dam_break
     from parsw.progress import Progress
     from parsw.report import dam_break_l1
     from parsw.simulation import Simulation
 
-    case_text = Path(case_path).read_text()
+    case_text = config.to_toml(case)       # the effective case: file, defaults and --set
     t0 = time.perf_counter()
     progress = None if quiet else Progress(case.run.t_end, case.output.progress_every)
     restart = read_checkpoint(restart_path, comm) if restart_path else None
@@ -127,6 +166,14 @@ def run_case(case_path, out=None, comm=None, restart_path=None, quiet=False):
         png = out / "depth.png"
         pictured = plot_dam_break(png, case, parts, prof, sim.t)
         steps = sim.step - (restart["step"] if restart else 0)
+        summary = dict(case=case.case.name, ranks=comm.Get_size(), particles=n, steps=steps,
+                       step=sim.step, time=sim.t, setup_s=t1 - t0, run_s=t2 - t1,
+                       wall_per_step_s=(t2 - t1) / max(steps, 1),
+                       particle_steps_per_s=n * steps / max(t2 - t1, 1e-300),
+                       snapshots=output.snapshot_count, snapshot_s=output.snapshot_s,
+                       checkpoints=output.checkpoint_count, checkpoint_s=output.checkpoint_s,
+                       l1_depth=l1h, l1_velocity=l1u, volume_change=volume1 / volume0 - 1)
+        write_json(out / "run.json", summary)
         print(f"{case.case.name}: {n} particles, {sim.step} steps to t = {sim.t:.3f} s on "
               f"{comm.Get_size()} rank(s): setup {t1 - t0:.2f} s, run {t2 - t1:.2f} s "
               f"({n * steps / max(t2 - t1, 1e-300):.3g} particle-steps/s)")
@@ -134,6 +181,7 @@ def run_case(case_path, out=None, comm=None, restart_path=None, quiet=False):
               f"volume change {volume1 / volume0 - 1:.1e}")
         print(f"state:   {state.resolve()}")
         print(f"profile: {(out / 'profile.csv').resolve()}")
+        print(f"summary: {(out / 'run.json').resolve()}")
         for p in written:
             print(f"output:  {Path(p).resolve()}")
         print(f"picture: {png.resolve()}" if pictured else "picture: none (matplotlib is not installed)")

@@ -274,6 +274,57 @@ def _check_consistency(c):
         raise _err(p, f"[numerics] cfl = {c.numerics.cfl}", "expected at most 2 (RK4 is unstable beyond)")
 
 
+def _toml_value(v):
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
+        return repr(v)
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(t) for t in v) + "]"
+    raise TypeError(f"cannot write {v!r} as TOML")
+
+
+def to_toml(case):
+    """The effective case (every key, defaults and overrides included) as TOML text that
+    from_dict reads back to an equal case."""
+    lines = []
+    for section, table in case.as_dict().items():
+        items = [(k, v) for k, v in table.items() if v is not None]
+        if not items:
+            continue
+        lines.append(f"[{section}]")
+        lines += [f'{k if k.isidentifier() else _toml_value(k)} = {_toml_value(v)}' for k, v in items]
+        lines.append("")
+    return "\n".join(lines)
+
+
+def _value(text):
+    low = text.strip().lower()
+    if low in ("true", "false"):
+        return low == "true"
+    for conv in (int, float):
+        try:
+            return conv(text)
+        except ValueError:
+            pass
+    return text.strip().strip('"')
+
+
+def with_overrides(case, overrides):
+    """The case with `section.key=value` overrides (command line --set), checked like the file."""
+    for kv in overrides:
+        if "=" not in kv or "." not in kv.split("=", 1)[0]:
+            raise CaseError(f"--set {kv}: expected section.key=value (e.g. particles.spacing=5)")
+        key, value = kv.split("=", 1)
+        section, name = key.strip().split(".", 1)
+        if section not in SCHEMA:
+            raise CaseError(f"--set {kv}: unknown section [{section}]; expected one of {', '.join(SCHEMA)}")
+        case = case.replace(section, **{name: _value(value)})
+    return case
+
+
 def load(path):
     """Read and validate a case file."""
     path = Path(path)

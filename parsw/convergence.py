@@ -10,15 +10,6 @@ import math
 import time
 
 
-def _value(text):
-    for conv in (int, float):
-        try:
-            return conv(text)
-        except ValueError:
-            pass
-    return text
-
-
 def main(argv=None):
     from mpi4py import MPI
     from parsw import config
@@ -30,11 +21,7 @@ def main(argv=None):
     ap.add_argument("--set", action="append", default=[], help="section.key=value overrides")
     args = ap.parse_args(argv)
     comm = MPI.COMM_WORLD
-    case = config.load(args.case)
-    for kv in args.set:
-        key, value = kv.split("=", 1)
-        section, name = key.split(".")
-        case = case.replace(section, **{name: _value(value)})
+    case = config.with_overrides(config.load(args.case), args.set)
     rows = []
     if comm.rank == 0:
         print(f"{case.case.name}: {case.numerics.momentum} momentum, {case.numerics.kernel}, "

@@ -1,6 +1,7 @@
 """What a run writes while it runs: snapshots, checkpoints, gauges and the flood map, on the
 schedule of the case's [output] section. A run-loop hook (Simulation.run): called after every
 step, and asking for steps that end exactly at snapshot and checkpoint times."""
+import time
 from pathlib import Path
 
 import numpy as np
@@ -30,7 +31,8 @@ class Output:
         self.next_snap = 0.0
         self.next_ckpt = self.ckpt_every
         self.checkpoints = []         # paths written, oldest first (rank 0)
-        self.written = []
+        self.snapshot_count = self.checkpoint_count = 0
+        self.snapshot_s = self.checkpoint_s = 0.0     # wall time spent writing them
 
     # -- the run-loop hook ------------------------------------------------------------------
     def begin(self, sim):
@@ -54,9 +56,15 @@ class Output:
             self.flood.update(sim.state)
         self.gauges.sample(sim)
         if self.snapshots is not None and sim.t >= self.next_snap - TOL * max(1.0, self.next_snap):
-            self.snapshots.write(sim)
+            self._snapshot(sim)
             while self.next_snap <= sim.t + TOL * max(1.0, sim.t):
                 self.next_snap += self.snap_every
+
+    def _snapshot(self, sim):
+        t0 = time.perf_counter()
+        self.snapshots.write(sim)
+        self.snapshot_s += time.perf_counter() - t0
+        self.snapshot_count += 1
 
     # -- checkpoints --------------------------------------------------------------------------
     def state(self):
@@ -83,7 +91,10 @@ class Output:
             md, me = self.flood.reduced(self.comm)
             st["arrays"]["flood_max_depth"] = np.where(np.isnan(md), -np.inf, md)
             st["arrays"]["flood_max_eta"] = np.where(np.isnan(me), -np.inf, me)
+        t0 = time.perf_counter()
         write_checkpoint(path, sim, self.case_text, st, self.parallel)
+        self.checkpoint_s += time.perf_counter() - t0
+        self.checkpoint_count += 1
         self.checkpoints.append(path)
         if self.comm.Get_rank() == 0:
             while len(self.checkpoints) > self.keep:
@@ -119,7 +130,7 @@ class Output:
         paths = []
         if self.snapshots is not None and (not self.snapshots.series
                                            or abs(self.snapshots.series[-1][0] - sim.t) > TOL):
-            self.snapshots.write(sim)
+            self._snapshot(sim)
         if self.snapshots is not None and self.comm.Get_rank() == 0:
             paths.append(self.out / "snapshots.xdmf")
         maps = self.flood.reduced(self.comm) if self.flood is not None else None

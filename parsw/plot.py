@@ -31,3 +31,82 @@ def plot_dam_break(path, case, parts, profile, t):
         fig.savefig(tmp, dpi=110, format="png")
     plt.close(fig)
     return True
+
+
+def _pyplot():
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return None
+    return plt
+
+
+def plot_snapshot(png, snapshot):
+    """PNG map of the particles of a snapshot (snapshots/snap_*.h5 or final.h5) coloured by depth;
+    a channel (all y = 0) is drawn as depth against x. Returns False without matplotlib."""
+    import h5py
+    import numpy as np
+    plt = _pyplot()
+    if plt is None:
+        return False
+    with h5py.File(snapshot, "r") as f:
+        g = f["particles"]
+        if "xyz" in g:
+            x, y = g["xyz"][:, 0], g["xyz"][:, 1]
+        else:
+            x, y = g["x"][...], g["y"][...]
+        depth = g["depth"][...]
+        t = float(f.attrs.get("time", np.nan))
+    fig, ax = plt.subplots(figsize=(9, 4.5), constrained_layout=True)
+    if np.all(y == 0):
+        ax.plot(x, depth, ".", ms=2)
+        ax.set_ylabel("depth [m]")
+    else:
+        sc = ax.scatter(x, y, c=depth, s=max(0.2, min(6.0, 2e4 / max(x.size, 1))), cmap="viridis",
+                        linewidths=0)
+        if np.ptp(x) < 5 * max(np.ptp(y), 1e-300):      # maps to scale; long channels stretched
+            ax.set_aspect("equal")
+        ax.set_ylabel("y [m]")
+        fig.colorbar(sc, ax=ax, label="depth [m]", shrink=0.8)
+    ax.set_xlabel("x [m]")
+    ax.set_title(f"{snapshot.name if hasattr(snapshot, 'name') else snapshot}: t = {t:.3f} s, "
+                 f"{x.size} particles")
+    with atomic_path(png) as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
+    plt.close(fig)
+    return True
+
+
+def plot_gauges(png, gauges_csv, measured=None, shift=0.0, quantity="eta"):
+    """PNG of each gauge's series (surface elevation by default) from gauges.csv, with the
+    measured record of the same gauge name when a measured file (ts2b.txt format) is given;
+    measured times are shifted by -shift (model time = lab time - shift). Returns False without
+    matplotlib."""
+    from parsw.gauges import QUANTITIES, read_gauges_csv
+    from parsw.io.measured import read_gauge_table
+    plt = _pyplot()
+    if plt is None:
+        return False
+    names, t, val = read_gauges_csv(gauges_csv)
+    k = QUANTITIES.index(quantity)
+    meas = {}
+    if measured is not None:
+        mnames, mt, mv = read_gauge_table(measured)
+        meas = {n: (mt - shift, mv[:, i]) for i, n in enumerate(mnames)}
+    fig, axes = plt.subplots(len(names), 1, figsize=(8, 1.9 * len(names) + 0.6), sharex=True,
+                             constrained_layout=True, squeeze=False)
+    for ax, (i, name) in zip(axes[:, 0], enumerate(names)):
+        ax.plot(t, val[:, i, k], "C0", lw=1.2, label="parsw")
+        m = meas.get(name.upper())
+        if m is not None:
+            sel = (m[0] >= t.min()) & (m[0] <= t.max()) if t.size else slice(None)
+            ax.plot(m[0][sel], m[1][sel], "k.", ms=1.5, label="measured")
+        ax.set_ylabel(f"{name}\n{quantity} [{'m/s' if quantity.startswith('v') else 'm'}]")
+        ax.legend(loc="upper right", fontsize=8)
+    axes[-1, 0].set_xlabel("t [s]")
+    with atomic_path(png) as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
+    plt.close(fig)
+    return True

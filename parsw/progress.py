@@ -4,8 +4,21 @@ In a terminal a live bar is redrawn in place; in a log or CI, plain lines. Eithe
 report every `every` seconds of wall time (plus one at the end), never once per step. The
 particle count is a collective sum, taken only when a report is due (every rank agrees on when,
 by rank 0's clock)."""
+import os
 import sys
 import time
+
+
+def _live(stream):
+    """A live bar only in a terminal. Under mpirun the ranks get a pty even when mpirun's own
+    output goes to a file, so PARSW_PROGRESS (live/plain, set by launch/run from its own stdout)
+    decides first; CI always gets plain lines."""
+    forced = os.environ.get("PARSW_PROGRESS", "").lower()
+    if forced in ("live", "plain"):
+        return forced == "live"
+    if os.environ.get("CI"):
+        return False
+    return stream.isatty()
 
 
 class Progress:
@@ -13,7 +26,7 @@ class Progress:
         self.t_end = t_end
         self.every = every
         self.stream = sys.stdout if stream is None else stream
-        self.live = self.stream.isatty() if live is None else live
+        self.live = _live(self.stream) if live is None else live
         self.start = time.perf_counter()
         self.last = self.start
         self.t0 = None

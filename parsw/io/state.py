@@ -33,3 +33,12 @@ def write_profile_csv(path, profile):
     with atomic_path(path) as tmp:
         np.savetxt(tmp, np.column_stack([profile[k] for k in names]), delimiter=",",
                    header=",".join(names), comments="", fmt="%.10g")
+
+
+def write_json(path, obj):
+    """A small JSON document, whole or not at all."""
+    import json
+    with atomic_path(path) as tmp:
+        with open(tmp, "w") as f:
+            json.dump(obj, f, indent=1)
+            f.write("\n")

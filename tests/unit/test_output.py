@@ -225,3 +225,26 @@ def test_progress_reports_every_few_seconds_not_every_step():
     q(sim, 0.001)
     q.close(sim)
     assert live.getvalue().startswith("\r[") and live.getvalue().endswith("\n")
+
+
+def test_measured_record_reader_and_pictures(full_run, tmp_path):
+    from parsw.io.measured import read_gauge_table
+    names, t, v = read_gauge_table(ROOT / "cases/data/conical_island_bp6/ts2b.txt")
+    assert names == ["G1", "G2", "G3", "G4", "G6", "G9", "G16", "G22"]
+    assert t[0] == 20.0 and t[-1] == pytest.approx(80.0, abs=0.05)
+    assert np.allclose(np.diff(t), 0.04, atol=1e-6) and v.shape == (t.size, 8)
+    assert 0.01 < v[:, 4].max() < 0.2            # G6 peak of the order of H = 3 cm (metres)
+    bad = tmp_path / "bad.txt"
+    bad.write_text("no table here\n1 2 3\n")
+    with pytest.raises(ValueError, match="bad.txt.*Time"):
+        read_gauge_table(bad)
+    case, out = full_run
+    r = _cli("plot", str(out / "snapshots" / "snap_000002.h5"), "--out", str(tmp_path / "map.png"),
+             cwd=tmp_path)
+    assert r.returncode == 0 and (tmp_path / "map.png").stat().st_size > 10000, r.stderr
+    r = _cli("plot-gauges", str(out / "gauges.csv"), "--measured",
+             str(ROOT / "cases/data/conical_island_bp6/ts2b.txt"), "--shift", "22",
+             "--out", str(tmp_path / "g.png"), cwd=tmp_path)
+    assert r.returncode == 0 and (tmp_path / "g.png").stat().st_size > 10000, r.stderr
+    r = _cli("plot-gauges", str(out / "gauges.csv"), "--measured", str(bad), cwd=tmp_path)
+    assert r.returncode == 2 and "Time" in r.stderr and "Traceback" not in r.stderr
