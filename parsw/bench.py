@@ -14,6 +14,7 @@ import time
 import numpy as np
 
 from parsw import config
+from parsw.io.parallel_h5 import has_mpio
 from parsw.kernels.depth import sum_depth
 from parsw.kernels.neighbours import bin_particles, cell_grid, count_candidates
 
@@ -101,6 +102,31 @@ def force_candidates(sim):
     return count_candidates(xl, yl, ll, p.n, g[0], g[1], phys.cell, g[2], g[3], cs, ci)
 
 
+def output_cost(sim, comm, repeats=3):
+    """Seconds to write one snapshot and one checkpoint of sim (best of `repeats`, all ranks)."""
+    from mpi4py import MPI
+    from parsw.io.checkpoint import write_checkpoint
+    from parsw.io.snapshots import Snapshots
+    d = tempfile.mkdtemp(prefix="parsw-bench-") if comm.Get_rank() == 0 else None
+    d = comm.bcast(d, root=0)
+    snaps = Snapshots(d, sim.domain.comm, "bench")
+    best_s = best_c = float("inf")
+    for k in range(repeats):
+        comm.Barrier()
+        t0 = time.perf_counter()
+        snaps.write(sim)
+        t1 = time.perf_counter()
+        write_checkpoint(os.path.join(d, f"ckpt{k}.h5"), sim, "bench", {})
+        t2 = time.perf_counter()
+        best_s = min(best_s, comm.allreduce(t1 - t0, op=MPI.MAX))
+        best_c = min(best_c, comm.allreduce(t2 - t1, op=MPI.MAX))
+    comm.Barrier()
+    if comm.Get_rank() == 0:
+        import shutil
+        shutil.rmtree(d, ignore_errors=True)
+    return best_s, best_c
+
+
 def bench(args, comm):
     from parsw.simulation import Simulation
     rank, size = comm.Get_rank(), comm.Get_size()
@@ -126,6 +152,7 @@ def bench(args, comm):
     cand_force = force_candidates(sim) * d["evaluations"]
     ref = reference_sweep(sim)
     rss = _rss_mb()
+    snap_s, ckpt_s = output_cost(sim, comm)
     comm.Barrier()
     cold = cold_compile_seconds() if rank == 0 else None   # last: it would slow the other ranks
     tot = lambda v: comm.allreduce(v)
@@ -148,4 +175,8 @@ def bench(args, comm):
         f"ghosts+cells {mx(d['ghost_s']):.2f} s, other {wall - mx(d['depth_s']) - mx(d['force_s']) - mx(d['ghost_s']):.2f} s")
     say(f"  reference depth sweep (3x3 cells of 2 l_max): {tot(ref) / size:10.4g} candidate pairs/s per rank")
     say(f"  peak memory per particle               {mem:8.0f} B")
+    step = wall / args.steps
+    say(f"  snapshot write (HDF5{' mpio' if has_mpio() else ''} + XDMF)        {snap_s:8.3f} s "
+        f"= {snap_s / step:.1%} of a step")
+    say(f"  checkpoint write                       {ckpt_s:8.3f} s = {ckpt_s / step:.1%} of a step")
     return 0
