@@ -113,7 +113,8 @@ def test_dam_break_2d_elliptic_equals_one_rank():
     # the kernel shapes cross strips with their particles and reach the ghosts every stage
     case = small("dambreak_2d.toml", particles=dict(spacing=10.0),
                  numerics=dict(kernel_shape="elliptic"))
-    _compare(case, t_end=10.0, first=800, last=1200)
+    # stretched kernels reach twice as far: wider strips (the front still crosses the edges)
+    _compare(case, t_end=15.0, first=700, last=1300)
 
 
 def test_dam_break_1d_vila_equals_one_rank():
