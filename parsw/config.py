@@ -48,6 +48,10 @@ def _point(v):
     return isinstance(v, list) and 1 <= len(v) <= 2 and all(_finite(t) for t in v)
 
 
+def _table_list(v):
+    return isinstance(v, list) and all(isinstance(t, dict) for t in v)
+
+
 def _choice(*options):
     def check(v):
         return isinstance(v, str) and v in options
@@ -70,6 +74,7 @@ _positive.expected = "a positive number"
 _nonneg.expected = "a number >= 0"
 _finite.expected = "a finite number"
 _bool.expected = "true or false"
+_table_list.expected = "a list of tables [{type = ...}, ...]"
 _point.expected = "a position [x, y] (2D) or x (1D)"
 _pair.expected = "a list of two numbers [lo, hi]"
 _str.expected = "a non-empty string"
@@ -79,7 +84,8 @@ SCHEMA = {
     "case": {
         "name": (_str, None, "name of the run (default: the file name)"),
         "dim": (_int_in(1, 2), REQUIRED, "planform dimensions: 1 (channel) or 2 (planform)"),
-        "scene": (_choice("dam_break"), REQUIRED, "initial condition"),
+        "scene": (_choice("dam_break", "lake", "thacker", "solitary", "column"), REQUIRED,
+                  "initial condition; its own section ([dam_break], [lake], ...) sets it up"),
     },
     "domain": {
         "x": (_pair, REQUIRED, "channel extent along x [m]"),
@@ -92,6 +98,35 @@ SCHEMA = {
         "dam_x": (_finite, REQUIRED, "position of the dam [m]"),
         "depth_upstream": (_positive, REQUIRED, "depth behind the dam (x < dam_x) [m]"),
         "depth_downstream": (_nonneg, 0.0, "depth in front of the dam [m]; 0 is a dry bed"),
+    },
+    "lake": {
+        "eta": (_finite, REQUIRED, "still-water surface elevation [m]; water wherever eta > bed"),
+    },
+    "thacker": {
+        "center": (_point, REQUIRED, "centre of the paraboloid basin b = depth r^2 / radius^2 [m]"),
+        "radius": (_positive, REQUIRED, "R: radius where the bed reaches the rest level [m]"),
+        "depth": (_positive, REQUIRED, "z0: depth at the centre at rest [m]"),
+        "amplitude": (_positive, REQUIRED, "zeta: the shoreline's swing [m] (Thacker's planar surface)"),
+    },
+    "solitary": {
+        "depth": (_positive, REQUIRED, "still-water level h0 above the bed's zero [m]"),
+        "height": (_positive, REQUIRED, "wave height H [m]"),
+        "x0": (_finite, REQUIRED, "crest position at t = 0 [m] (the wave travels towards +x)"),
+    },
+    "column": {
+        "center": (_point, REQUIRED, "centre of the water column [m] (cylindrical dam break)"),
+        "radius": (_positive, REQUIRED, "radius of the column [m]"),
+        "depth": (_positive, REQUIRED, "depth of the column [m] (the bed around it is dry)"),
+    },
+    "bed": {
+        "shapes": (_table_list, None, "analytic bed shapes, summed: [{type = \"cone\", ...}, ...] "
+                   "(plane, ramp, cone, paraboloid, bump; see parsw/bathymetry.py)"),
+        "dem": (_str, None, "DEM raster: ESRI ASCII grid (.asc), or GeoTIFF with rasterio; "
+                "relative to the case file"),
+        "well_balanced": (_bool, True, "eta-gradient momentum where the bed is not flat: still "
+                          "water stays still to round-off (false: the plain form with -g grad b)"),
+        "terrain_following": (_bool, False, "the steep-bed acceleration (physics.md 3) with the bed "
+                              "curvature"),
     },
     "particles": {
         "spacing": (_positive, REQUIRED, "initial lattice spacing dx [m]"),
@@ -135,6 +170,9 @@ SCHEMA = {
     },
 }
 
+# sections that set up one scene each: only the case's own scene's section is read
+SCENE_SECTIONS = ("dam_break", "lake", "thacker", "solitary", "column")
+
 # sections whose keys are names chosen by the user: section -> (check, meaning)
 FREE_SECTIONS = {
     "gauges": (_point, "gauge position [x, y] in 2D, [x] or x in 1D [m]"),
@@ -156,6 +194,11 @@ class Case:
     case: object
     domain: object
     dam_break: object
+    lake: object
+    thacker: object
+    solitary: object
+    column: object
+    bed: object
     particles: object
     numerics: object
     viscosity: object
@@ -172,7 +215,7 @@ class Case:
 
     def as_dict(self):
         """The case as TOML-like tables (every key, defaults filled in)."""
-        raw = {s: dataclasses.asdict(getattr(self, s)) for s in SCHEMA}
+        raw = {s: dataclasses.asdict(getattr(self, s)) for s in SCHEMA if getattr(self, s) is not None}
         raw["gauges"] = {k: list(v) for k, v in self.gauges.items()}
         return raw
 
@@ -190,7 +233,14 @@ def from_dict(raw, path="<case>"):
         if section not in known:
             raise _err(path, f"[{section}]", f"unknown section; expected one of {', '.join(known)}")
     values = {}
+    scene = raw.get("case", {}).get("scene") if isinstance(raw.get("case"), dict) else None
     for section, keys in SCHEMA.items():
+        if section in SCENE_SECTIONS and section != scene:
+            if raw.get(section):
+                raise _err(path, f"[{section}]", f"this section sets up scene {section!r}; the case's "
+                           f"scene is {scene!r} (remove the section or change [case] scene)")
+            values[section] = None
+            continue
         table = raw.get(section, {})
         if not isinstance(table, dict):
             raise _err(path, f"[{section}]", "expected a table")
@@ -206,7 +256,8 @@ def from_dict(raw, path="<case>"):
                     raise _err(path, f"[{section}] {key} = {v!r}",
                                f"expected {check.expected} ({meaning})")
                 sec[key] = float(v) if check in (_positive, _nonneg, _finite) else \
-                    [float(t) for t in v] if check is _pair else v
+                    [float(t) for t in v] if check is _pair else \
+                    ([float(v)] if _finite(v) else [float(t) for t in v]) if check is _point else v
             elif default is REQUIRED:
                 raise _err(path, f"[{section}] {key}", f"missing; expected {check.expected} ({meaning})")
             else:
@@ -252,11 +303,30 @@ def _check_consistency(c):
     elif c.domain.y is not None:
         raise _err(p, "[domain] y", "a 1D case has no y extent; remove the key or set dim = 2")
     d = c.dam_break
-    if not x0 < d.dam_x <= x1:
+    if d is not None and not x0 < d.dam_x <= x1:
         raise _err(p, f"[dam_break] dam_x = {d.dam_x}", f"expected a position inside ({x0}, {x1}]")
-    if d.dam_x - x0 < 2 * dx:
+    if d is not None and d.dam_x - x0 < 2 * dx:
         raise _err(p, f"[particles] spacing = {dx}",
                    f"expected at most half the reservoir length {d.dam_x - x0} m (no water otherwise)")
+    for sec in ("thacker", "column"):
+        t = getattr(c, sec)
+        if t is not None:
+            if len(t.center) != c.case.dim:
+                raise _err(p, f"[{sec}] center = {t.center!r}", f"expected {'x' if c.case.dim == 1 else '[x, y]'} for a {c.case.dim}D case")
+    if c.case.scene == "thacker" and (c.bed.shapes or c.bed.dem):
+        raise _err(p, "[bed]", "the thacker scene sets its own paraboloid bed; remove [bed] shapes/dem")
+    from parsw.bathymetry import BedError, check_shape, read_dem
+    for k, shape in enumerate(c.bed.shapes or []):
+        try:
+            check_shape(k, shape, c.case.dim)
+        except BedError as e:
+            raise _err(p, str(e).split(":")[0], ":".join(str(e).split(":")[1:]).strip()) from None
+    if c.bed.dem:
+        dem = Path(c.bed.dem) if Path(c.bed.dem).is_absolute() else Path(p).parent / c.bed.dem
+        try:
+            read_dem(dem)
+        except BedError as e:
+            raise _err(p, f"[bed] dem = {c.bed.dem!r}", str(e)) from None
     if c.particles.hsml_max_factor is None:
         object.__setattr__(c.particles, "hsml_max_factor", 200.0 if c.case.dim == 1 else 20.0)
     if c.particles.hsml_max_factor < 1.0:

@@ -1,0 +1,275 @@
+"""The bed b(x, y), its gradient and its Hessian at any points: analytic shapes declared in the
+case ([bed] shapes = [...], summed) and/or a DEM raster ([bed] dem = "file.asc").
+
+Shapes (r is the distance to `center`; in 1D center is x and r = |x - center|):
+  plane       b = z0 + slope . (x, y)                      slope: s or [sx, sy]
+  ramp        b = slope * max(0, x - x0)                   a beach rising along +x from x0
+  cone        b = height * clip((toe - r) / (toe - crest), 0, 1)     truncated cone (conical island)
+  paraboloid  b = depth * r^2 / radius^2                   (Thacker's basin)
+  bump        b = height * (1 + cos(pi r / radius)) / 2 for r < radius, else 0
+DEM: an ESRI ASCII grid (cell-centred values; xllcorner/yllcorner or xllcenter/yllcenter), or a
+GeoTIFF when rasterio is installed. b is bicubic-free and simple: bilinear in the values, and the
+gradient is bilinear in the central-difference gradients of the grid, so the bed-slope force is
+continuous; the Hessian is the bilinear difference of those (piecewise constant).
+
+Bed.at(x, y) returns (b, bx, by, bxx, bxy, byy) as arrays. A flat bed (no shapes, no DEM) is
+`Bed.flat` and costs nothing: the physics skips every bed term."""
+from pathlib import Path
+
+import numpy as np
+
+SHAPES = {
+    "plane": {"z0": 0.0, "slope": None},
+    "ramp": {"x0": None, "slope": None},
+    "cone": {"center": None, "toe_radius": None, "crest_radius": None, "height": None},
+    "paraboloid": {"center": None, "radius": None, "depth": None},
+    "bump": {"center": None, "radius": None, "height": None},
+}
+
+
+class BedError(ValueError):
+    pass
+
+
+def _num(v):
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v)
+
+
+def _vec(v, dim, what):
+    if dim == 1 and _num(v):
+        return np.array([float(v), 0.0])
+    if isinstance(v, list) and len(v) == dim and all(_num(t) for t in v):
+        return np.array([float(t) for t in v] + [0.0] * (2 - dim))
+    raise BedError(f"{what}: expected {'a number' if dim == 1 else 'a list [x, y]'}")
+
+
+def check_shape(k, s, dim):
+    """A validated shape dict (floats, 2-vectors) from the case's k-th shape table."""
+    where = f"[bed] shapes[{k}]"
+    if not isinstance(s, dict) or "type" not in s:
+        raise BedError(f"{where}: expected a table with a type ({', '.join(SHAPES)})")
+    t = s["type"]
+    if t not in SHAPES:
+        raise BedError(f"{where}.type = {t!r}: expected one of {', '.join(SHAPES)}")
+    keys = SHAPES[t]
+    for key in s:
+        if key != "type" and key not in keys:
+            raise BedError(f"{where}.{key}: unknown key for a {t}; expected {', '.join(keys)}")
+    out = {"type": t}
+    for key, default in keys.items():
+        if key not in s:
+            if default is None:
+                raise BedError(f"{where}.{key}: missing (a {t} needs {', '.join(keys)})")
+            out[key] = default
+            continue
+        v = s[key]
+        if key == "center" or (key == "slope" and t == "plane"):
+            out[key] = _vec(v, dim, f"{where}.{key} = {v!r}")
+        elif not _num(v):
+            raise BedError(f"{where}.{key} = {v!r}: expected a number")
+        else:
+            out[key] = float(v)
+    if t in ("cone", "paraboloid", "bump") and not out["radius" if t != "cone" else "toe_radius"] > 0:
+        raise BedError(f"{where}: expected a positive radius")
+    if t == "cone" and not 0 <= out["crest_radius"] < out["toe_radius"]:
+        raise BedError(f"{where}: expected 0 <= crest_radius < toe_radius")
+    return out
+
+
+def _radial(x, y, c, dim):
+    dx = x - c[0]
+    dy = (y - c[1]) if dim == 2 else np.zeros_like(x)
+    r = np.sqrt(dx * dx + dy * dy)
+    return dx, dy, r
+
+
+def _add_radial(out, dx, dy, r, f, fr, frr):
+    """Add b = f(r) with f' = fr, f'' = frr (arrays) to out = [b, bx, by, bxx, bxy, byy]."""
+    safe = np.where(r > 0, r, 1.0)
+    ex, ey = np.where(r > 0, dx / safe, 0.0), np.where(r > 0, dy / safe, 0.0)
+    out[0] += f
+    out[1] += fr * ex
+    out[2] += fr * ey
+    # H = f'' e e^T + (f'/r)(I - e e^T); at r = 0 the limit is f'' I (smooth shapes)
+    tang = np.where(r > 0, fr / safe, frr)
+    out[3] += frr * ex * ex + tang * (1 - ex * ex)
+    out[4] += (frr - tang) * ex * ey
+    out[5] += frr * ey * ey + tang * (1 - ey * ey)
+
+
+def shape_values(s, x, y, dim, out):
+    t = s["type"]
+    if t == "plane":
+        out[0] += s["z0"] + s["slope"][0] * x + s["slope"][1] * y
+        out[1] += s["slope"][0]
+        out[2] += s["slope"][1]
+    elif t == "ramp":
+        up = x > s["x0"]
+        out[0] += np.where(up, s["slope"] * (x - s["x0"]), 0.0)
+        out[1] += np.where(up, s["slope"], 0.0)
+    elif t == "paraboloid":
+        dx, dy, r = _radial(x, y, s["center"], dim)
+        k = s["depth"] / s["radius"] ** 2
+        out[0] += k * r * r
+        out[1] += 2 * k * dx
+        out[2] += 2 * k * dy
+        out[3] += 2 * k
+        out[5] += 2 * k if dim == 2 else 0.0
+    elif t == "cone":
+        dx, dy, r = _radial(x, y, s["center"], dim)
+        span = s["toe_radius"] - s["crest_radius"]
+        on = (r > s["crest_radius"]) & (r < s["toe_radius"])
+        f = s["height"] * np.clip((s["toe_radius"] - r) / span, 0.0, 1.0)
+        fr = np.where(on, -s["height"] / span, 0.0)
+        if dim == 1:
+            out[0] += f
+            out[1] += fr * np.sign(dx)
+        else:
+            _add_radial(out, dx, dy, r, f, fr, np.zeros_like(r))
+    elif t == "bump":
+        dx, dy, r = _radial(x, y, s["center"], dim)
+        on = r < s["radius"]
+        a = np.pi / s["radius"]
+        h = s["height"]
+        f = np.where(on, 0.5 * h * (1 + np.cos(a * r)), 0.0)
+        fr = np.where(on, -0.5 * h * a * np.sin(a * r), 0.0)
+        frr = np.where(on, -0.5 * h * a * a * np.cos(a * r), 0.0)
+        if dim == 1:
+            out[0] += f
+            out[1] += fr * np.sign(dx)
+            out[3] += frr
+        else:
+            _add_radial(out, dx, dy, r, f, fr, frr)
+
+
+class Raster:
+    """A DEM on a regular grid of cell-centred values z[ix, iy] (x0, y0: the first centre)."""
+
+    def __init__(self, z, x0, y0, cell, source):
+        self.z = np.asarray(z, dtype=float)
+        self.x0, self.y0, self.cell = float(x0), float(y0), float(cell)
+        self.source = source
+        self.gx = np.gradient(self.z, self.cell, axis=0) if self.z.shape[0] > 1 else 0 * self.z
+        self.gy = np.gradient(self.z, self.cell, axis=1) if self.z.shape[1] > 1 else 0 * self.z
+
+    def _bilinear(self, a, x, y):
+        nx, ny = a.shape
+        fx = np.clip((x - self.x0) / self.cell, 0.0, nx - 1.0)
+        fy = np.clip((y - self.y0) / self.cell, 0.0, ny - 1.0)
+        i = np.minimum(fx.astype(int), max(nx - 2, 0))
+        j = np.minimum(fy.astype(int), max(ny - 2, 0))
+        tx, ty = fx - i, fy - j
+        i1, j1 = np.minimum(i + 1, nx - 1), np.minimum(j + 1, ny - 1)
+        return ((1 - tx) * (1 - ty) * a[i, j] + tx * (1 - ty) * a[i1, j]
+                + (1 - tx) * ty * a[i, j1] + tx * ty * a[i1, j1])
+
+    def values(self, x, y, out):
+        out[0] += self._bilinear(self.z, x, y)
+        out[1] += self._bilinear(self.gx, x, y)
+        out[2] += self._bilinear(self.gy, x, y)
+        e = 1e-3 * self.cell
+        out[3] += (self._bilinear(self.gx, x + e, y) - self._bilinear(self.gx, x - e, y)) / (2 * e)
+        out[4] += (self._bilinear(self.gx, x, y + e) - self._bilinear(self.gx, x, y - e)) / (2 * e)
+        out[5] += (self._bilinear(self.gy, x, y + e) - self._bilinear(self.gy, x, y - e)) / (2 * e)
+
+
+def read_dem(path):
+    """Raster of an ESRI ASCII grid, or a GeoTIFF (rasterio). Raises BedError naming the file."""
+    path = Path(path)
+    if not path.is_file():
+        raise BedError(f"{path}: no such DEM file")
+    if path.suffix.lower() in (".tif", ".tiff"):
+        try:
+            import rasterio
+        except ImportError:
+            raise BedError(f"{path}: a GeoTIFF DEM needs rasterio (pip install rasterio), "
+                           "or convert it to an ESRI ASCII grid") from None
+        with rasterio.open(path) as src:
+            z = src.read(1).astype(float)[::-1].T
+            tr = src.transform
+            if abs(abs(tr.a) - abs(tr.e)) > 1e-9 * abs(tr.a):
+                raise BedError(f"{path}: expected square cells")
+            cell = abs(tr.a)
+            x0 = tr.c + 0.5 * cell
+            y0 = tr.f + tr.e * src.height + 0.5 * cell
+        return Raster(z, x0, y0, cell, str(path))
+    head = {}
+    try:
+        with open(path) as f:
+            for _ in range(6):
+                pos = f.tell()
+                line = f.readline().split()
+                if len(line) != 2 or line[0][0].isdigit() or line[0][0] == "-":
+                    f.seek(pos)
+                    break
+                head[line[0].lower()] = float(line[1])
+            rows = np.loadtxt(f, ndmin=2)
+    except (OSError, ValueError) as e:
+        raise BedError(f"{path}: not an ESRI ASCII grid ({e})") from None
+    need = ("ncols", "nrows", "cellsize")
+    if any(k not in head for k in need):
+        raise BedError(f"{path}: ESRI ASCII header needs {', '.join(need)} and xllcorner/yllcorner")
+    nc, nr, cell = int(head["ncols"]), int(head["nrows"]), head["cellsize"]
+    if rows.shape != (nr, nc):
+        raise BedError(f"{path}: expected {nr} rows of {nc} values, found {rows.shape}")
+    if "xllcenter" in head:
+        x0, y0 = head["xllcenter"], head["yllcenter"]
+    elif "xllcorner" in head:
+        x0, y0 = head["xllcorner"] + 0.5 * cell, head["yllcorner"] + 0.5 * cell
+    else:
+        raise BedError(f"{path}: ESRI ASCII header needs xllcorner/yllcorner (or xllcenter/yllcenter)")
+    nodata = head.get("nodata_value")
+    if nodata is not None and np.any(rows == nodata):
+        raise BedError(f"{path}: the DEM has NODATA cells; fill them first")
+    return Raster(rows[::-1].T.copy(), x0, y0, cell, str(path))
+
+
+class Bed:
+    def __init__(self, dim, shapes=(), raster=None):
+        self.dim = dim
+        self.shapes = list(shapes)
+        self.raster = raster
+
+    @property
+    def flat(self):
+        return not self.shapes and self.raster is None
+
+    def at(self, x, y):
+        """(b, bx, by, bxx, bxy, byy) at the points, each an array like x."""
+        x = np.asarray(x, dtype=float)
+        y = np.asarray(y, dtype=float)
+        out = np.zeros((6,) + x.shape)
+        for s in self.shapes:
+            shape_values(s, x, y, self.dim, out)
+        if self.raster is not None:
+            self.raster.values(x, y if self.dim == 2 else np.full_like(x, self.raster.y0), out)
+        if self.dim == 1:
+            out[2] = out[4] = out[5] = 0.0
+        return out
+
+    def __call__(self, x, y):
+        """b only."""
+        return self.at(x, y)[0]
+
+
+def bed_of(case):
+    """The Bed of a case (shapes of [bed], the DEM relative to the case file's folder)."""
+    b = case.bed
+    dim = case.case.dim
+    shapes = [check_shape(k, s, dim) for k, s in enumerate(b.shapes or [])]
+    shapes += list(scene_shapes(case))
+    raster = None
+    if b.dem:
+        p = Path(b.dem)
+        if not p.is_absolute():
+            p = Path(case.path).parent / p
+        raster = read_dem(p)
+    return Bed(dim, shapes, raster)
+
+
+def scene_shapes(case):
+    """Beds that belong to a scene (Thacker's paraboloid)."""
+    if case.case.scene == "thacker":
+        t = case.thacker
+        c = np.array(list(t.center) + [0.0] * (2 - len(t.center)))
+        yield dict(type="paraboloid", center=c, radius=t.radius, depth=t.depth)
