@@ -58,3 +58,46 @@ def stoker(x, t, dam_x, depth_l, depth_r, g=9.81):
     h[mid] = hm
     u[mid] = um
     return h, u
+
+
+def thacker(x, y, t, center, radius, depth, amplitude, dim, g=9.81):
+    """Thacker's planar surface oscillating in a paraboloid b = z0 r^2 / R^2 (physics.md 9e):
+    (eta, h, u, v) at (x, y), time t. omega = sqrt(2 g z0) / R, sigma = 2 zeta z0 / R^2.
+
+    2D: eta = z0 + sigma (x' cos wt - y' sin wt) - zeta^2 z0 / R^2, u = -zeta w sin wt,
+        v = -zeta w cos wt (the surface tilts and rotates; the shoreline is a moving circle).
+    1D (channel, no y): eta = z0 + sigma x' cos wt - (zeta^2 z0 / R^2) cos^2 wt, u = -zeta w sin wt,
+        v = 0: uniform u with dU/dt = -g sigma cos wt, and eta advected exactly (derivation in
+        tests/unit/test_analytic_strips.py, checked there against the PDEs by finite differences).
+    h = max(eta - b, 0); (u, v) are given everywhere (meaningful where h > 0)."""
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    z0, R, zeta = depth, radius, amplitude
+    w = np.sqrt(2.0 * g * z0) / R
+    s = 2.0 * zeta * z0 / R**2
+    xp = x - center[0]
+    if dim == 2:
+        yp = y - center[1]
+        eta = z0 + s * (xp * np.cos(w * t) - yp * np.sin(w * t)) - zeta**2 * z0 / R**2
+        b = z0 * (xp**2 + yp**2) / R**2
+        v = np.full_like(x, -zeta * w * np.cos(w * t))
+    else:
+        eta = z0 + s * xp * np.cos(w * t) - zeta**2 * z0 / R**2 * np.cos(w * t) ** 2
+        b = z0 * xp**2 / R**2
+        v = np.zeros_like(x)
+    u = np.full_like(x, -zeta * w * np.sin(w * t))
+    return eta, np.maximum(eta - b, 0.0), u, v
+
+
+def thacker_period(radius, depth, g=9.81):
+    return 2.0 * np.pi * radius / np.sqrt(2.0 * g * depth)
+
+
+def solitary(x, t, depth, height, x0, g=9.81):
+    """The solitary wave of physics.md 9b (shallow-water form, no dispersion): (eta - h0, u) with
+    eta' = H sech^2(k (x - x0 - c t)), k = sqrt(3 H / (4 h0^3)), c = sqrt(g (h0 + H)),
+    u = c eta' / (h0 + eta'). Exact for the KdV/Boussinesq wave; for the SWE only the t = 0 shape."""
+    k = np.sqrt(3.0 * height / (4.0 * depth**3))
+    c = np.sqrt(g * (depth + height))
+    e = height / np.cosh(k * (np.asarray(x, dtype=float) - x0 - c * t)) ** 2
+    return e, c * e / (depth + e)

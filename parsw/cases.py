@@ -48,7 +48,80 @@ def dam_break(case):
     return X.ravel(), Y.ravel(), H, np.full(X.size, dx * dy)
 
 
-SCENES = {"dam_break": dam_break}
+def _lattice(case):
+    """Cell-centred lattice over the whole domain: (x, y, area) arrays."""
+    x0, x1 = case.domain.x
+    dx, dy = lattice_spacing(case)
+    xc = _columns(x0, x1, dx)
+    if case.case.dim == 1:
+        return xc, np.zeros_like(xc), np.full(xc.size, dx)
+    yc = _columns(*case.domain.y, dy)
+    X, Y = np.meshgrid(xc, yc, indexing="ij")
+    return X.ravel(), Y.ravel(), np.full(X.size, dx * dy)
+
+
+def _wet(case, x, y, area, h, u=None, v=None):
+    """Keep the lattice points where the depth exceeds the dry threshold (friction.dry_depth)."""
+    keep = h > case.friction.dry_depth
+    u = np.zeros_like(x) if u is None else np.broadcast_to(u, x.shape)
+    v = np.zeros_like(x) if v is None else np.broadcast_to(v, x.shape)
+    return x[keep], y[keep], h[keep], area[keep], u[keep].copy(), v[keep].copy()
+
+
+def lake(case):
+    """Still water at surface elevation eta over the bed, wherever eta > bed."""
+    from parsw.bathymetry import bed_of
+    x, y, area = _lattice(case)
+    return _wet(case, x, y, area, case.lake.eta - bed_of(case)(x, y))
+
+
+def thacker_scene(case):
+    """Thacker's planar surface at t = 0 in its paraboloid (analytic.thacker)."""
+    from parsw.analytic import thacker
+    t = case.thacker
+    x, y, area = _lattice(case)
+    eta, h, u, v = thacker(x, y, 0.0, t.center, t.radius, t.depth, t.amplitude, case.case.dim,
+                           case.numerics.gravity)
+    return _wet(case, x, y, area, h, u, v)
+
+
+def solitary_scene(case):
+    """A solitary wave on still water of level h0 over the bed, travelling towards +x."""
+    from parsw.analytic import solitary
+    from parsw.bathymetry import bed_of
+    s = case.solitary
+    x, y, area = _lattice(case)
+    e, u = solitary(x, 0.0, s.depth, s.height, s.x0, case.numerics.gravity)
+    return _wet(case, x, y, area, s.depth + e - bed_of(case)(x, y), u)
+
+
+def column(case):
+    """A cylindrical column of water (radius, depth) on the bed, dry around it."""
+    from parsw.bathymetry import bed_of
+    c = case.column
+    x, y, area = _lattice(case)
+    r2 = (x - c.center[0]) ** 2 + ((y - c.center[1]) ** 2 if case.case.dim == 2 else 0.0)
+    h = np.where(r2 < c.radius**2, c.depth, 0.0) - np.where(r2 < c.radius**2, bed_of(case)(x, y), 0.0)
+    return _wet(case, x, y, area, h)
+
+
+def dam_break_scene(case):
+    """The dam break; over a non-flat bed the depths are surface levels above the bed's zero."""
+    x, y, h, area = dam_break(case)
+    if case.bed.shapes or case.bed.dem:
+        from parsw.bathymetry import bed_of
+        h = h - bed_of(case)(x, y)
+    return _wet(case, x, y, area, h)
+
+
+SCENES = {"dam_break": dam_break_scene, "lake": lake, "thacker": thacker_scene,
+          "solitary": solitary_scene, "column": column}
+
+
+def needs_depth_match(case):
+    """True when the initial depth is not uniform on each lattice block, so the volumes must be
+    adjusted until the summation depth equals the target (Simulation does it)."""
+    return case.case.scene != "dam_break" or bool(case.bed.shapes or case.bed.dem)
 
 
 def lattice_sum(kind, dim, hsml, dx, dy):
@@ -68,13 +141,13 @@ def lattice_sum(kind, dim, hsml, dx, dy):
 def global_particles(case):
     """All particles of the scene at t = 0 as a Particles object (before the depth solve)."""
     from parsw.kernels.smoothing import KERNEL_IDS
-    x, y, depth0, area = SCENES[case.case.scene](case)
+    x, y, depth0, area, vx, vy = SCENES[case.case.scene](case)
     dim = case.case.dim
     dx, dy = lattice_spacing(case)
     hsml0 = case.particles.hsml_factor * (dx if dim == 1 else np.sqrt(dx * dy))
     n = x.size
     norm = lattice_sum(KERNEL_IDS[case.numerics.kernel], dim, hsml0, dx, dy)
-    return Particles(x=x, y=y, vx=np.zeros(n), vy=np.zeros(n), mass=area * depth0 / norm,
+    return Particles(x=x, y=y, vx=vx, vy=vy, mass=area * depth0 / norm,
                      hsml_coef=hsml0 * depth0 ** (1.0 / dim), depth=depth0.copy(),
                      hsml=np.full(n, hsml0), alpha=dim * depth0, mxx=np.ones(n), mxy=np.zeros(n),
                      myy=np.ones(n), gid=np.arange(n, dtype=np.int64))

@@ -131,9 +131,9 @@ def run_case(case_path, out=None, comm=None, restart_path=None, quiet=False, ove
 
     from parsw.io.state import write_json, write_profile_csv, write_state
     from parsw.output import Output
-    from parsw.plot import plot_dam_break
+    from parsw.plot import plot_dam_break, plot_snapshot
     from parsw.progress import Progress
-    from parsw.report import dam_break_l1
+    from parsw.report import scene_errors
     from parsw.simulation import Simulation
 
     case_text = config.to_toml(case)       # the effective case: file, defaults and --set
@@ -141,7 +141,8 @@ def run_case(case_path, out=None, comm=None, restart_path=None, quiet=False, ove
     progress = None if quiet else Progress(case.run.t_end, case.output.progress_every)
     restart = read_checkpoint(restart_path, comm) if restart_path else None
     sim = Simulation(case, comm=comm.Dup(), progress=progress, restart=restart)
-    output = Output(case, out, sim.domain.comm, case_text)
+    bed = sim.physics.bed_at if sim.physics.has_bed else None
+    output = Output(case, out, sim.domain.comm, case_text, bed=bed)
     if restart is None:
         output.begin(sim)
     else:
@@ -161,10 +162,13 @@ def run_case(case_path, out=None, comm=None, restart_path=None, quiet=False, ove
     if comm.Get_rank() == 0:
         state = out / "final.h5"
         write_state(state, parts, sim.t, sim.step, case_text)
-        l1h, l1u, prof = dam_break_l1(case, parts, sim.t)
-        write_profile_csv(out / "profile.csv", prof)
+        errors, prof = scene_errors(case, parts, sim.t, bed)
         png = out / "depth.png"
-        pictured = plot_dam_break(png, case, parts, prof, sim.t)
+        if prof is not None:
+            write_profile_csv(out / "profile.csv", prof)
+            pictured = plot_dam_break(png, case, parts, prof, sim.t)
+        else:
+            pictured = plot_snapshot(png, state)
         steps = sim.step - (restart["step"] if restart else 0)
         summary = dict(case=case.case.name, ranks=comm.Get_size(), particles=n, steps=steps,
                        step=sim.step, time=sim.t, setup_s=t1 - t0, run_s=t2 - t1,
@@ -172,15 +176,21 @@ def run_case(case_path, out=None, comm=None, restart_path=None, quiet=False, ove
                        particle_steps_per_s=n * steps / max(t2 - t1, 1e-300),
                        snapshots=output.snapshot_count, snapshot_s=output.snapshot_s,
                        checkpoints=output.checkpoint_count, checkpoint_s=output.checkpoint_s,
-                       l1_depth=l1h, l1_velocity=l1u, volume_change=volume1 / volume0 - 1)
+                       volume_change=volume1 / volume0 - 1, **errors)
         write_json(out / "run.json", summary)
         print(f"{case.case.name}: {n} particles, {sim.step} steps to t = {sim.t:.3f} s on "
               f"{comm.Get_size()} rank(s): setup {t1 - t0:.2f} s, run {t2 - t1:.2f} s "
               f"({n * steps / max(t2 - t1, 1e-300):.3g} particle-steps/s)")
-        print(f"L1 error of depth / h0 = {l1h:.4%}, of velocity / c0 = {l1u:.4%}; "
-              f"volume change {volume1 / volume0 - 1:.1e}")
+        if "l1_depth_over_h0" in errors:
+            print(f"L1 error of depth / h0 = {errors['l1_depth_over_h0']:.4%}, of velocity / c0 = "
+                  f"{errors['l1_velocity_over_c0']:.4%}")
+        else:
+            for k, v in errors.items():
+                print(f"{k.replace('_', ' ')}: {v:.4g}")
+        print(f"volume change {volume1 / volume0 - 1:.1e}")
         print(f"state:   {state.resolve()}")
-        print(f"profile: {(out / 'profile.csv').resolve()}")
+        if prof is not None:
+            print(f"profile: {(out / 'profile.csv').resolve()}")
         print(f"summary: {(out / 'run.json').resolve()}")
         for p in written:
             print(f"output:  {Path(p).resolve()}")

@@ -15,7 +15,9 @@ TOL = 1e-9
 
 
 class Output:
-    def __init__(self, case, out, comm, case_text, parallel=None):
+    def __init__(self, case, out, comm, case_text, parallel=None, bed=None):
+        """bed: callable b(x, y) (None: flat, b = 0), for surface elevations."""
+        self.bed = bed
         self.case = case
         self.out = Path(out)
         self.comm = comm
@@ -26,7 +28,7 @@ class Output:
         self.ckpt_every = o.checkpoint_every
         self.keep = o.checkpoint_keep
         self.snapshots = Snapshots(out, comm, case_text, parallel) if self.snap_every > 0 else None
-        self.gauges = Gauges(case)
+        self.gauges = Gauges(case, bed)
         self.flood = FloodMap(case) if o.flood_map else None
         self.next_snap = 0.0
         self.next_ckpt = self.ckpt_every
@@ -53,7 +55,8 @@ class Output:
 
     def _observe(self, sim):
         if self.flood is not None:
-            self.flood.update(sim.state)
+            p = sim.state
+            self.flood.update(p, None if self.bed is None else self.bed(p.x, p.y))
         self.gauges.sample(sim)
         if self.snapshots is not None and sim.t >= self.next_snap - TOL * max(1.0, self.next_snap):
             self._snapshot(sim)
@@ -62,7 +65,8 @@ class Output:
 
     def _snapshot(self, sim):
         t0 = time.perf_counter()
-        self.snapshots.write(sim)
+        p = sim.state
+        self.snapshots.write(sim, None if self.bed is None else self.bed(p.x, p.y))
         self.snapshot_s += time.perf_counter() - t0
         self.snapshot_count += 1
 

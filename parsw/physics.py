@@ -10,7 +10,8 @@ import numpy as np
 from parsw.cases import hsml_cap
 from parsw.kernels.anisotropic import inverse_metric, velocity_gradient
 from parsw.kernels.depth import solve_depth
-from parsw.kernels.momentum import accel_variational, accel_vila, renormalisation_matrix
+from parsw.bathymetry import bed_of
+from parsw.kernels.momentum import accel_eta, accel_variational, accel_vila, renormalisation_matrix
 from parsw.kernels.neighbours import bin_particles, cell_grid
 from parsw.kernels.smoothing import KERNEL_IDS
 
@@ -36,6 +37,10 @@ class ShallowWater:
         self.maxiter = case.numerics.depth_maxiter
         self.cap = hsml_cap(case)
         self.vila = case.numerics.momentum == "vila"
+        self.bed = bed_of(case)
+        self.has_bed = not self.bed.flat          # a flat bed costs nothing: no bed term at all
+        self.eta_form = self.has_bed and case.bed.well_balanced
+        self.terrain = self.has_bed and case.bed.terrain_following
         self.aniso = case.numerics.kernel_shape == "elliptic"
         self.grad = None          # velocity gradient of the owned particles (elliptic kernel)
         v = case.viscosity
@@ -43,6 +48,28 @@ class ShallowWater:
         self.lmax = None
         self.stats = dict(evaluations=0, depth_s=0.0, force_s=0.0, ghost_s=0.0, pairs=0,
                           ghosts=0, rebuilds=0, nr_iter_max=0)
+
+    def _bed_terms(self, p, bed, ax, ay):
+        """Add the bed to the accelerations in place. On entry ax, ay are the internal forces -t
+        (plain forms) or -g grad eta (eta form, bed included). Terrain-following (physics.md 3):
+        a = -[(g + v.K v - t.grad b) / (1 + |grad b|^2)] grad b - t."""
+        g = self.g
+        _, bx, by, bxx, bxy, byy = bed
+        if self.terrain:
+            if self.eta_form:             # internal part: -g grad eta + g grad b = -g grad h
+                ax += g * bx
+                ay += g * by
+            vkv = p.vx * (bxx * p.vx + bxy * p.vy) + p.vy * (bxy * p.vx + byy * p.vy)
+            s = (g + vkv + ax * bx + ay * by) / (1.0 + bx * bx + by * by)
+            ax -= s * bx
+            ay -= s * by
+        elif not self.eta_form:
+            ax -= g * bx
+            ay -= g * by
+
+    def bed_at(self, x, y):
+        """Bed elevation at points (zeros on a flat bed)."""
+        return self.bed(x, y) if self.has_bed else np.zeros_like(np.asarray(x, dtype=float))
 
     @staticmethod
     def shape(metric):
@@ -70,9 +97,9 @@ class ShallowWater:
             d = max(d, float(y0 - p.y.min()), float(p.y.max() - y1))
         return d
 
-    def evaluate(self, p):
-        """Solve the depth of the owned particles at their current positions (updates p.depth,
-        p.hsml, p.alpha) and return their accelerations (ax, ay)."""
+    def solve(self, p):
+        """Ghosts for the current positions and the Newton-Raphson depth solve of the owned
+        particles (updates p.depth, p.hsml, p.alpha). Returns what the force sweep needs."""
         dom = self.domain
         st = self.stats
         st["evaluations"] += 1
@@ -108,17 +135,28 @@ class ShallowWater:
             raise DepthSolveError(f"depth solve did not converge to {self.tol:g} in "
                                   f"{self.maxiter} iterations for some particles")
         st["nr_iter_max"] = max(st["nr_iter_max"], worst)
+        return plan, xl, yl, ml, grid, cell, cs, ci, minv, amax
+
+    def evaluate(self, p):
+        """Solve the depth of the owned particles at their current positions (updates p.depth,
+        p.hsml, p.alpha) and return their accelerations (ax, ay)."""
+        st = self.stats
+        plan, xl, yl, ml, grid, cell, cs, ci, minv, amax = self.solve(p)
         t0 = time.perf_counter()
         fields = [(p.vx, "vx"), (p.vy, "vy"), (p.depth, "s"), (p.hsml, "s"), (p.alpha, "s")]
+        bed = self.bed.at(p.x, p.y) if self.has_bed else None
+        if self.eta_form:
+            fields.append((p.depth + bed[0], "s"))
         if self.aniso:
             fields.append((p.metric(), "m"))
-        vx, vy, hl, ll, al, *ml_ = plan.gather(*fields)
-        minv_l, amax_l = self.shape(ml_[0]) if self.aniso else self._circle(plan.n_local)
+        vx, vy, hl, ll, al, *rest = plan.gather(*fields)
+        el = rest.pop(0) if self.eta_form else None
+        minv_l, amax_l = self.shape(rest[0]) if self.aniso else self._circle(plan.n_local)
         ax = np.empty(p.n)
         ay = np.empty(p.n)
         va, vb, ve = self.visc
         args = (grid[0], grid[1], cell, grid[2], grid[3], cs, ci)
-        if self.vila or self.aniso:
+        if self.vila or self.aniso or self.eta_form:
             b = np.empty((p.n, 4))
             renormalisation_matrix(xl, yl, ml, hl, ll, minv_l, amax_l, self.aniso, p.n, self.kind,
                                    self.dim, *args, b)
@@ -126,7 +164,11 @@ class ShallowWater:
             self.grad = np.empty((p.n, 4))
             velocity_gradient(xl, yl, vx, vy, ml, hl, ll, b, minv_l, amax_l, p.n, self.kind, True,
                               *args, self.grad)
-        if self.vila:
+        if self.eta_form:
+            t1 = time.perf_counter()
+            npairs = accel_eta(xl, yl, vx, vy, ml, hl, ll, el, b, minv_l, amax_l, self.aniso, p.n,
+                               self.kind, self.dim, self.g, va, vb, ve, *args, ax, ay)
+        elif self.vila:
             (bl,) = plan.gather((b, "t"))
             t1 = time.perf_counter()
             npairs = accel_vila(xl, yl, vx, vy, ml, hl, ll, bl, minv_l, amax_l, self.aniso, p.n,
@@ -135,6 +177,8 @@ class ShallowWater:
             t1 = time.perf_counter()
             npairs = accel_variational(xl, yl, vx, vy, ml, hl, ll, al, minv_l, amax_l, self.aniso,
                                        p.n, self.kind, self.dim, self.g, va, vb, ve, *args, ax, ay)
+        if self.has_bed:
+            self._bed_terms(p, bed, ax, ay)
         t2 = time.perf_counter()
         st["ghost_s"] += t1 - t0
         st["force_s"] += t2 - t1

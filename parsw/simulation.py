@@ -3,7 +3,7 @@ import time
 
 import numpy as np
 
-from parsw.cases import global_particles
+from parsw.cases import global_particles, needs_depth_match
 from parsw.integrator import rk4_step
 from parsw.kernels.anisotropic import evolve_metric
 from parsw.kernels.cfl import min_cfl_time
@@ -55,7 +55,26 @@ class Simulation:
         mine = owner_of(allp.x, self.domain.edges) == self.domain.rank
         self.state = allp.subset(np.flatnonzero(mine))
         self.physics = ShallowWater(case, self.domain)
+        self.match = None
+        if needs_depth_match(case):
+            self.match = self.match_depth()
         self.acc = self.physics.evaluate(self.state)      # depth at t = 0, k1 of the first step
+
+    def match_depth(self, tol=1e-11, maxiter=100):
+        """Scale the volumes until the summation depth equals the scene's depth at every particle
+        (m_i <- m_i h_target / h_i): still water then starts with eta constant to round-off, so a
+        well-balanced scheme keeps it still. Returns (iterations, largest relative mismatch)."""
+        p = self.state
+        target = p.depth.copy()
+        err = np.inf
+        for it in range(1, maxiter + 1):
+            self.physics.solve(p)
+            ratio = target / p.depth
+            err = self.domain.max(float(np.max(np.abs(ratio - 1.0))) if p.n else 0.0)
+            if err < tol:
+                break
+            p.mass = p.mass * ratio
+        return it, err
 
     def time_step(self):
         """Global CFL step: CFL min_i l_i / (c_i + |v_i|)."""

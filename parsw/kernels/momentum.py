@@ -232,3 +232,58 @@ def accel_vila(x, y, vx, vy, mass, depth, hsml, bmat, minv, amax, aniso, n_owned
                         out_ax[j] += mass[i] / hi * fx / hj
                         out_ay[j] += mass[i] / hi * fy / hj
     return npairs
+
+
+@njit
+def accel_eta(x, y, vx, vy, mass, depth, hsml, eta, bmat, minv, amax, aniso, n_owned, kind, dim, g,
+              visc_alpha, visc_beta, visc_eps,
+              x0, y0, cell, nx, ny, cell_start, cell_index, out_ax, out_ay):
+    """Well-balanced (surface-gradient) acceleration of the owned particles, bed slope included:
+
+        Dv_i/Dt = -g sum_j w_j (eta_j - eta_i) B_i grad_i W(x_ij, l_i) - sum_j m_j Pi_ij grad_i W(x_ij, l_i)
+
+    with eta = h + b, w_j = m_j / h_j and the renormalisation B_i (renormalisation_matrix): exact
+    (zero) for still water over any bed, first-order consistent for -g grad eta (physics.md 3, the
+    lake-at-rest-exact alternative). Not pairwise antisymmetric: momentum is conserved only to the
+    accuracy of the gradient. Gather form over each owned particle's own support. Returns pairs."""
+    npairs = 0
+    visc = visc_alpha != 0.0 or visc_beta != 0.0
+    for i in range(n_owned):
+        li = hsml[i]
+        ix, iy = cell_of(x[i], y[i], x0, y0, cell, nx, ny)
+        k = rings(2.0 * li * amax[i], cell)
+        ci = np.sqrt(g * depth[i])
+        sx = 0.0
+        sy = 0.0
+        vxs = 0.0
+        vys = 0.0
+        for cx in range(max(ix - k, 0), min(ix + k + 1, nx)):
+            for cy in range(max(iy - k, 0), min(iy + k + 1, ny)):
+                c = cx * ny + cy
+                for kk in range(cell_start[c], cell_start[c + 1]):
+                    j = cell_index[kk]
+                    if j == i:
+                        continue
+                    dx = x[i] - x[j]
+                    dy = y[i] - y[j]
+                    r, ex, ey = _stretch(dx, dy, minv, i, aniso)
+                    if r >= 2.0 * li or r == 0.0:
+                        continue
+                    npairs += 1
+                    gw = kernel_dwdr(kind, dim, r, li) / r
+                    gx = gw * ex
+                    gy = gw * ey
+                    de = (eta[j] - eta[i]) * mass[j] / depth[j]
+                    sx += de * gx
+                    sy += de * gy
+                    if visc:
+                        lj = hsml[j]
+                        pij = viscosity_pi(dx, dy, vx[i] - vx[j], vy[i] - vy[j], dx * dx + dy * dy,
+                                           0.5 * (li + lj), 0.5 * (ci + np.sqrt(g * depth[j])),
+                                           0.5 * (depth[i] + depth[j]), visc_alpha, visc_beta,
+                                           visc_eps)
+                        vxs += mass[j] * pij * gx
+                        vys += mass[j] * pij * gy
+        out_ax[i] = -g * (bmat[i, 0] * sx + bmat[i, 1] * sy) - vxs
+        out_ay[i] = -g * (bmat[i, 2] * sx + bmat[i, 3] * sy) - vys
+    return npairs
