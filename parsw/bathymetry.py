@@ -145,32 +145,21 @@ def shape_values(s, x, y, dim, out):
 class Raster:
     """A DEM on a regular grid of cell-centred values z[ix, iy] (x0, y0: the first centre)."""
 
-    def __init__(self, z, x0, y0, cell, source):
+    def __init__(self, z, x0, y0, cell, source, cell_y=None):
         self.z = np.asarray(z, dtype=float)
         self.x0, self.y0, self.cell = float(x0), float(y0), float(cell)
+        self.cy = float(cell if cell_y is None else cell_y)
         self.source = source
         self.gx = np.gradient(self.z, self.cell, axis=0) if self.z.shape[0] > 1 else 0 * self.z
-        self.gy = np.gradient(self.z, self.cell, axis=1) if self.z.shape[1] > 1 else 0 * self.z
-
-    def _bilinear(self, a, x, y):
-        nx, ny = a.shape
-        fx = np.clip((x - self.x0) / self.cell, 0.0, nx - 1.0)
-        fy = np.clip((y - self.y0) / self.cell, 0.0, ny - 1.0)
-        i = np.minimum(fx.astype(int), max(nx - 2, 0))
-        j = np.minimum(fy.astype(int), max(ny - 2, 0))
-        tx, ty = fx - i, fy - j
-        i1, j1 = np.minimum(i + 1, nx - 1), np.minimum(j + 1, ny - 1)
-        return ((1 - tx) * (1 - ty) * a[i, j] + tx * (1 - ty) * a[i1, j]
-                + (1 - tx) * ty * a[i, j1] + tx * ty * a[i1, j1])
+        self.gy = np.gradient(self.z, self.cy, axis=1) if self.z.shape[1] > 1 else 0 * self.z
 
     def values(self, x, y, out):
-        out[0] += self._bilinear(self.z, x, y)
-        out[1] += self._bilinear(self.gx, x, y)
-        out[2] += self._bilinear(self.gy, x, y)
-        e = 1e-3 * self.cell
-        out[3] += (self._bilinear(self.gx, x + e, y) - self._bilinear(self.gx, x - e, y)) / (2 * e)
-        out[4] += (self._bilinear(self.gx, x, y + e) - self._bilinear(self.gx, x, y - e)) / (2 * e)
-        out[5] += (self._bilinear(self.gy, x, y + e) - self._bilinear(self.gy, x, y - e)) / (2 * e)
+        """Add (b, grad b, Hessian) at the points to out (6, n) (kernels/raster.bilinear_bed)."""
+        from parsw.kernels.raster import bilinear_bed
+        flat = out.reshape(6, -1)
+        bilinear_bed(self.z, self.gx, self.gy, self.x0, self.y0, self.cell, self.cy,
+                     np.ascontiguousarray(x, dtype=float).ravel(),
+                     np.ascontiguousarray(y, dtype=float).ravel(), flat)
 
 
 def read_dem(path):
@@ -229,6 +218,7 @@ class Bed:
         self.dim = dim
         self.shapes = list(shapes)
         self.raster = raster
+        self.correction = None     # well-balancing correction raster (Simulation.balance_bed)
 
     @property
     def flat(self):
@@ -241,8 +231,9 @@ class Bed:
         out = np.zeros((6,) + x.shape)
         for s in self.shapes:
             shape_values(s, x, y, self.dim, out)
-        if self.raster is not None:
-            self.raster.values(x, y if self.dim == 2 else np.full_like(x, self.raster.y0), out)
+        for r in (self.raster, self.correction):
+            if r is not None:
+                r.values(x, y if self.dim == 2 else np.full_like(x, r.y0), out)
         if self.dim == 1:
             out[2] = out[4] = out[5] = 0.0
         return out

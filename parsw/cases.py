@@ -118,10 +118,32 @@ SCENES = {"dam_break": dam_break_scene, "lake": lake, "thacker": thacker_scene,
           "solitary": solitary_scene, "column": column}
 
 
-def needs_depth_match(case):
-    """True when the initial depth is not uniform on each lattice block, so the volumes must be
-    adjusted until the summation depth equals the target (Simulation does it)."""
-    return case.case.scene != "dam_break" or bool(case.bed.shapes or case.bed.dem)
+def rest_level(case):
+    """The still-water surface of a scene over a non-flat bed (None: no rest state, or flat)."""
+    if not (case.bed.shapes or case.bed.dem):
+        return None
+    if case.case.scene == "lake":
+        return case.lake.eta
+    if case.case.scene == "solitary":
+        return case.solitary.depth
+    return None
+
+
+def lattice_axes(case):
+    """(x centres, y centres, dx, dy) of the full initial lattice (y: [0] in 1D)."""
+    x0, x1 = case.domain.x
+    dx, dy = lattice_spacing(case)
+    xs = _columns(x0, x1, dx)
+    ys = _columns(*case.domain.y, dy) if case.case.dim == 2 else np.zeros(1)
+    return xs, ys, dx, dy
+
+
+def rest_particles(case, level):
+    """The particles of still water at surface `level` over the case's bed (a lake)."""
+    from parsw.bathymetry import bed_of
+    x, y, area = _lattice(case)
+    parts = _wet(case, x, y, area, level - bed_of(case)(x, y))
+    return _particles(case, *parts)
 
 
 def lattice_sum(kind, dim, hsml, dx, dy):
@@ -140,8 +162,12 @@ def lattice_sum(kind, dim, hsml, dx, dy):
 
 def global_particles(case):
     """All particles of the scene at t = 0 as a Particles object (before the depth solve)."""
+    return _particles(case, *SCENES[case.case.scene](case))
+
+
+def _particles(case, x, y, depth0, area, vx, vy):
+    """Particles on lattice points with volumes area h / S (S: lattice_sum)."""
     from parsw.kernels.smoothing import KERNEL_IDS
-    x, y, depth0, area, vx, vy = SCENES[case.case.scene](case)
     dim = case.case.dim
     dx, dy = lattice_spacing(case)
     hsml0 = case.particles.hsml_factor * (dx if dim == 1 else np.sqrt(dx * dy))

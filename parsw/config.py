@@ -353,6 +353,8 @@ def _toml_value(v):
         return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
     if isinstance(v, (list, tuple)):
         return "[" + ", ".join(_toml_value(t) for t in v) + "]"
+    if isinstance(v, dict):
+        return "{" + ", ".join(f"{k} = {_toml_value(t)}" for k, t in v.items()) + "}"
     raise TypeError(f"cannot write {v!r} as TOML")
 
 

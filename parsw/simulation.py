@@ -3,7 +3,7 @@ import time
 
 import numpy as np
 
-from parsw.cases import global_particles, needs_depth_match
+from parsw.cases import global_particles, rest_level
 from parsw.integrator import rk4_step
 from parsw.kernels.anisotropic import evolve_metric
 from parsw.kernels.cfl import min_cfl_time
@@ -55,26 +55,38 @@ class Simulation:
         mine = owner_of(allp.x, self.domain.edges) == self.domain.rank
         self.state = allp.subset(np.flatnonzero(mine))
         self.physics = ShallowWater(case, self.domain)
-        self.match = None
-        if needs_depth_match(case):
-            self.match = self.match_depth()
+        self.beta_max = None
+        level = rest_level(case)
+        if level is not None and self.physics.eta_form:
+            self.beta_max = self.balance_bed(level)
         self.acc = self.physics.evaluate(self.state)      # depth at t = 0, k1 of the first step
 
-    def match_depth(self, tol=1e-11, maxiter=100):
-        """Scale the volumes until the summation depth equals the scene's depth at every particle
-        (m_i <- m_i h_target / h_i): still water then starts with eta constant to round-off, so a
-        well-balanced scheme keeps it still. Returns (iterations, largest relative mismatch)."""
-        p = self.state
-        target = p.depth.copy()
-        err = np.inf
-        for it in range(1, maxiter + 1):
-            self.physics.solve(p)
-            ratio = target / p.depth
-            err = self.domain.max(float(np.max(np.abs(ratio - 1.0))) if p.n else 0.0)
-            if err < tol:
-                break
-            p.mass = p.mass * ratio
-        return it, err
+    def balance_bed(self, level):
+        """Well-balancing of still water at surface `level` (physics.md 5): the summation depth
+        of the rest state's lattice cannot equal level - b exactly (kernel smoothing of slopes,
+        kinks and shorelines), so the bed the particles see is corrected by
+        beta_k = level - h_k - b(x_k) at the lattice nodes k of the rest state, a raster fixed in
+        space and bilinear between nodes (0 on nodes that are dry at rest). Still water then
+        has eta = level at every particle to round-off and stays still under the eta-gradient
+        momentum; elsewhere the correction is the O(dx^2) error of the summation itself.
+        Returns the largest |beta| [m]."""
+        from parsw.bathymetry import Raster
+        from parsw.cases import lattice_axes, rest_particles
+        rest = rest_particles(self.case, level)
+        mine = owner_of(rest.x, self.domain.edges) == self.domain.rank
+        p = rest.subset(np.flatnonzero(mine))
+        self.physics.solve(p)
+        xs, ys, dx, dy = lattice_axes(self.case)
+        beta = np.zeros((xs.size, ys.size))
+        if p.n:
+            ix = np.rint((p.x - xs[0]) / dx).astype(int)
+            iy = np.rint((p.y - ys[0]) / dy).astype(int) if ys.size > 1 else np.zeros(p.n, int)
+            beta[ix, iy] = level - p.depth - self.physics.bed(p.x, p.y)
+        from mpi4py import MPI
+        total = np.empty_like(beta)
+        self.domain.comm.Allreduce(beta, total, op=MPI.SUM)     # each node on one rank only
+        self.physics.bed.correction = Raster(total, xs[0], ys[0], dx, "well-balancing", dy)
+        return float(np.max(np.abs(total)))
 
     def time_step(self):
         """Global CFL step: CFL min_i l_i / (c_i + |v_i|)."""

@@ -31,3 +31,35 @@ def raster_max(x, y, value_a, value_b, radius, n, x0, y0, cell, nx, ny, out_a, o
                         out_a[ix, iy] = value_a[i]
                     if value_b[i] > out_b[ix, iy]:
                         out_b[ix, iy] = value_b[i]
+
+
+@njit
+def bilinear_bed(z, gx, gy, x0, y0, cx, cy, x, y, out):
+    """Adds a raster bed at points to out (6, n) = (b, bx, by, bxx, bxy, byy).
+
+    z, gx, gy are (nx, ny) grids of cell-centred values (gx, gy: central-difference gradients),
+    node (i, j) at (x0 + i cx, y0 + j cy), points clamped to the grid. b is bilinear in z, the
+    gradient bilinear in (gx, gy) (continuous), the Hessian the exact derivative of that bilinear
+    gradient (piecewise linear, bxy from d(bx)/dy)."""
+    nx, ny = z.shape
+    for k in range(x.shape[0]):
+        fx = min(max((x[k] - x0) / cx, 0.0), nx - 1.0)
+        fy = min(max((y[k] - y0) / cy, 0.0), ny - 1.0)
+        i = min(int(fx), max(nx - 2, 0))
+        j = min(int(fy), max(ny - 2, 0))
+        tx = fx - i
+        ty = fy - j
+        i1 = min(i + 1, nx - 1)
+        j1 = min(j + 1, ny - 1)
+        w00 = (1 - tx) * (1 - ty)
+        w10 = tx * (1 - ty)
+        w01 = (1 - tx) * ty
+        w11 = tx * ty
+        out[0, k] += w00 * z[i, j] + w10 * z[i1, j] + w01 * z[i, j1] + w11 * z[i1, j1]
+        out[1, k] += w00 * gx[i, j] + w10 * gx[i1, j] + w01 * gx[i, j1] + w11 * gx[i1, j1]
+        out[2, k] += w00 * gy[i, j] + w10 * gy[i1, j] + w01 * gy[i, j1] + w11 * gy[i1, j1]
+        if nx > 1:
+            out[3, k] += ((1 - ty) * (gx[i1, j] - gx[i, j]) + ty * (gx[i1, j1] - gx[i, j1])) / cx
+        if ny > 1:
+            out[4, k] += ((1 - tx) * (gx[i, j1] - gx[i, j]) + tx * (gx[i1, j1] - gx[i1, j])) / cy
+            out[5, k] += ((1 - tx) * (gy[i, j1] - gy[i, j]) + tx * (gy[i1, j1] - gy[i1, j])) / cy
