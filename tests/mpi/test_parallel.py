@@ -124,3 +124,21 @@ def test_dam_break_1d_vila_equals_one_rank():
 
 def test_stoker_1d_equals_one_rank():
     _compare(small("stoker_1d.toml", particles=dict(spacing=10.0)), t_end=10.0, first=800, last=1200)
+
+
+def test_thacker_2d_over_a_bed_equals_one_rank():
+    # bed terms, eta-gradient momentum, moving shorelines crossing the strips
+    case = small("thacker_2d.toml", particles=dict(spacing=300.0))
+    _compare(case, t_end=300.0, first=-2200, last=2200)
+
+
+def test_island_lake_balance_raster_equals_one_rank():
+    # the well-balancing raster is assembled from every rank's rest-state particles
+    comm = MPI.COMM_WORLD
+    case = small("island_lake.toml", particles=dict(spacing=0.5))
+    par = Simulation(case, comm=comm.Dup(), edges=_edges(comm.Get_size(), 9.5, 16.5))
+    ser = Simulation(case, comm=MPI.COMM_SELF.Dup())
+    assert np.allclose(par.physics.bed.correction.z, ser.physics.bed.correction.z, rtol=0, atol=1e-13)
+    par.run(max_steps=50)
+    vmax = par.domain.max(float(np.max(np.hypot(par.state.vx, par.state.vy))))
+    assert vmax < 1e-10
