@@ -28,6 +28,34 @@ def make_domain(case, x_all, comm=None, edges=None):
     return Domain(edges, walls, y_kind, y_range, comm)
 
 
+def reflect_walls(p, dom, gap):
+    """No particle leaves through a wall or presses on its own mirror image (whose depth would
+    diverge as h ~ (C / d)^d at distance d): one that ended a step closer than `gap` (a quarter
+    of the initial spacing; lattice particles start half a spacing off the wall) is reflected
+    about the line `gap` inside the wall, with its normal velocity reversed."""
+    lo, hi = dom.walls_x
+    if lo is not None:
+        out = p.x < lo + gap
+        if out.any():
+            p.x = np.where(out, 2.0 * (lo + gap) - p.x, p.x)
+            p.vx = np.where(out, np.abs(p.vx), p.vx)
+    if hi is not None:
+        out = p.x > hi - gap
+        if out.any():
+            p.x = np.where(out, 2.0 * (hi - gap) - p.x, p.x)
+            p.vx = np.where(out, -np.abs(p.vx), p.vx)
+    if dom.y_kind == "wall":
+        y0, y1 = dom.y_range
+        out = p.y < y0 + gap
+        if out.any():
+            p.y = np.where(out, 2.0 * (y0 + gap) - p.y, p.y)
+            p.vy = np.where(out, np.abs(p.vy), p.vy)
+        out = p.y > y1 - gap
+        if out.any():
+            p.y = np.where(out, 2.0 * (y1 - gap) - p.y, p.y)
+            p.vy = np.where(out, -np.abs(p.vy), p.vy)
+
+
 class Simulation:
     """One run of a case on a communicator. `run()` advances to t_end; `state` is the owned
     particles of this rank."""
@@ -112,6 +140,7 @@ class Simulation:
             apply_manning(p.vx, p.vy, p.depth, p.n, dt, self.case.numerics.gravity, fr.manning,
                           fr.dry_depth)
         dom = self.domain
+        reflect_walls(p, dom, 0.25 * self.case.particles.spacing)
         if dom.y_kind == "periodic":
             y0, y1 = dom.y_range
             p.y = y0 + np.mod(p.y - y0, y1 - y0)

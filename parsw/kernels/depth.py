@@ -146,7 +146,34 @@ def solve_depth(x, y, mass, hsml_coef, depth_guess, n_owned, kind, dim, tol, max
             hn = h * (1.0 - dim * res / den) if den > 0.0 else s
             h = min(max(hn, 0.5 * h), 2.0 * h)
         if not done:
-            n_fail += 1
+            # Newton cycles (two depths both near-consistent, e.g. a particle pressed on its wall
+            # image): bisection on R(h) = h - S(l(h)), which is < 0 where l is capped and > 0
+            # for large h (self term ~ h m sigma / C^d < h)
+            rbuf, mbuf, ncand = _collect(i, x, y, mass, 2.0 * lim, minv, amax, aniso, x0, y0, cell,
+                                         nx, ny, cell_start, cell_index, rbuf, mbuf)
+            s_cap, a = _sums(kind, dim, rbuf, mbuf, ncand, lim)
+            lo = 0.5 * min(s_cap, (hsml_coef[i] / lim) ** dim)
+            hi = max(h, s_cap)
+            for _ in range(200):
+                l = min(hsml_coef[i] * hi ** (-inv_d), lim)
+                s, a = _sums(kind, dim, rbuf, mbuf, ncand, l)
+                if hi - s > 0.0:
+                    break
+                hi *= 2.0
+            for _ in range(200):
+                h = 0.5 * (lo + hi)
+                l = min(hsml_coef[i] * h ** (-inv_d), lim)
+                s, a = _sums(kind, dim, rbuf, mbuf, ncand, l)
+                res = h - s
+                if abs(res) <= tol * h or hi - lo <= 4e-16 * h:
+                    done = True
+                    break
+                if res > 0.0:
+                    hi = h
+                else:
+                    lo = h
+            if not done:
+                n_fail += 1
             l = min(hsml_coef[i] * h ** (-inv_d), lim)
         worst = max(worst, it)
         out_depth[i] = h
