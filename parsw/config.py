@@ -123,8 +123,8 @@ SCHEMA = {
                    "(plane, ramp, cone, paraboloid, bump; see parsw/bathymetry.py)"),
         "dem": (_str, None, "DEM raster: ESRI ASCII grid (.asc), or GeoTIFF with rasterio; "
                 "relative to the case file"),
-        "well_balanced": (_bool, True, "eta-gradient momentum where the bed is not flat: still "
-                          "water stays still to round-off (false: the plain form with -g grad b)"),
+        "well_balanced": (_bool, True, "still water stays still to round-off over the bed: the "
+                          "rest state's residual is removed (false: the plain scheme)"),
         "terrain_following": (_bool, False, "the steep-bed acceleration (physics.md 3) with the bed "
                               "curvature"),
     },
@@ -136,7 +136,9 @@ SCHEMA = {
     },
     "numerics": {
         "kernel": (_choice(*KERNEL_IDS), "cubic_spline", "smoothing kernel"),
-        "momentum": (_choice("variational", "vila"), "variational", "form of the momentum equation"),
+        "momentum": (_choice("variational", "vila", "eta_gradient"), "variational",
+                     "form of the momentum equation (eta_gradient: -g grad(h + b), renormalised, "
+                     "exactly still at rest, not conservative)"),
         "kernel_shape": (_choice("circular", "elliptic"), "circular",
                          "circular kernel, or elliptic (2D: shape follows the flow's stretching)"),
         "axis_ratio_max": (_positive, 4.0, "largest axis ratio of the elliptic kernel (paper: 3..5)"),

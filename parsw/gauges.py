@@ -2,7 +2,9 @@
 
 A gauge reads the SPH interpolation of the particles around it (sampling.py): each rank adds
 its own particles' share and the shares are summed, so the reading does not depend on which strip
-holds the point. A gauge on dry ground reads depth 0 (and surface elevation = bed)."""
+holds the point. A gauge on dry ground reads depth 0 (and surface elevation = bed). Over a bed the
+surface elevation is interpolated itself (Shepard), not depth + bed: a kernel spans several
+centimetres of bed height on a slope, the surface is smooth."""
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +21,7 @@ class Gauges:
         self.names = list(case.gauges)
         pts = np.array([case.gauges[k] for k in self.names], dtype=float).reshape(-1, 2)
         self.px, self.py = pts[:, 0].copy(), pts[:, 1].copy()
+        self.bed_fn = bed
         self.bed = np.zeros(len(self.names)) if bed is None else np.asarray(bed(self.px, self.py))
         self.every = case.output.gauge_every
         self.times = []
@@ -32,9 +35,15 @@ class Gauges:
         """Collective: record the gauges at sim.t when a sample is due."""
         if not self.names or not (force or sim.t >= self.next_t * (1 - 1e-12) or self.every == 0):
             return
-        h, u, v = interpolate_global(self.case, sim.domain.comm, sim.state, self.px, self.py)
+        p = sim.state
+        if self.bed_fn is None:
+            h, u, v = interpolate_global(self.case, sim.domain.comm, p, self.px, self.py)
+            eta = h
+        else:       # surface interpolated as a surface: no smearing of the bed into it
+            h, u, v, eta = interpolate_global(self.case, sim.domain.comm, p, self.px, self.py,
+                                              p.depth + self.bed_fn(p.x, p.y), self.bed)
         self.times.append(float(sim.t))
-        self.rows.append(np.column_stack([h + self.bed, h, u, v]))
+        self.rows.append(np.column_stack([eta, h, u, v]))
         if self.every > 0:
             while self.next_t <= sim.t * (1 + 1e-12):
                 self.next_t += self.every

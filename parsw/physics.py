@@ -39,7 +39,8 @@ class ShallowWater:
         self.vila = case.numerics.momentum == "vila"
         self.bed = bed_of(case)
         self.has_bed = not self.bed.flat          # a flat bed costs nothing: no bed term at all
-        self.eta_form = self.has_bed and case.bed.well_balanced
+        self.eta_form = case.numerics.momentum == "eta_gradient"
+        self.residual = None       # rest-state acceleration rasters (Simulation.balance_forces)
         self.terrain = self.has_bed and case.bed.terrain_following
         self.aniso = case.numerics.kernel_shape == "elliptic"
         self.grad = None          # velocity gradient of the owned particles (elliptic kernel)
@@ -144,7 +145,7 @@ class ShallowWater:
         plan, xl, yl, ml, grid, cell, cs, ci, minv, amax = self.solve(p)
         t0 = time.perf_counter()
         fields = [(p.vx, "vx"), (p.vy, "vy"), (p.depth, "s"), (p.hsml, "s"), (p.alpha, "s")]
-        bed = self.bed.at(p.x, p.y) if self.has_bed else None
+        bed = self.bed.at(p.x, p.y) if (self.has_bed or self.eta_form) else None
         if self.eta_form:
             fields.append((p.depth + bed[0], "s"))
         if self.aniso:
@@ -179,6 +180,11 @@ class ShallowWater:
                                        p.n, self.kind, self.dim, self.g, va, vb, ve, *args, ax, ay)
         if self.has_bed:
             self._bed_terms(p, bed, ax, ay)
+        if self.residual is not None:      # well-balancing: minus the rest state's residual
+            for a, r in zip((ax, ay), self.residual):
+                out = np.zeros((6, p.n))
+                r.values(p.x, p.y, out)
+                a -= out[0]
         t2 = time.perf_counter()
         st["ghost_s"] += t1 - t0
         st["force_s"] += t2 - t1

@@ -11,12 +11,13 @@ from parsw.kernels.neighbours import bin_particles, cell_grid
 from parsw.kernels.smoothing import KERNEL_IDS
 
 
-def local_sums(case, parts, px, py):
-    """(npts, 4) partial sums (H, S, H vx, H vy) at (px, py) of the particles in `parts`
-    (a dict of arrays or a Particles)."""
+def local_sums(case, parts, px, py, extra=None):
+    """(npts, 5) partial sums (H, S, H vx, H vy, sum w f W) at (px, py) of the particles in
+    `parts` (a dict of arrays or a Particles); f = extra per particle (default 0)."""
     get = parts.__getitem__ if isinstance(parts, dict) else lambda k: getattr(parts, k)
     x, y = get("x"), get("y")
-    sums = np.zeros((px.size, 4))
+    sums = np.zeros((px.size, 5))
+    f = np.zeros(x.size) if extra is None else np.asarray(extra, dtype=float)
     if x.size == 0:
         return sums
     aniso = case.numerics.kernel_shape == "elliptic"
@@ -42,7 +43,7 @@ def local_sums(case, parts, px, py):
     point_sums(np.ascontiguousarray(px, dtype=float), np.ascontiguousarray(py, dtype=float), x, y,
                get("vx")[idx], get("vy")[idx], get("mass")[idx], get("depth")[idx],
                get("hsml")[idx], minv[idx] if aniso else minv, aniso, KERNEL_IDS[case.numerics.kernel], case.case.dim,
-               grid[0], grid[1], cell, grid[2], grid[3], cs, ci, sums)
+               grid[0], grid[1], cell, grid[2], grid[3], cs, ci, sums, f[idx])
     return sums
 
 
@@ -59,10 +60,18 @@ def interpolate(case, parts, px, py):
     return finish(local_sums(case, parts, px, py))
 
 
-def interpolate_global(case, comm, parts, px, py):
-    """Depth and velocity at points from the particles of all ranks (collective)."""
+def interpolate_global(case, comm, parts, px, py, eta=None, bed_points=None):
+    """Depth and velocity at points from the particles of all ranks (collective). With the
+    particles' surface elevations `eta`, also the surface at the points: Shepard-interpolated
+    (sum w eta W / S, smooth across sloping beds) where S >= 1/2, else bed + depth."""
     from mpi4py import MPI
-    sums = local_sums(case, parts, px, py)
+    sums = local_sums(case, parts, px, py, eta)
     total = np.empty_like(sums)
     comm.Allreduce(sums, total, op=MPI.SUM)
-    return finish(total)
+    h, u, v = finish(total)
+    if eta is None:
+        return h, u, v
+    s = total[:, 1]
+    b = np.zeros_like(h) if bed_points is None else bed_points
+    e = np.where(s >= 0.5, total[:, 4] / np.where(s > 0, s, 1.0), b + h)
+    return h, u, v, e

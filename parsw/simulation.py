@@ -74,20 +74,61 @@ class Simulation:
             if restart["edges"] is not None:
                 edges = restart["edges"]
         self.domain = make_domain(case, allp.x, comm, edges)
+        self.physics = ShallowWater(case, self.domain)
+        self.beta_max = self.residual_max = None
+        level = rest_level(case)
+        if level is not None and case.bed.well_balanced:     # (also on restart: fixed rasters)
+            # the bed as the particles see it at rest (eta = level exactly at every particle:
+            # exact balance for the eta-gradient form, exact surface readings for all forms) ...
+            self.beta_max = self.balance_bed(level)
+            if not self.physics.eta_form:
+                # ... and the conservative forms' residual at rest removed
+                self.residual_max = self.balance_forces(level)
         if restart is not None and restart["edges"] is not None:
             self.state = allp               # this rank's own block, in its own order
-            self.physics = ShallowWater(case, self.domain)
             self.acc = (restart["ax"], restart["ay"])
             self.physics.grad = restart["grad"]
             return
         mine = owner_of(allp.x, self.domain.edges) == self.domain.rank
         self.state = allp.subset(np.flatnonzero(mine))
-        self.physics = ShallowWater(case, self.domain)
-        self.beta_max = None
-        level = rest_level(case)
-        if level is not None and self.physics.eta_form:
-            self.beta_max = self.balance_bed(level)
         self.acc = self.physics.evaluate(self.state)      # depth at t = 0, k1 of the first step
+
+    def _rest_raster(self, level, values_of):
+        """A raster over the full initial lattice of values_of(rest particles of this rank),
+        assembled over all ranks (0 at nodes dry at rest)."""
+        from mpi4py import MPI
+        from parsw.bathymetry import Raster
+        from parsw.cases import lattice_axes, rest_particles
+        rest = rest_particles(self.case, level)
+        mine = owner_of(rest.x, self.domain.edges) == self.domain.rank
+        p = rest.subset(np.flatnonzero(mine))
+        vals = values_of(p)
+        xs, ys, dx, dy = lattice_axes(self.case)
+        out = []
+        for v in vals:
+            grid = np.zeros((xs.size, ys.size))
+            if p.n:
+                ix = np.rint((p.x - xs[0]) / dx).astype(int)
+                iy = np.rint((p.y - ys[0]) / dy).astype(int) if ys.size > 1 else np.zeros(p.n, int)
+                grid[ix, iy] = v
+            total = np.empty_like(grid)
+            self.domain.comm.Allreduce(grid, total, op=MPI.SUM)    # each node on one rank only
+            out.append(Raster(total, xs[0], ys[0], dx, "well-balancing", dy))
+        return out
+
+    def balance_forces(self, level):
+        """Well-balancing for the conservative forms (physics.md 5): the plain scheme's
+        acceleration of still water at `level` (the summation-depth force and the analytic
+        -g grad b do not cancel: O(dx^2) spurious currents) is evaluated once on the rest
+        state's lattice and subtracted ever after, as a body-force raster fixed in space and
+        bilinear between nodes. Still water then has zero acceleration exactly (its particles
+        sit on the nodes) and stays still; moving water keeps the conservative pair forces.
+        Returns the largest |residual| [m/s^2]."""
+        def residual(p):
+            ax, ay = self.physics.evaluate(p)
+            return ax, ay
+        self.physics.residual = self._rest_raster(level, residual)
+        return float(max(np.max(np.abs(r.z)) for r in self.physics.residual))
 
     def balance_bed(self, level):
         """Well-balancing of still water at surface `level` (physics.md 5): the summation depth

@@ -18,8 +18,9 @@ from parsw.kernels.smoothing import kernel_w
 
 @njit
 def point_sums(px, py, x, y, vx, vy, mass, depth, hsml, minv, aniso, kind, dim,
-               x0, y0, cell, nx, ny, cell_start, cell_index, out):
-    """Adds (H, S, H vx, H vy) at points (px, py) to out (npts, 4), from particles binned with
+               x0, y0, cell, nx, ny, cell_start, cell_index, out, extra):
+    """Adds (H, S, H vx, H vy, sum_j w_j f_j W) at points (px, py) to out (npts, 5), f = extra
+    (e.g. the surface elevation: Shepard-interpolated as F / S), from particles binned with
     cell >= 2 max l a_max (3x3 cells searched). With aniso, W is each particle's elliptic kernel
     (stretched distance with its M_j^-1, kernels/anisotropic.py)."""
     for p in range(px.shape[0]):
@@ -46,6 +47,7 @@ def point_sums(px, py, x, y, vx, vy, mass, depth, hsml, minv, aniso, kind, dim,
                         out[p, 1] += mass[j] / depth[j] * wk
                         out[p, 2] += w * vx[j]
                         out[p, 3] += w * vy[j]
+                        out[p, 4] += mass[j] / depth[j] * wk * extra[j]
 
 
 @njit
@@ -61,7 +63,7 @@ def finish_points(sums, out_depth, out_vx, out_vy):
 def interpolate_points(px, py, x, y, vx, vy, mass, depth, hsml, minv, aniso, kind, dim,
                        x0, y0, cell, nx, ny, cell_start, cell_index, out_depth, out_vx, out_vy):
     """Depth and velocity at points (px, py) from all the particles given."""
-    sums = np.zeros((px.shape[0], 4))
+    sums = np.zeros((px.shape[0], 5))
     point_sums(px, py, x, y, vx, vy, mass, depth, hsml, minv, aniso, kind, dim,
-               x0, y0, cell, nx, ny, cell_start, cell_index, sums)
+               x0, y0, cell, nx, ny, cell_start, cell_index, sums, np.zeros(x.shape[0]))
     finish_points(sums, out_depth, out_vx, out_vy)

@@ -161,6 +161,7 @@ def renormalisation_matrix(x, y, mass, depth, hsml, minv, amax, aniso, n_owned, 
             continue
         det = axx * ayy - axy * ayx
         tr = 0.5 * (axx + ayy)
+        # ill-conditioned (a particle with one or collinear neighbours): fall back to I
         if tr <= 0.0 or abs(det) < 1e-3 * tr * tr:
             out_b[i, 0] = 1.0
             out_b[i, 1] = 0.0

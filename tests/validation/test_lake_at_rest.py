@@ -30,13 +30,17 @@ def run_lake(name, steps, **sets):
     ("lake_bump_1d.toml", {"particles.spacing": 0.02}),
     ("lake_bump_2d.toml", {"particles.spacing": 0.1}),
     ("island_lake.toml", {"particles.spacing": 0.5}),
+    ("lake_bump_1d.toml", {"particles.spacing": 0.02, "numerics.momentum": "eta_gradient"}),
+    ("island_lake.toml", {"particles.spacing": 0.5, "numerics.momentum": "eta_gradient"}),
 ])
 def test_still_water_stays_still_for_10000_steps(name, sets):
     sim, vmax, deta = run_lake(name, 10_000, **sets)
     assert sim.step == 10_000
     assert vmax < BOUND_V, vmax
     assert deta < BOUND_ETA, deta
-    assert sim.beta_max < 0.1 * sim.case.lake.eta        # the correction is a small one (O(dx^2))
+    assert sim.beta_max < 0.1 * sim.case.lake.eta    # bed correction: small, O(dx^2) but at shores
+    if not sim.physics.eta_form:                     # residual force of the conservative form
+        assert sim.residual_max < 0.5 * sim.case.numerics.gravity
 
 
 def test_plain_scheme_is_not_well_balanced():
