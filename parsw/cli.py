@@ -25,6 +25,9 @@ def _parser():
     pg.add_argument("--shift", type=float, default=0.0,
                     help="model time = measured time - SHIFT [s] (conical island: 22)")
     pg.add_argument("--quantity", default="eta", choices=["eta", "depth", "vx", "vy"])
+    pg.add_argument("--datum", type=float, default=None,
+                    help="subtract this level from parsw's surface (default with --measured: "
+                         "each gauge's first reading)")
     pg.add_argument("--out", help="PNG file (default: beside gauges.csv, gauges.png)")
     bench = sub.add_parser("bench", help="throughput benchmark on a 2D dam break")
     bench.add_argument("--particles", type=int, default=100_000, help="about this many particles")
@@ -76,7 +79,7 @@ def plot(args, comm):
             return _fail(comm, f"{args.measured}: no such measured file")
         png = Path(args.out) if args.out else src.with_name("gauges.png")
         try:
-            ok = plot_gauges(png, src, args.measured, args.shift, args.quantity)
+            ok = plot_gauges(png, src, args.measured, args.shift, args.quantity, args.datum)
         except ValueError as e:
             return _fail(comm, str(e))
     if not ok:

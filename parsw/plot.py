@@ -79,10 +79,12 @@ def plot_snapshot(png, snapshot):
     return True
 
 
-def plot_gauges(png, gauges_csv, measured=None, shift=0.0, quantity="eta"):
+def plot_gauges(png, gauges_csv, measured=None, shift=0.0, quantity="eta", datum=None):
     """PNG of each gauge's series (surface elevation by default) from gauges.csv, with the
     measured record of the same gauge name when a measured file (ts2b.txt format) is given;
-    measured times are shifted by -shift (model time = lab time - shift). Returns False without
+    measured times are shifted by -shift (model time = lab time - shift). Measured records are
+    usually elevations about still water: the parsw surface is drawn less `datum` (default with a
+    measured file: each gauge's first reading, the still-water level). Returns False without
     matplotlib."""
     from parsw.gauges import QUANTITIES, read_gauges_csv
     from parsw.io.measured import read_gauge_table
@@ -98,8 +100,11 @@ def plot_gauges(png, gauges_csv, measured=None, shift=0.0, quantity="eta"):
     fig, axes = plt.subplots(len(names), 1, figsize=(8, 1.9 * len(names) + 0.6), sharex=True,
                              constrained_layout=True, squeeze=False)
     for ax, (i, name) in zip(axes[:, 0], enumerate(names)):
-        ax.plot(t, val[:, i, k], "C0", lw=1.2, label="parsw")
         m = meas.get(name.upper())
+        d = 0.0
+        if quantity == "eta" and measured is not None and t.size:
+            d = val[0, i, k] if datum is None else datum
+        ax.plot(t, val[:, i, k] - d, "C0", lw=1.2, label="parsw" + (f" - {d:.4g} m" if d else ""))
         if m is not None:
             sel = (m[0] >= t.min()) & (m[0] <= t.max()) if t.size else slice(None)
             ax.plot(m[0][sel], m[1][sel], "k.", ms=1.5, label="measured")
