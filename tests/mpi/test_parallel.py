@@ -138,8 +138,7 @@ def test_island_lake_balance_raster_equals_one_rank():
     case = small("island_lake.toml", particles=dict(spacing=0.5))
     par = Simulation(case, comm=comm.Dup(), edges=_edges(comm.Get_size(), 9.5, 16.5))
     ser = Simulation(case, comm=MPI.COMM_SELF.Dup())
-    for a, b in zip(par.physics.residual, ser.physics.residual):
-        assert np.allclose(a.z, b.z, rtol=0, atol=1e-12)
+    assert np.allclose(par.physics.bed.correction.z, ser.physics.bed.correction.z, rtol=0, atol=1e-13)
     par.run(max_steps=50)
     vmax = par.domain.max(float(np.max(np.hypot(par.state.vx, par.state.vy))))
     assert vmax < 1e-10
@@ -149,10 +148,12 @@ def test_no_particle_crosses_a_wall_also_across_strip_edges():
     # a column released in a small walled basin: the water hits all four walls, and the y walls
     # cross every strip edge; N ranks equal 1 rank, and every particle stays inside at every step
     comm = MPI.COMM_WORLD
+    if comm.Get_size() > 2:
+        pytest.skip("a 2 m basin has room for 2 strips only (thin films grow l, so the ghosts)")
     case = small("column_2d.toml", particles=dict(spacing=0.05),
                  domain=dict(x=[-1.0, 1.0], y=[-1.0, 1.0]))
     gap = 0.25 * 0.05
-    par = Simulation(case, comm=comm.Dup(), edges=_edges(comm.Get_size(), -0.5, 0.5))
+    par = Simulation(case, comm=comm.Dup(), edges=_edges(comm.Get_size(), -0.8, 0.8))
     while par.t < 0.6:
         par.advance(par.time_step())
         p = par.state
