@@ -160,6 +160,10 @@ SCHEMA = {
         "t_end": (_positive, REQUIRED, "simulated time [s]"),
         "max_steps": (_int_in(1, 10**12), 10**9, "step limit"),
     },
+    "parallel": {
+        "rebalance_every": (_int_in(0, 10**9), 0, "steps between strip rebalancing: the strip edges "
+                            "move so that every rank owns the same number of particles; 0: never"),
+    },
     "output": {
         "snapshot_every": (_nonneg, 0.0, "simulated time between particle snapshots (HDF5 + XDMF) "
                            "[s]; 0: only the final state"),
@@ -206,6 +210,7 @@ class Case:
     viscosity: object
     friction: object
     run: object
+    parallel: object
     output: object
     gauges: dict        # name -> (x, y)
 

@@ -65,6 +65,7 @@ class Simulation:
         self.case = case
         self.progress = progress
         self.wall = 0.0
+        self.rebalances = 0
         if restart is None:
             allp = global_particles(case)
             self.t, self.step = 0.0, 0
@@ -188,6 +189,10 @@ class Simulation:
         self.state = p = Particles.from_dict(dom.migrate(p.as_dict(), p.x))
         self.t += dt
         self.step += 1
+        every = self.case.parallel.rebalance_every
+        if every and self.step % every == 0 and dom.size > 1:
+            self.state = p = Particles.from_dict(dom.rebalance(p.as_dict(), p.x))
+            self.rebalances += 1
         self.acc = self.physics.evaluate(p)
 
     def run(self, t_end=None, max_steps=None, hooks=()):
@@ -214,6 +219,11 @@ class Simulation:
     def total(self, name):
         """Global sum of a field (e.g. 'mass' gives the water volume)."""
         return self.domain.sum(float(getattr(self.state, name).sum()))
+
+    def imbalance(self):
+        """Largest rank's particle count over the mean (1 = perfectly balanced)."""
+        counts = self.domain.comm.allgather(self.state.n)
+        return max(counts) / max(sum(counts) / len(counts), 1e-300)
 
     def count(self):
         return self.domain.sum(self.state.n)

@@ -124,6 +124,18 @@ class Domain:
         return from_left, from_right
 
     # ----------------------------------------------------------------- migration
+    def rebalance(self, fields, x):
+        """Move the strip edges so that every rank owns the same number of particles (the
+        quantiles of all x) and send every particle to its new owner, however far. Collective;
+        returns this rank's new fields dict (received blocks in source-rank order)."""
+        from parsw.parallel.strips import balanced_edges
+        everything = np.concatenate(self.comm.allgather(np.asarray(x, dtype=np.float64)))
+        self.edges = balanced_edges(everything, self.size)
+        owner = owner_of(x, self.edges)
+        send = [{k: v[owner == r] for k, v in fields.items()} for r in range(self.size)]
+        recv = self.comm.alltoall(send)
+        return {k: np.concatenate([recv[r][k] for r in range(self.size)]) for k in fields}
+
     def migrate(self, fields, x):
         """Move owned particles whose x left this strip to their new owner (the neighbour strip).
 

@@ -167,3 +167,23 @@ def test_no_particle_crosses_a_wall_also_across_strip_edges():
     if comm.rank == 0:
         assert ser.step == par.step
         assert np.max(np.abs(g["x"] - gs["x"])) < 1e-10 and np.max(np.abs(g["vy"] - gs["vy"])) < 1e-10
+
+
+def test_rebalancing_a_lopsided_dam_break():
+    # all the water starts on rank 0 (every edge beyond the dam): rebalancing every 5 steps moves
+    # the edges so each rank owns its share, particles travel however far, result = 1 rank
+    comm = MPI.COMM_WORLD
+    size = comm.Get_size()
+    case = small("dambreak_1d.toml", particles=dict(spacing=5.0), parallel=dict(rebalance_every=5))
+    edges = np.concatenate([[-np.inf], np.linspace(1900.0, 1990.0, size - 1), [np.inf]])
+    par = Simulation(case, comm=comm.Dup(), edges=edges)
+    assert par.imbalance() == pytest.approx(size)          # lopsided: one rank has everything
+    par.run(t_end=10.0)
+    assert par.rebalances >= 1
+    assert par.imbalance() <= 1.10
+    ser = Simulation(case, comm=MPI.COMM_SELF.Dup()).run(t_end=10.0)
+    gp, gs = par.gather(), ser.gather()
+    if comm.rank == 0:
+        assert par.step == ser.step and np.array_equal(gp["gid"], gs["gid"])
+        for k in ("x", "vx", "depth", "hsml"):
+            assert np.max(np.abs(gp[k] - gs[k])) < 1e-10 * max(1.0, np.max(np.abs(gs[k]))), k
