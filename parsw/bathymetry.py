@@ -153,6 +153,14 @@ class Raster:
         self.gx = np.gradient(self.z, self.cell, axis=0) if self.z.shape[0] > 1 else 0 * self.z
         self.gy = np.gradient(self.z, self.cy, axis=1) if self.z.shape[1] > 1 else 0 * self.z
 
+    def value(self, x, y):
+        """The raster's value only, at the points (kernels/raster.bilinear)."""
+        from parsw.kernels.raster import bilinear
+        out = np.empty(np.shape(x))
+        bilinear(self.z, self.x0, self.y0, self.cell, self.cy, np.ascontiguousarray(x, dtype=float),
+                 np.ascontiguousarray(y, dtype=float), out)
+        return out
+
     def values(self, x, y, out):
         """Add (b, grad b, Hessian) at the points to out (6, n) (kernels/raster.bilinear_bed)."""
         from parsw.kernels.raster import bilinear_bed

@@ -80,7 +80,7 @@ def thacker_scene(case):
     from parsw.analytic import thacker
     t = case.thacker
     x, y, area = _lattice(case)
-    eta, h, u, v = thacker(x, y, 0.0, t.center, t.radius, t.depth, t.amplitude, case.case.dim,
+    _, h, u, v = thacker(x, y, 0.0, t.center, t.radius, t.depth, t.amplitude, case.case.dim,
                            case.numerics.gravity)
     return _wet(case, x, y, area, h, u, v)
 

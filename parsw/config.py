@@ -327,7 +327,7 @@ def _check_consistency(c):
         try:
             check_shape(k, shape, c.case.dim)
         except BedError as e:
-            raise _err(p, str(e).split(":")[0], ":".join(str(e).split(":")[1:]).strip()) from None
+            raise CaseError(f"{p}: {e}") from None        # BedError reads "[bed] ...: expected ..."
     if c.bed.dem:
         dem = Path(c.bed.dem) if Path(c.bed.dem).is_absolute() else Path(p).parent / c.bed.dem
         try:

@@ -181,10 +181,8 @@ class ShallowWater:
         if self.has_bed:
             self._bed_terms(p, bed, ax, ay)
         if self.residual is not None:      # well-balancing: minus the rest state's residual
-            for a, r in zip((ax, ay), self.residual):
-                out = np.zeros((6, p.n))
-                r.values(p.x, p.y, out)
-                a -= out[0]
+            ax -= self.residual[0].value(p.x, p.y)
+            ay -= self.residual[1].value(p.x, p.y)
         t2 = time.perf_counter()
         st["ghost_s"] += t1 - t0
         st["force_s"] += t2 - t1

@@ -125,10 +125,7 @@ class Simulation:
         bilinear between nodes. Still water then has zero acceleration exactly (its particles
         sit on the nodes) and stays still; moving water keeps the conservative pair forces.
         Returns the largest |residual| [m/s^2]."""
-        def residual(p):
-            ax, ay = self.physics.evaluate(p)
-            return ax, ay
-        self.physics.residual = self._rest_raster(level, residual)
+        self.physics.residual = self._rest_raster(level, self.physics.evaluate)
         return float(max(np.max(np.abs(r.z)) for r in self.physics.residual))
 
     def balance_bed(self, level):
@@ -140,23 +137,11 @@ class Simulation:
         has eta = level at every particle to round-off and stays still under the eta-gradient
         momentum; elsewhere the correction is the O(dx^2) error of the summation itself.
         Returns the largest |beta| [m]."""
-        from parsw.bathymetry import Raster
-        from parsw.cases import lattice_axes, rest_particles
-        rest = rest_particles(self.case, level)
-        mine = owner_of(rest.x, self.domain.edges) == self.domain.rank
-        p = rest.subset(np.flatnonzero(mine))
-        self.physics.solve(p)
-        xs, ys, dx, dy = lattice_axes(self.case)
-        beta = np.zeros((xs.size, ys.size))
-        if p.n:
-            ix = np.rint((p.x - xs[0]) / dx).astype(int)
-            iy = np.rint((p.y - ys[0]) / dy).astype(int) if ys.size > 1 else np.zeros(p.n, int)
-            beta[ix, iy] = level - p.depth - self.physics.bed(p.x, p.y)
-        from mpi4py import MPI
-        total = np.empty_like(beta)
-        self.domain.comm.Allreduce(beta, total, op=MPI.SUM)     # each node on one rank only
-        self.physics.bed.correction = Raster(total, xs[0], ys[0], dx, "well-balancing", dy)
-        return float(np.max(np.abs(total)))
+        def beta(p):
+            self.physics.solve(p)
+            return (level - p.depth - self.physics.bed(p.x, p.y),)
+        (self.physics.bed.correction,) = self._rest_raster(level, beta)
+        return float(np.max(np.abs(self.physics.bed.correction.z)))
 
     def time_step(self):
         """Global CFL step: CFL min_i l_i / (c_i + |v_i|)."""

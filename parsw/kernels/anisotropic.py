@@ -27,6 +27,17 @@ def metric_distance(dx, dy, ixx, ixy, iyy):
 
 
 @njit
+def stretch(dx, dy, minv, i, aniso):
+    """(r', e) for pair offset x_ij = (dx, dy) seen by particle i: r' = sqrt(x^T M_i^-1 x) and
+    e = M_i^-1 x_ij, so that grad_i W = dW/dr(r', l_i) / r' e; with aniso False, (|x|, x)."""
+    if aniso:
+        ex = minv[i, 0] * dx + minv[i, 1] * dy
+        ey = minv[i, 1] * dx + minv[i, 2] * dy
+        return metric_distance(dx, dy, minv[i, 0], minv[i, 1], minv[i, 2]), ex, ey
+    return np.sqrt(dx * dx + dy * dy), dx, dy
+
+
+@njit
 def inverse_metric(m, out_inv, out_amax):
     """M^-1 = adj(M) (det M = 1) rows (ixx, ixy, iyy), and a_max = sqrt(lambda_max(M))."""
     for i in range(m.shape[0]):
@@ -61,14 +72,7 @@ def velocity_gradient(x, y, vx, vy, mass, depth, hsml, bmat, minv, amax, n_owned
                         continue
                     dx = x[i] - x[j]
                     dy = y[i] - y[j]
-                    if aniso:
-                        r = metric_distance(dx, dy, minv[i, 0], minv[i, 1], minv[i, 2])
-                        ex = minv[i, 0] * dx + minv[i, 1] * dy
-                        ey = minv[i, 1] * dx + minv[i, 2] * dy
-                    else:
-                        r = np.sqrt(dx * dx + dy * dy)
-                        ex = dx
-                        ey = dy
+                    r, ex, ey = stretch(dx, dy, minv, i, aniso)
                     if r >= 2.0 * li or r == 0.0:
                         continue
                     gw = kernel_dwdr(kind, 2, r, li) / r

@@ -27,7 +27,7 @@ So smoothing lengths can differ widely between neighbours (fronts) without widen
 import numpy as np
 
 from parsw.kernels import njit
-from parsw.kernels.anisotropic import metric_distance
+from parsw.kernels.anisotropic import stretch
 from parsw.kernels.neighbours import cell_of, rings
 from parsw.kernels.smoothing import kernel_dwdr
 
@@ -46,16 +46,6 @@ def viscosity_pi(dx, dy, dvx, dvy, r2, hsml_ij, c_ij, depth_ij, visc_alpha, visc
 def _owns_pair(i, j, li, lj):
     """True when the search from i handles pair (i, j): i has the larger reach, ties by index."""
     return li > lj or (li == lj and i < j)
-
-
-@njit
-def _stretch(dx, dy, minv, i, aniso):
-    """(r', e) with r' the (stretched) distance and e = M_i^-1 x_ij (x_ij itself when circular)."""
-    if aniso:
-        ex = minv[i, 0] * dx + minv[i, 1] * dy
-        ey = minv[i, 1] * dx + minv[i, 2] * dy
-        return metric_distance(dx, dy, minv[i, 0], minv[i, 1], minv[i, 2]), ex, ey
-    return np.sqrt(dx * dx + dy * dy), dx, dy
 
 
 @njit
@@ -91,8 +81,8 @@ def accel_variational(x, y, vx, vy, mass, depth, hsml, alpha, minv, amax, aniso,
                     r2 = dx * dx + dy * dy
                     if r2 >= lim2 or r2 == 0.0:
                         continue
-                    ri, eix, eiy = _stretch(dx, dy, minv, i, aniso)
-                    rj, ejx, ejy = _stretch(dx, dy, minv, j, aniso)
+                    ri, eix, eiy = stretch(dx, dy, minv, i, aniso)
+                    rj, ejx, ejy = stretch(dx, dy, minv, j, aniso)
                     if ri >= 2.0 * li and rj >= 2.0 * lj:
                         continue
                     npairs += 1
@@ -141,7 +131,7 @@ def renormalisation_matrix(x, y, mass, depth, hsml, minv, amax, aniso, n_owned, 
                         continue
                     dx = x[i] - x[j]
                     dy = y[i] - y[j]
-                    r, ex, ey = _stretch(dx, dy, minv, i, aniso)
+                    r, ex, ey = stretch(dx, dy, minv, i, aniso)
                     if r >= 2.0 * li or r == 0.0:
                         continue
                     gw = kernel_dwdr(kind, dim, r, li) / r
@@ -207,8 +197,8 @@ def accel_vila(x, y, vx, vy, mass, depth, hsml, bmat, minv, amax, aniso, n_owned
                     r2 = dx * dx + dy * dy
                     if r2 >= lim2 or r2 == 0.0:
                         continue
-                    ri, eix, eiy = _stretch(dx, dy, minv, i, aniso)
-                    rj, ejx, ejy = _stretch(dx, dy, minv, j, aniso)
+                    ri, eix, eiy = stretch(dx, dy, minv, i, aniso)
+                    rj, ejx, ejy = stretch(dx, dy, minv, j, aniso)
                     if ri >= 2.0 * li and rj >= 2.0 * lj:
                         continue
                     npairs += 1
@@ -267,7 +257,7 @@ def accel_eta(x, y, vx, vy, mass, depth, hsml, eta, bmat, minv, amax, aniso, n_o
                         continue
                     dx = x[i] - x[j]
                     dy = y[i] - y[j]
-                    r, ex, ey = _stretch(dx, dy, minv, i, aniso)
+                    r, ex, ey = stretch(dx, dy, minv, i, aniso)
                     if r >= 2.0 * li or r == 0.0:
                         continue
                     npairs += 1

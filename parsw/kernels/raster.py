@@ -34,6 +34,16 @@ def raster_max(x, y, value_a, value_b, radius, n, x0, y0, cell, nx, ny, out_a, o
 
 
 @njit
+def _cell(x, y, x0, y0, cx, cy, nx, ny):
+    """Bilinear stencil of a point on a node grid, clamped: (i, j, i + 1, j + 1, tx, ty)."""
+    fx = min(max((x - x0) / cx, 0.0), nx - 1.0)
+    fy = min(max((y - y0) / cy, 0.0), ny - 1.0)
+    i = min(int(fx), max(nx - 2, 0))
+    j = min(int(fy), max(ny - 2, 0))
+    return i, j, min(i + 1, nx - 1), min(j + 1, ny - 1), fx - i, fy - j
+
+
+@njit
 def bilinear_bed(z, gx, gy, x0, y0, cx, cy, x, y, out):
     """Adds a raster bed at points to out (6, n) = (b, bx, by, bxx, bxy, byy).
 
@@ -43,14 +53,7 @@ def bilinear_bed(z, gx, gy, x0, y0, cx, cy, x, y, out):
     gradient (piecewise linear, bxy from d(bx)/dy)."""
     nx, ny = z.shape
     for k in range(x.shape[0]):
-        fx = min(max((x[k] - x0) / cx, 0.0), nx - 1.0)
-        fy = min(max((y[k] - y0) / cy, 0.0), ny - 1.0)
-        i = min(int(fx), max(nx - 2, 0))
-        j = min(int(fy), max(ny - 2, 0))
-        tx = fx - i
-        ty = fy - j
-        i1 = min(i + 1, nx - 1)
-        j1 = min(j + 1, ny - 1)
+        i, j, i1, j1, tx, ty = _cell(x[k], y[k], x0, y0, cx, cy, nx, ny)
         w00 = (1 - tx) * (1 - ty)
         w10 = tx * (1 - ty)
         w01 = (1 - tx) * ty
@@ -63,3 +66,14 @@ def bilinear_bed(z, gx, gy, x0, y0, cx, cy, x, y, out):
         if ny > 1:
             out[4, k] += ((1 - tx) * (gx[i, j1] - gx[i, j]) + tx * (gx[i1, j1] - gx[i1, j])) / cy
             out[5, k] += ((1 - tx) * (gy[i, j1] - gy[i, j]) + tx * (gy[i1, j1] - gy[i1, j])) / cy
+
+
+@njit
+def bilinear(z, x0, y0, cx, cy, x, y, out):
+    """out[k] = bilinear interpolation of the cell-centred grid z (node (i, j) at
+    (x0 + i cx, y0 + j cy)) at (x[k], y[k]), points clamped to the grid."""
+    nx, ny = z.shape
+    for k in range(x.shape[0]):
+        i, j, i1, j1, tx, ty = _cell(x[k], y[k], x0, y0, cx, cy, nx, ny)
+        out[k] = ((1 - tx) * (1 - ty) * z[i, j] + tx * (1 - ty) * z[i1, j]
+                  + (1 - tx) * ty * z[i, j1] + tx * ty * z[i1, j1])

@@ -10,7 +10,7 @@ import numpy as np
 
 def _flux(hl, ul, hr, ur, g, dry):
     cl, cr = np.sqrt(g * hl), np.sqrt(g * hr)
-    sl = np.where(hl > dry, np.minimum(ul - cl, ur - 2 * cr if False else ur - cr), ur - 2 * cr)
+    sl = np.where(hl > dry, np.minimum(ul - cl, ur - cr), ur - 2 * cr)
     sr = np.where(hr > dry, np.maximum(ul + cl, ur + cr), ul + 2 * cl)
     sl = np.where((hl > dry) & (hr <= dry), ul - cl, sl)
     sr = np.where((hl <= dry) & (hr > dry), ur + cr, sr)
