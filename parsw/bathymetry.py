@@ -232,14 +232,15 @@ class Bed:
     def flat(self):
         return not self.shapes and self.raster is None
 
-    def at(self, x, y):
-        """(b, bx, by, bxx, bxy, byy) at the points, each an array like x."""
+    def at(self, x, y, corrected=True):
+        """(b, bx, by, bxx, bxy, byy) at the points, each an array like x; corrected=False
+        leaves out the well-balancing correction (the bed itself)."""
         x = np.asarray(x, dtype=float)
         y = np.asarray(y, dtype=float)
         out = np.zeros((6,) + x.shape)
         for s in self.shapes:
             shape_values(s, x, y, self.dim, out)
-        for r in (self.raster, self.correction):
+        for r in (self.raster, self.correction if corrected else None):
             if r is not None:
                 r.values(x, y if self.dim == 2 else np.full_like(x, r.y0), out)
         if self.dim == 1:

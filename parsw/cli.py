@@ -176,14 +176,17 @@ def run_case(case_path, out=None, comm=None, restart_path=None, quiet=False, ove
         summary = dict(case=case.case.name, ranks=comm.Get_size(), particles=n, steps=steps,
                        step=sim.step, time=sim.t, setup_s=t1 - t0, run_s=t2 - t1,
                        wall_per_step_s=(t2 - t1) / max(steps, 1),
-                       particle_steps_per_s=n * steps / max(t2 - t1, 1e-300),
+                       particle_steps_per_s=sim.particle_steps / max(t2 - t1, 1e-300),
+                       redistributions=sim.redistribution.count, rebalances=sim.rebalances,
                        snapshots=output.snapshot_count, snapshot_s=output.snapshot_s,
                        checkpoints=output.checkpoint_count, checkpoint_s=output.checkpoint_s,
                        volume_change=volume1 / volume0 - 1, **errors)
         write_json(out / "run.json", summary)
         print(f"{case.case.name}: {n} particles, {sim.step} steps to t = {sim.t:.3f} s on "
               f"{comm.Get_size()} rank(s): setup {t1 - t0:.2f} s, run {t2 - t1:.2f} s "
-              f"({n * steps / max(t2 - t1, 1e-300):.3g} particle-steps/s)")
+              f"({sim.particle_steps / max(t2 - t1, 1e-300):.3g} particle-steps/s"
+              + (f", {sim.redistribution.count} redistributions" if sim.redistribution.count else "")
+              + ")")
         if "l1_depth_over_h0" in errors:
             print(f"L1 error of depth / h0 = {errors['l1_depth_over_h0']:.4%}, of velocity / c0 = "
                   f"{errors['l1_velocity_over_c0']:.4%}")

@@ -164,6 +164,15 @@ SCHEMA = {
         "rebalance_every": (_int_in(0, 10**9), 0, "steps between strip rebalancing: the strip edges "
                             "move so that every rank owns the same number of particles; 0: never"),
     },
+    "redistribution": {
+        "every": (_int_in(0, 10**9), 0, "steps between redistributions of the particles on the "
+                  "initial lattice over the wet area (MLS remap; parsw/redistribution.py); 0: never"),
+        "disorder": (_nonneg, 0.0, "also redistribute when the mean |S_i - 1| of the particles' "
+                     "Shepard sums exceeds this; 0: no disorder trigger"),
+        "check_every": (_int_in(1, 10**9), 10, "steps between disorder checks"),
+        "shepard_min": (_positive, 0.5, "front detection: a lattice node is wet where the Shepard "
+                        "sum of the particles there is at least this"),
+    },
     "output": {
         "snapshot_every": (_nonneg, 0.0, "simulated time between particle snapshots (HDF5 + XDMF) "
                            "[s]; 0: only the final state"),
@@ -211,6 +220,7 @@ class Case:
     friction: object
     run: object
     parallel: object
+    redistribution: object
     output: object
     gauges: dict        # name -> (x, y)
 

@@ -12,6 +12,7 @@ from parsw.parallel.domain import Domain
 from parsw.parallel.strips import balanced_edges, owner_of
 from parsw.particles import FIELDS, Particles
 from parsw.physics import ShallowWater
+from parsw.redistribution import Redistribution
 
 
 def make_domain(case, x_all, comm=None, edges=None):
@@ -76,6 +77,7 @@ class Simulation:
                 edges = restart["edges"]
         self.domain = make_domain(case, allp.x, comm, edges)
         self.physics = ShallowWater(case, self.domain)
+        self.redistribution = Redistribution(case, self.physics, self.domain)
         self.beta_max = self.residual_max = None
         level = rest_level(case)
         if level is not None and case.bed.well_balanced:     # (also on restart: fixed rasters)
@@ -89,10 +91,15 @@ class Simulation:
             self.state = allp               # this rank's own block, in its own order
             self.acc = (restart["ax"], restart["ay"])
             self.physics.grad = restart["grad"]
+            self.n_global = self.count()
+            self.particle_steps = 0
             return
         mine = owner_of(allp.x, self.domain.edges) == self.domain.rank
         self.state = allp.subset(np.flatnonzero(mine))
         self.acc = self.physics.evaluate(self.state)      # depth at t = 0, k1 of the first step
+        self.n_global = self.count()
+        self.particle_steps = 0       # sum over steps of the particle count (it changes only
+                                      # at redistributions)
 
     def _rest_raster(self, level, values_of):
         """A raster over the full initial lattice of values_of(rest particles of this rank),
@@ -174,8 +181,14 @@ class Simulation:
         self.state = p = Particles.from_dict(dom.migrate(p.as_dict(), p.x))
         self.t += dt
         self.step += 1
+        self.particle_steps += self.n_global
         every = self.case.parallel.rebalance_every
-        if every and self.step % every == 0 and dom.size > 1:
+        redist = self.redistribution.enabled and self.redistribution.due(self.step, p)
+        if redist:
+            self.state = p = self.redistribution(p)
+            self.n_global = self.redistribution.last["particles_after"]
+        if dom.size > 1 and (redist or (every and self.step % every == 0)):
+            # strips rebalanced with every redistribution, and on their own schedule
             self.state = p = Particles.from_dict(dom.rebalance(p.as_dict(), p.x))
             self.rebalances += 1
         self.acc = self.physics.evaluate(p)

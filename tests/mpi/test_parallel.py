@@ -187,3 +187,24 @@ def test_rebalancing_a_lopsided_dam_break():
         assert par.step == ser.step and np.array_equal(gp["gid"], gs["gid"])
         for k in ("x", "vx", "depth", "hsml"):
             assert np.max(np.abs(gp[k] - gs[k])) < 1e-10 * max(1.0, np.max(np.abs(gs[k]))), k
+
+
+@pytest.mark.parametrize("name,spacing", [("dambreak_1d.toml", 5.0), ("dambreak_2d.toml", 10.0)])
+def test_redistribution_rebalances_a_lopsided_dam_break(name, spacing):
+    # all the water starts on rank 0; every redistribution (each 10 steps) rebalances the strips:
+    # the largest rank's share ends within 10 % of the mean, and the run equals the 1-rank run
+    comm = MPI.COMM_WORLD
+    size = comm.Get_size()
+    case = small(name, particles=dict(spacing=spacing), redistribution=dict(every=10))
+    edges = np.concatenate([[-np.inf], np.linspace(1900.0, 1990.0, size - 1), [np.inf]])
+    par = Simulation(case, comm=comm.Dup(), edges=edges)
+    assert par.imbalance() == pytest.approx(size)
+    par.run(t_end=10.0)
+    assert par.redistribution.count >= 1 and par.rebalances == par.redistribution.count
+    assert par.imbalance() <= 1.10
+    ser = Simulation(case, comm=MPI.COMM_SELF.Dup()).run(t_end=10.0)
+    gp, gs = par.gather(), ser.gather()
+    if comm.rank == 0:
+        assert par.step == ser.step and np.array_equal(gp["gid"], gs["gid"])
+        for k in ("x", "y", "vx", "vy", "depth", "mass"):
+            assert np.max(np.abs(gp[k] - gs[k])) < 1e-10 * max(1.0, np.max(np.abs(gs[k]))), k

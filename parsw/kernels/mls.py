@@ -1,0 +1,93 @@
+"""Moving least squares (Dilts 1999) with a linear basis, for remapping particle fields onto
+new points (periodic redistribution, physics.md 8 step 3):
+
+    p_j = [1, (x_j - x_k)/D, (y_j - y_k)/D]      (1D: the first two; D scales the basis)
+    M_k = sum_j w_j W_kj p_j p_j^T,   b_k = sum_j w_j W_kj p_j phi_j,   w_j = m_j / h_j
+    phi(x_k) = first entry of M_k^-1 b_k
+
+which reproduces every linear field exactly. W_kj is particle j's own kernel (scatter form,
+smoothing length l_j, and its elliptic shape with aniso). Where M_k is ill conditioned
+(det M_k / prod diag M_k < rcond: one-sided or collinear neighbours at a front) the Shepard value
+sum_j w_j W_kj phi_j / S_k is used instead, S_k = M_k[0, 0] being the Shepard sum. Source:
+Dilts, Int. J. Numer. Meth. Engng 44 (1999) 1115; the shallow-water use: Vacondio et al. 2013."""
+import numpy as np
+
+from parsw.kernels import njit
+from parsw.kernels.anisotropic import metric_distance
+from parsw.kernels.neighbours import cell_of
+from parsw.kernels.smoothing import kernel_w
+
+
+@njit
+def mls_points(px, py, x, y, f, mass, depth, hsml, minv, aniso, kind, dim, scale, rcond,
+               x0, y0, cell, nx, ny, cell_start, cell_index, out, out_s, out_mls, out_t):
+    """MLS values out (npts, nf) of the particle fields f (n, nf) at points (px, py); out_s the
+    Shepard sums S_k, out_mls 1 where the linear MLS was used, 0 where Shepard (or no particle:
+    out = 0, S = 0); out_t (npts, 3) the second moments (M_11, M_12, M_22) of the offsets, the
+    spread of the neighbours around the point. Particles binned with cell >= 2 max l a_max (3x3
+    cells searched)."""
+    nf = f.shape[1]
+    nb = dim + 1
+    m = np.zeros((3, 3))
+    b = np.zeros((3, nf))
+    pv = np.zeros(3)
+    for k in range(px.shape[0]):
+        m[:, :] = 0.0
+        b[:, :] = 0.0
+        out_s[k] = 0.0
+        out_mls[k] = 0
+        for q in range(nf):
+            out[k, q] = 0.0
+        if (px[k] < x0 - cell or px[k] > x0 + (nx + 1) * cell
+                or py[k] < y0 - cell or py[k] > y0 + (ny + 1) * cell):
+            continue
+        ix, iy = cell_of(px[k], py[k], x0, y0, cell, nx, ny)
+        for cx in range(max(ix - 1, 0), min(ix + 2, nx)):
+            for cy in range(max(iy - 1, 0), min(iy + 2, ny)):
+                c = cx * ny + cy
+                for s in range(cell_start[c], cell_start[c + 1]):
+                    j = cell_index[s]
+                    dx = x[j] - px[k]
+                    dy = y[j] - py[k]
+                    if aniso:
+                        r = metric_distance(dx, dy, minv[j, 0], minv[j, 1], minv[j, 2])
+                    else:
+                        r = np.sqrt(dx * dx + dy * dy)
+                    if r >= 2.0 * hsml[j]:
+                        continue
+                    wk = mass[j] / depth[j] * kernel_w(kind, dim, r, hsml[j])
+                    pv[0] = 1.0
+                    pv[1] = dx / scale
+                    pv[2] = dy / scale
+                    for a in range(nb):
+                        for c2 in range(nb):
+                            m[a, c2] += wk * pv[a] * pv[c2]
+                        for q in range(nf):
+                            b[a, q] += wk * pv[a] * f[j, q]
+        s0 = m[0, 0]
+        out_s[k] = s0
+        out_t[k, 0] = m[1, 1]
+        out_t[k, 1] = m[1, 2]
+        out_t[k, 2] = m[2, 2]
+        if s0 <= 0.0:
+            continue
+        if dim == 1:
+            det = m[0, 0] * m[1, 1] - m[0, 1] * m[0, 1]
+            diag = m[0, 0] * m[1, 1]
+            if diag > 0.0 and det > rcond * diag:
+                out_mls[k] = 1
+                for q in range(nf):          # first row of M^-1 times b
+                    out[k, q] = (m[1, 1] * b[0, q] - m[0, 1] * b[1, q]) / det
+        else:
+            c00 = m[1, 1] * m[2, 2] - m[1, 2] * m[1, 2]
+            c01 = m[0, 2] * m[1, 2] - m[0, 1] * m[2, 2]
+            c02 = m[0, 1] * m[1, 2] - m[0, 2] * m[1, 1]
+            det = m[0, 0] * c00 + m[0, 1] * c01 + m[0, 2] * c02
+            diag = m[0, 0] * m[1, 1] * m[2, 2]
+            if diag > 0.0 and det > rcond * diag:
+                out_mls[k] = 1
+                for q in range(nf):          # first row of M^-1 = cofactors / det (M symmetric)
+                    out[k, q] = (c00 * b[0, q] + c01 * b[1, q] + c02 * b[2, q]) / det
+        if out_mls[k] == 0:
+            for q in range(nf):
+                out[k, q] = b[0, q] / s0

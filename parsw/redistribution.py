@@ -1,0 +1,185 @@
+"""Periodic redistribution (physics.md 8; the paper's second device): the particles are replaced
+by new ones on a Cartesian lattice over the wet area only, with the surface elevation and the
+velocity remapped by linear MLS (kernels/mls.py), the total water volume kept exactly and the
+momentum kept.
+
+Steps, on every rank for the lattice nodes of its own strip (ghosts give the neighbours' and the
+walls' particles):
+1. the lattice is the case's initial one (same origin and spacing, so still water is remapped
+   onto the nodes it started on), over the wet particles' bounding box grown by their reach;
+2. front detection: a node is kept where the Shepard sum S_k = sum_j w_j W_kj >= shepard_min
+   (0.5: inside the wet area or on its edge) and the remapped depth exceeds friction.dry_depth;
+3. eta and v by MLS (Shepard where the moment matrix is ill conditioned); h_k = eta_k - b(x_k)
+   with b the bed itself (not its well-balancing correction: the summation sees the corrected
+   bed again as soon as the depth is solved);
+4. volumes m_k = D^d h_k / S_lattice as at t = 0, then all scaled by V_old / V_new (volume exact
+   to round-off) and v shifted by (P_old - P_new) / V_old (momentum kept); l0 = hsml_factor D,
+   the circular shape (elliptic kernels start afresh from the lattice), new global ids.
+
+When: every `redistribution.every` steps, and/or when the disorder of the cloud passes
+`redistribution.disorder`: the mean over particles of |S_i - 1| (S_i the Shepard sum at the
+particle; 0 on a lattice, ~1/N_edge from the edges of a wet area, a few percent once particles
+clump and part), checked every `redistribution.check_every` steps. After a redistribution the
+strips are rebalanced (Domain.rebalance) so every rank owns the same number of new particles."""
+import numpy as np
+
+from parsw.cases import _particles, lattice_axes
+from parsw.kernels.anisotropic import inverse_metric
+from parsw.kernels.mls import mls_points
+from parsw.kernels.neighbours import bin_particles, cell_grid
+from parsw.particles import Particles
+
+RCOND = 1e-3        # det M / prod diag M below this: Shepard instead of the linear MLS
+
+
+class Redistribution:
+    """The schedule and the remapping of one run (see the module docstring)."""
+
+    def __init__(self, case, physics, domain):
+        self.case = case
+        self.physics = physics
+        self.domain = domain
+        r = case.redistribution
+        self.every = r.every
+        self.threshold = r.disorder
+        self.check_every = r.check_every
+        self.shepard_min = r.shepard_min
+        self.count = 0
+        self.last_disorder = None
+        self.last = {}
+
+    @property
+    def enabled(self):
+        return bool(self.every or self.threshold)
+
+    def due(self, step, p):
+        """Whether to redistribute after step `step` (collective when the disorder is checked)."""
+        if self.every and step % self.every == 0:
+            return True
+        if self.threshold and step % self.check_every == 0:
+            self.last_disorder = self.disorder(p)
+            return self.last_disorder > self.threshold
+        return False
+
+    # ------------------------------------------------------------------ local particle sums
+    def _local(self, p):
+        """Owned + ghost particles around this strip: (x, y, fields, mass, depth, hsml, minv,
+        aniso, grid, cell, cs, ci) with fields (eta, vx, vy) as an (n, 3) array."""
+        ph = self.physics
+        dom = self.domain
+        aniso = ph.aniso
+        minv, amax = ph.shape(p.metric()) if aniso else ph._circle(p.n)
+        lmax = dom.max(float((p.hsml * amax).max()) if p.n else 0.0)
+        reach = 2.0 * lmax * 1.001
+        drift = dom.max(ph._drift(p))
+        eta = p.depth + ph.bed_at(p.x, p.y)
+        fields = [(p.mass, "s"), (p.depth, "s"), (p.hsml, "s"), (eta, "s"), (p.vx, "vx"),
+                  (p.vy, "vy")]
+        if aniso:
+            fields.append((p.metric(), "m"))
+        plan, xl, yl, ml, hl, ll, el, ul, vl, *rest = dom.ghost_plan(p.x, p.y, reach, drift,
+                                                                     *fields)
+        if aniso:
+            minv = np.empty((xl.size, 3))
+            inverse_metric(rest[0], minv, np.empty(xl.size))
+        cell = max(reach, 1e-300)
+        grid = cell_grid(xl, yl, cell)
+        cs, ci = bin_particles(xl, yl, grid[0], grid[1], cell, grid[2], grid[3])
+        f = np.ascontiguousarray(np.column_stack([el, ul, vl]))
+        return xl, yl, f, ml, hl, ll, minv, aniso, grid, cell, cs, ci, reach
+
+    def _mls(self, local, px, py):
+        xl, yl, f, ml, hl, ll, minv, aniso, grid, cell, cs, ci, _ = local
+        out = np.zeros((px.size, 3))
+        s = np.zeros(px.size)
+        used = np.zeros(px.size, np.int64)
+        t = np.zeros((px.size, 3))
+        if xl.size:
+            from parsw.kernels.smoothing import KERNEL_IDS
+            mls_points(np.ascontiguousarray(px, dtype=float), np.ascontiguousarray(py, dtype=float),
+                       xl, yl, f, ml, hl, ll, minv, aniso, KERNEL_IDS[self.case.numerics.kernel],
+                       self.case.case.dim, self.case.particles.spacing, RCOND,
+                       grid[0], grid[1], cell, grid[2], grid[3], cs, ci, out, s, used, t)
+        return out, s, used, t
+
+    def disorder(self, p):
+        """1 - the mean over all particles of lambda_min / lambda_max of the spread of their
+        neighbours, T_i = sum_j w_j W_ij x_ij x_ij^T, measured in the particle's own kernel metric
+        (M_i^-1 T_i) with the elliptic kernel (collective; 0 in 1D)."""
+        if self.case.case.dim == 1:
+            return 0.0
+        local = self._local(p)
+        _, _, _, t = self._mls(local, p.x, p.y)
+        if self.physics.aniso:
+            mi, _ = self.physics.shape(p.metric())
+            a = mi[:, 0] * t[:, 0] + mi[:, 1] * t[:, 1]
+            b = mi[:, 0] * t[:, 1] + mi[:, 1] * t[:, 2]
+            c = mi[:, 1] * t[:, 0] + mi[:, 2] * t[:, 1]
+            d = mi[:, 1] * t[:, 1] + mi[:, 2] * t[:, 2]
+        else:
+            a, b, c, d = t[:, 0], t[:, 1], t[:, 1], t[:, 2]
+        half = 0.5 * (a + d)
+        root = np.sqrt(np.maximum(half * half - (a * d - b * c), 0.0))
+        ratio = np.where(half + root > 0, (half - root) / np.where(half + root > 0, half + root, 1),
+                         1.0)
+        n = self.domain.sum(p.n)
+        return 1.0 - self.domain.sum(float(ratio.sum())) / max(n, 1)
+
+    # ------------------------------------------------------------------ the remap
+    def nodes(self, p, reach):
+        """This strip's lattice nodes inside the wet particles' bounding box grown by `reach`."""
+        dom = self.domain
+        xs, ys, dx, dy = lattice_axes(self.case)
+        big = np.inf
+        lo_x = dom.min(p.x.min() if p.n else big) - reach
+        hi_x = dom.max(p.x.max() if p.n else -big) + reach
+        e0, e1 = dom.edges[dom.rank], dom.edges[dom.rank + 1]
+        xs = xs[(xs >= max(lo_x, e0)) & (xs < min(hi_x, e1))]
+        if self.case.case.dim == 2:
+            lo_y = dom.min(p.y.min() if p.n else big) - reach
+            hi_y = dom.max(p.y.max() if p.n else -big) + reach
+            ys = ys[(ys >= lo_y) & (ys <= hi_y)]
+        X, Y = np.meshgrid(xs, ys, indexing="ij")
+        return X.ravel(), Y.ravel(), dx * dy if self.case.case.dim == 2 else dx
+
+    def __call__(self, p):
+        """The new particles of this rank (collective; before rebalancing)."""
+        from mpi4py import MPI
+        dom = self.domain
+        case = self.case
+        local = self._local(p)
+        px, py, area = self.nodes(p, local[-1])
+        val, s, used, _ = self._mls(local, px, py)
+        bed = self.physics.bed
+        b = bed.at(px, py, corrected=False)[0] if self.physics.has_bed else np.zeros(px.size)
+        h = val[:, 0] - b
+        keep = (s >= self.shepard_min) & (h > case.friction.dry_depth)
+        n_new = int(keep.sum())
+        new = _particles(case, px[keep], py[keep], h[keep], np.full(n_new, area),
+                         val[keep, 1].copy(), val[keep, 2].copy())
+        # volume exactly, then momentum
+        v_old = dom.sum(float(p.mass.sum()))
+        v_new = dom.sum(float(new.mass.sum()))
+        if v_new <= 0.0:
+            raise RuntimeError("redistribution found no wet lattice node")
+        new.mass *= v_old / v_new
+        mom_old = np.array([float((p.mass * p.vx).sum()), float((p.mass * p.vy).sum())])
+        mom_new = np.array([float((new.mass * new.vx).sum()), float((new.mass * new.vy).sum())])
+        tot_old = np.empty(2)
+        tot_new = np.empty(2)
+        dom.comm.Allreduce(mom_old, tot_old, op=MPI.SUM)
+        dom.comm.Allreduce(mom_new, tot_new, op=MPI.SUM)
+        shift = (tot_old - tot_new) / v_old
+        new.vx += shift[0]
+        if case.case.dim == 2:
+            new.vy += shift[1]
+        offset = dom.comm.exscan(n_new) if dom.size > 1 else 0
+        new.gid += int(offset or 0)
+        self.count += 1
+        self.last = dict(particles_before=dom.sum(p.n), particles_after=dom.sum(n_new),
+                         shepard_nodes=dom.sum(int((keep & (used == 0)).sum())),
+                         volume_change=dom.sum(float(new.mass.sum())) - v_old)
+        return new
+
+
+__all__ = ["Redistribution", "Particles"]
