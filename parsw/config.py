@@ -59,6 +59,14 @@ def _choice(*options):
     return check
 
 
+def _polygon(v):
+    return (isinstance(v, list) and len(v) >= 3
+            and all(isinstance(p, list) and len(p) == 2 and all(_finite(t) for t in p) for p in v))
+
+
+_polygon.expected = "a list of at least 3 [x, y] vertices"
+
+
 def _str(v):
     return isinstance(v, str) and v != ""
 
@@ -191,6 +199,8 @@ SCENE_SECTIONS = ("dam_break", "lake", "thacker", "solitary", "column")
 # sections whose keys are names chosen by the user: section -> (check, meaning)
 FREE_SECTIONS = {
     "gauges": (_point, "gauge position [x, y] in 2D, [x] or x in 1D [m]"),
+    "obstacles": (_polygon, "solid polygon [[x, y], [x, y], [x, y], ...] (at least 3 vertices, "
+                  "2D only) [m]: a building or wall inside the domain"),
 }
 
 
@@ -223,6 +233,7 @@ class Case:
     redistribution: object
     output: object
     gauges: dict        # name -> (x, y)
+    obstacles: dict = dataclasses.field(default_factory=dict)   # name -> ((x, y), ...)
 
     def replace(self, section, **values):
         """A copy with some keys of one section changed (checked like the file)."""
@@ -234,6 +245,7 @@ class Case:
         """The case as TOML-like tables (every key, defaults filled in)."""
         raw = {s: dataclasses.asdict(getattr(self, s)) for s in SCHEMA if getattr(self, s) is not None}
         raw["gauges"] = {k: list(v) for k, v in self.gauges.items()}
+        raw["obstacles"] = {k: [list(p) for p in v] for k, v in self.obstacles.items()}
         return raw
 
 
@@ -281,6 +293,7 @@ def from_dict(raw, path="<case>"):
                 sec[key] = default
         values[section] = SECTIONS[section](**sec)
     values["gauges"] = _gauges(raw.get("gauges", {}), path, values["case"].dim)
+    values["obstacles"] = _obstacles(raw.get("obstacles", {}), path, values["case"].dim)
     if values["case"].name is None:
         values["case"] = dataclasses.replace(values["case"], name=Path(path).stem)
     case = Case(path=str(path), **values)
@@ -298,6 +311,26 @@ def _gauges(table, path, dim):
             raise _err(path, f"[gauges] {name} = {v!r}", f"expected {check.expected} ({meaning})")
         v = [float(v)] if _finite(v) else [float(t) for t in v]
         out[name] = (v[0], v[1] if len(v) == 2 else 0.0)
+    return out
+
+
+def _obstacles(table, path, dim):
+    if not isinstance(table, dict):
+        raise _err(path, "[obstacles]", "expected a table of name = [[x, y], [x, y], [x, y], ...]")
+    check, meaning = FREE_SECTIONS["obstacles"]
+    out = {}
+    for name, v in table.items():
+        if dim != 2:
+            raise _err(path, f"[obstacles] {name}", "obstacles need a 2D case (dim = 2)")
+        if not check(v):
+            raise _err(path, f"[obstacles] {name} = {v!r}", f"expected {check.expected} ({meaning})")
+        pts = tuple((float(a), float(b)) for a, b in v)
+        xs, ys = [p[0] for p in pts], [p[1] for p in pts]
+        area = 0.5 * abs(sum(xs[i] * ys[i - 1] - xs[i - 1] * ys[i] for i in range(len(pts))))
+        if area <= 0.0:
+            raise _err(path, f"[obstacles] {name} = {v!r}", "expected a polygon with an area "
+                       "(the vertices are collinear)")
+        out[name] = pts
     return out
 
 

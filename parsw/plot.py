@@ -43,6 +43,17 @@ def _pyplot():
     return plt
 
 
+def _obstacles_in(case_text):
+    """The [obstacles] polygons of the case text stored with a snapshot ({} if none)."""
+    import tomllib
+    if isinstance(case_text, bytes):
+        case_text = case_text.decode()
+    try:
+        return dict(tomllib.loads(case_text).get("obstacles", {})) if case_text else {}
+    except tomllib.TOMLDecodeError:
+        return {}
+
+
 def plot_snapshot(png, snapshot):
     """PNG map of the particles of a snapshot (snapshots/snap_*.h5 or final.h5) coloured by depth;
     a channel (all y = 0) is drawn as depth against x. Returns False without matplotlib."""
@@ -59,6 +70,8 @@ def plot_snapshot(png, snapshot):
             x, y = g["x"][...], g["y"][...]
         depth = g["depth"][...]
         t = float(f.attrs.get("time", np.nan))
+        case_text = f.attrs.get("case", "")
+    obstacles = _obstacles_in(case_text)
     fig, ax = plt.subplots(figsize=(9, 4.5), constrained_layout=True)
     if np.all(y == 0):
         ax.plot(x, depth, ".", ms=2)
@@ -70,6 +83,9 @@ def plot_snapshot(png, snapshot):
             ax.set_aspect("equal")
         ax.set_ylabel("y [m]")
         fig.colorbar(sc, ax=ax, label="depth [m]", shrink=0.8)
+        for name, verts in obstacles.items():
+            v = np.array(list(verts) + [verts[0]])
+            ax.fill(v[:, 0], v[:, 1], color="0.35")
     ax.set_xlabel("x [m]")
     ax.set_title(f"{snapshot.name if hasattr(snapshot, 'name') else snapshot}: t = {t:.3f} s, "
                  f"{x.size} particles")

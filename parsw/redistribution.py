@@ -8,7 +8,8 @@ walls' particles):
 1. the lattice is the case's initial one (same origin and spacing, so still water is remapped
    onto the nodes it started on), over the wet particles' bounding box grown by their reach;
 2. front detection: a node is kept where the Shepard sum S_k = sum_j w_j W_kj >= shepard_min
-   (0.5: inside the wet area or on its edge) and the remapped depth exceeds friction.dry_depth;
+   (0.5: inside the wet area or on its edge) and the remapped depth exceeds friction.dry_depth,
+   outside the obstacles;
 3. eta and v by MLS (Shepard where the moment matrix is ill conditioned); h_k = eta_k - b(x_k)
    with b the bed itself (not its well-balancing correction: the summation sees the corrected
    bed again as soon as the depth is solved);
@@ -154,6 +155,8 @@ class Redistribution:
         b = bed.at(px, py, corrected=False)[0] if self.physics.has_bed else np.zeros(px.size)
         h = val[:, 0] - b
         keep = (s >= self.shepard_min) & (h > case.friction.dry_depth)
+        if dom.obstacles:
+            keep &= ~dom.obstacles.inside(px, py)
         n_new = int(keep.sum())
         new = _particles(case, px[keep], py[keep], h[keep], np.full(n_new, area),
                          val[keep, 1].copy(), val[keep, 2].copy())

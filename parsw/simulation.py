@@ -11,6 +11,7 @@ from parsw.kernels.friction import apply_manning
 from parsw.parallel.domain import Domain
 from parsw.parallel.strips import balanced_edges, owner_of
 from parsw.particles import FIELDS, Particles
+from parsw.obstacles import obstacles_of
 from parsw.physics import ShallowWater
 from parsw.redistribution import Redistribution
 
@@ -26,14 +27,15 @@ def make_domain(case, x_all, comm=None, edges=None):
     walls = (d.x[0] if d.x_lo == "wall" else None, d.x[1] if d.x_hi == "wall" else None)
     y_kind = d.y_sides if case.case.dim == 2 else None
     y_range = tuple(d.y) if case.case.dim == 2 else (0.0, 0.0)
-    return Domain(edges, walls, y_kind, y_range, comm)
+    return Domain(edges, walls, y_kind, y_range, comm, obstacles_of(case))
 
 
 def reflect_walls(p, dom, gap):
     """No particle leaves through a wall or presses on its own mirror image (whose depth would
     diverge as h ~ (C / d)^d at distance d): one that ended a step closer than `gap` (a quarter
     of the initial spacing; lattice particles start half a spacing off the wall) is reflected
-    about the line `gap` inside the wall, with its normal velocity reversed."""
+    about the line `gap` inside the wall, with its normal velocity reversed. The same at the
+    edges of interior obstacles (and for any particle found inside one)."""
     lo, hi = dom.walls_x
     if lo is not None:
         out = p.x < lo + gap
@@ -55,6 +57,8 @@ def reflect_walls(p, dom, gap):
         if out.any():
             p.y = np.where(out, 2.0 * (y1 - gap) - p.y, p.y)
             p.vy = np.where(out, -np.abs(p.vy), p.vy)
+    if dom.obstacles:
+        dom.obstacles.push_out(p.x, p.y, p.vx, p.vy, gap)
 
 
 class Simulation:

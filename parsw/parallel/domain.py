@@ -18,9 +18,11 @@ class Domain:
     """Strips along x over `comm` (None: a duplicate of COMM_WORLD, so tags stay private).
 
     walls_x: (x_lo or None, x_hi or None) positions of reflecting walls.
-    y_kind: None (1D), "periodic" or "wall", on [y_lo, y_hi]."""
+    y_kind: None (1D), "periodic" or "wall", on [y_lo, y_hi].
+    obstacles: interior polygons whose edges mirror the particles in front of them."""
 
-    def __init__(self, edges, walls_x=(None, None), y_kind=None, y_range=(0.0, 0.0), comm=None):
+    def __init__(self, edges, walls_x=(None, None), y_kind=None, y_range=(0.0, 0.0), comm=None,
+                 obstacles=None):
         self.comm = MPI.COMM_WORLD.Dup() if comm is None else comm
         self.rank = self.comm.Get_rank()
         self.size = self.comm.Get_size()
@@ -30,6 +32,7 @@ class Domain:
         self.walls_x = walls_x
         self.y_kind = y_kind
         self.y_range = y_range
+        self.obstacles = obstacles      # parsw.obstacles.Obstacles or None
         self.left = self.rank - 1 if self.rank > 0 else None
         self.right = self.rank + 1 if self.rank < self.size - 1 else None
 
@@ -109,6 +112,15 @@ class Domain:
                 img = (2.0 * offset - yl[src]) if kind == "wall" else yl[src] + offset
                 xl = np.concatenate([xl, xl[src]])
                 yl = np.concatenate([yl, img])
+        if self.obstacles:
+            # mirror images across the obstacle edges, of every particle so far (domain images
+            # included: an obstacle at a periodic side or a wall); none of an obstacle image
+            for line, src in self.obstacles.image_groups(xl, yl, width):
+                plan.images.append((None, "line", line, src))
+                ax, ay, nx, ny = line
+                d = (xl[src] - ax) * nx + (yl[src] - ay) * ny
+                xl = np.concatenate([xl, xl[src] - 2.0 * d * nx])
+                yl = np.concatenate([yl, yl[src] - 2.0 * d * ny])
         rest = plan.gather(*extra) if extra else []
         return (plan, xl, yl, *rest)
 

@@ -10,6 +10,9 @@ A field is gathered with a *kind* that says how boundaries transform it:
   "s"         scalars (copied)
   "t"         2x2 tensors as (n, 4) rows xx, xy, yx, yy (off-diagonals change sign at a wall)
   "m"         symmetric 2x2 tensors as (n, 3) rows xx, xy, yy (xy changes sign at a wall)
+An obstacle edge (parsw/obstacles.py) images across a line of any direction, (ax, ay, nx, ny):
+positions and vectors reflected, p' = p - 2 ((p - a).n) n, v' = v - 2 (v.n) n, tensors R T R with
+R = I - 2 n n^T; "px" needs "py" and "vx" needs "vy" in the same gather.
 """
 import numpy as np
 
@@ -100,6 +103,11 @@ class GhostPlan:
             kinds += [kind] * w
         for axis, bkind, offset, src in self.images:
             block = full[src]
+            if bkind == "line":
+                _reflect_line(block, fields, widths, offset)
+                full[n:n + src.size] = block
+                n += src.size
+                continue
             pos, vel = _NORMAL[axis]
             c = 0
             for (a, kind), w in zip(fields, widths):
@@ -121,3 +129,40 @@ class GhostPlan:
             out.append(full[:, c].copy() if w == 1 else full[:, c:c + w].copy())
             c += w
         return out
+
+
+def _reflect_line(block, fields, widths, line):
+    """Reflect the rows of `block` (columns laid out as fields/widths) across the line through
+    (ax, ay) with unit normal (nx, ny), in place."""
+    ax, ay, nx, ny = line
+    cols = {}
+    c = 0
+    for (_, kind), w in zip(fields, widths):
+        cols.setdefault(kind, c)
+        c += w
+    if ("px" in cols) != ("py" in cols) or ("vx" in cols) != ("vy" in cols):
+        raise ValueError("an obstacle image needs both components of a position or vector")
+    if "px" in cols:
+        i, j = cols["px"], cols["py"]
+        d = (block[:, i] - ax) * nx + (block[:, j] - ay) * ny
+        block[:, i] -= 2.0 * d * nx
+        block[:, j] -= 2.0 * d * ny
+    if "vx" in cols:
+        i, j = cols["vx"], cols["vy"]
+        d = block[:, i] * nx + block[:, j] * ny
+        block[:, i] -= 2.0 * d * nx
+        block[:, j] -= 2.0 * d * ny
+    r = np.array([[1.0 - 2.0 * nx * nx, -2.0 * nx * ny], [-2.0 * nx * ny, 1.0 - 2.0 * ny * ny]])
+    c = 0
+    for (_, kind), w in zip(fields, widths):
+        if kind == "t":              # rows xx, xy, yx, yy
+            t = block[:, c:c + 4].reshape(-1, 2, 2)
+            block[:, c:c + 4] = (r @ t @ r).reshape(-1, 4)
+        elif kind == "m":            # rows xx, xy, yy (symmetric)
+            m = block[:, c:c + 3]
+            t = np.stack([np.stack([m[:, 0], m[:, 1]], -1), np.stack([m[:, 1], m[:, 2]], -1)], -2)
+            t = r @ t @ r
+            block[:, c] = t[:, 0, 0]
+            block[:, c + 1] = t[:, 0, 1]
+            block[:, c + 2] = t[:, 1, 1]
+        c += w

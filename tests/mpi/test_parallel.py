@@ -208,3 +208,27 @@ def test_redistribution_rebalances_a_lopsided_dam_break(name, spacing):
         assert par.step == ser.step and np.array_equal(gp["gid"], gs["gid"])
         for k in ("x", "y", "vx", "vy", "depth", "mass"):
             assert np.max(np.abs(gp[k] - gs[k])) < 1e-10 * max(1.0, np.max(np.abs(gs[k]))), k
+
+
+def test_building_across_a_strip_edge_equals_one_rank():
+    # the dam break hits a rotated building that a strip edge cuts (2 ranks) or that lies
+    # in the middle strip (3 ranks: edges at 8 and 12.5 m, wider than the front's ghost layer): no particle enters it, and N ranks equal 1 rank
+    from parsw.obstacles import Obstacles
+    comm = MPI.COMM_WORLD
+    case = small("building_2d.toml", particles=dict(spacing=0.2))
+    ob = Obstacles(dict(case.obstacles))
+    size = comm.Get_size()
+    edges = np.concatenate([[-np.inf], [10.5] if size == 2 else np.linspace(8.0, 12.5, size - 1),
+                            [np.inf]])
+    par = Simulation(case, comm=comm.Dup(), edges=edges)
+    while par.t < 2.0:
+        par.advance(par.time_step())
+        p = par.state
+        assert not par.domain.any(ob.inside(p.x, p.y).any())
+    ser = Simulation(case, comm=MPI.COMM_SELF.Dup()).run(t_end=par.t)
+    gp, gs = par.gather(), ser.gather()
+    if comm.rank == 0:
+        assert par.step == ser.step and np.array_equal(gp["gid"], gs["gid"])
+        assert gp["x"].max() > 11.0                     # the water went past the building
+        for k in ("x", "y", "vx", "vy", "depth"):
+            assert np.max(np.abs(gp[k] - gs[k])) < 1e-10 * max(1.0, np.max(np.abs(gs[k]))), k
