@@ -181,14 +181,25 @@ def read_dem(path):
         except ImportError:
             raise BedError(f"{path}: a GeoTIFF DEM needs rasterio (pip install rasterio), "
                            "or convert it to an ESRI ASCII grid") from None
-        with rasterio.open(path) as src:
-            z = src.read(1).astype(float)[::-1].T
-            tr = src.transform
-            if abs(abs(tr.a) - abs(tr.e)) > 1e-9 * abs(tr.a):
-                raise BedError(f"{path}: expected square cells")
-            cell = abs(tr.a)
-            x0 = tr.c + 0.5 * cell
-            y0 = tr.f + tr.e * src.height + 0.5 * cell
+        try:
+            with rasterio.open(path) as src:
+                band = src.read(1).astype(float)
+                tr = src.transform
+                nodata = src.nodata
+                height = src.height
+        except rasterio.errors.RasterioError as e:
+            raise BedError(f"{path}: not a readable GeoTIFF ({e})") from None
+        if tr.b != 0.0 or tr.d != 0.0:
+            raise BedError(f"{path}: expected a north-up raster (no rotation in its transform)")
+        if abs(abs(tr.a) - abs(tr.e)) > 1e-9 * abs(tr.a):
+            raise BedError(f"{path}: expected square cells")
+        if nodata is not None and np.any(band == nodata):
+            raise BedError(f"{path}: the DEM has NODATA cells; fill them first")
+        cell = abs(tr.a)
+        # rows run north to south when e < 0 (the usual GeoTIFF): flip them to south-north
+        z = (band[::-1] if tr.e < 0 else band).T.copy()
+        x0 = tr.c + 0.5 * cell
+        y0 = (tr.f + tr.e * height if tr.e < 0 else tr.f) + 0.5 * cell
         return Raster(z, x0, y0, cell, str(path))
     head = {}
     try:

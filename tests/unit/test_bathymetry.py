@@ -117,6 +117,33 @@ def test_dem_errors_name_the_file(tmp_path):
             read_dem(tif)
 
 
+def test_geotiff_reads_as_the_same_raster_as_the_ascii_grid(tmp_path):
+    rasterio = pytest.importorskip("rasterio")
+    from rasterio.transform import from_origin
+    cell, x0, y0 = 0.25, 100.0, 200.0
+    rng = np.random.default_rng(2)
+    z = rng.uniform(-1.0, 3.0, (12, 7))          # z[ix, iy], iy from south to north
+    write_asc(tmp_path / "dem.asc", z, x0, y0, cell)
+    tif = tmp_path / "dem.tif"
+    with rasterio.open(tif, "w", driver="GTiff", width=12, height=7, count=1, dtype="float64",
+                       transform=from_origin(x0, y0 + 7 * cell, cell, cell)) as dst:
+        dst.write(z.T[::-1], 1)                   # GeoTIFF rows run from north to south
+    a, b = read_dem(tmp_path / "dem.asc"), read_dem(tif)
+    assert np.array_equal(b.z, z) and np.allclose(a.z, b.z, rtol=0, atol=1e-11)
+    assert (a.x0, a.y0, a.cell) == pytest.approx((b.x0, b.y0, b.cell))
+    with rasterio.open(tif, "w", driver="GTiff", width=12, height=7, count=1, dtype="float64",
+                       nodata=-9999.0, transform=from_origin(x0, y0 + 7 * cell, cell, cell)) as dst:
+        holed = z.T[::-1].copy()
+        holed[3, 4] = -9999.0
+        dst.write(holed, 1)
+    with pytest.raises(BedError, match="dem.tif.*NODATA"):
+        read_dem(tif)
+    bad = tmp_path / "bad.tif"
+    bad.write_bytes(b"II*\x00garbage")
+    with pytest.raises(BedError, match="bad.tif.*not a readable GeoTIFF"):
+        read_dem(bad)
+
+
 BASE = """[case]
 dim = 1
 scene = "lake"
