@@ -2,6 +2,7 @@
 of the saved particles, the flood map, checkpoint/restart bit for bit, refusal of bad
 checkpoints, SIGKILL leaving earlier files whole, and the progress reports."""
 import io
+import json
 import os
 import signal
 import subprocess
@@ -132,6 +133,21 @@ def test_restart_continues_bit_for_bit(full_run, tmp_path):
     assert np.array_equal(np.loadtxt(out / "gauges.csv", delimiter=",", skiprows=1),
                           np.loadtxt(res / "gauges.csv", delimiter=",", skiprows=1))
     assert (out / "flood_max_depth.asc").read_text() == (res / "flood_max_depth.asc").read_text()
+
+
+def test_restart_continues_bit_for_bit_through_redistributions(tmp_path):
+    # redistribution every 7 steps changes the particle count and the ids mid-run; a restart
+    # from a checkpoint between two redistributions ends in the same state
+    case = write_case(tmp_path)
+    case.write_text(case.read_text() + "[redistribution]\nevery = 7\n")
+    out = tmp_path / "out"
+    assert run_case(case, out, quiet=True) == 0
+    summary = json.loads((out / "run.json").read_text())
+    assert summary["redistributions"] >= 2
+    ckpts = sorted((out / "checkpoints").glob("ckpt_*.h5"))
+    res = tmp_path / "restarted"
+    assert run_case(case, res, restart_path=ckpts[0], quiet=True) == 0
+    _finals_equal(out / "final.h5", res / "final.h5")
 
 
 def _cli(*args, cwd):
