@@ -14,7 +14,8 @@ walls' particles):
    with b the bed itself (not its well-balancing correction: the summation sees the corrected
    bed again as soon as the depth is solved);
 4. volumes m_k = D^d h_k / S_lattice as at t = 0, then all scaled by V_old / V_new (volume exact
-   to round-off) and v shifted by (P_old - P_new) / V_old (momentum kept); l0 = hsml_factor D,
+   to round-off) and the momentum lost, P_old - P_new, given back to the moving water in
+   proportion to |v_k| (momentum kept, still water untouched); l0 = hsml_factor D,
    the circular shape (elliptic kernels start afresh from the lattice), new global ids.
 
 When: every `redistribution.every` steps, and/or when the disorder of the cloud passes
@@ -166,16 +167,19 @@ class Redistribution:
         if v_new <= 0.0:
             raise RuntimeError("redistribution found no wet lattice node")
         new.mass *= v_old / v_new
-        mom_old = np.array([float((p.mass * p.vx).sum()), float((p.mass * p.vy).sum())])
-        mom_new = np.array([float((new.mass * new.vx).sum()), float((new.mass * new.vy).sum())])
-        tot_old = np.empty(2)
-        tot_new = np.empty(2)
-        dom.comm.Allreduce(mom_old, tot_old, op=MPI.SUM)
-        dom.comm.Allreduce(mom_new, tot_new, op=MPI.SUM)
-        shift = (tot_old - tot_new) / v_old
-        new.vx += shift[0]
+        # momentum: the lost (P_old - P_new) goes to the moving water, dv_k ~ |v_k|, so that
+        # still water stays exactly still (uniform where nothing moves)
+        speed = np.hypot(new.vx, new.vy)
+        loc = np.array([float((p.mass * p.vx).sum()), float((p.mass * p.vy).sum()),
+                        float((new.mass * new.vx).sum()), float((new.mass * new.vy).sum()),
+                        float((new.mass * speed).sum())])
+        tot = np.empty(5)
+        dom.comm.Allreduce(loc, tot, op=MPI.SUM)
+        dp = tot[0:2] - tot[2:4]
+        weight = speed / tot[4] if tot[4] > 0.0 else np.full(new.n, 1.0 / v_old)
+        new.vx += dp[0] * weight
         if case.case.dim == 2:
-            new.vy += shift[1]
+            new.vy += dp[1] * weight
         offset = dom.comm.exscan(n_new) if dom.size > 1 else 0
         new.gid += int(offset or 0)
         self.count += 1

@@ -60,7 +60,7 @@ def test_dam_break_2d_redistributed_mid_run_is_near_ritter():
 def test_dam_break_1d_redistributed_mid_run_is_near_ritter():
     sim, redist, dv = ritter("dambreak_1d.toml", 4.0, **{"redistribution.every": 50})
     assert sim.redistribution.count >= 2
-    assert redist < 0.0024                # measured 0.191 % (0.176 % without)
+    assert redist < 0.0024                # measured 0.183 % (0.176 % without)
     assert abs(dv) < 1e-14
 
 
