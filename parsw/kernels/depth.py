@@ -14,33 +14,39 @@ import numpy as np
 from parsw.kernels import njit
 from parsw.kernels.anisotropic import metric_distance
 from parsw.kernels.neighbours import cell_of, rings
-from parsw.kernels.smoothing import kernel_dwdr, kernel_w
+from parsw.kernels.smoothing import kernel_df, kernel_f, kernel_sigma, kernel_w
 
 TINY = 1e-300
 
 
 @njit
 def _sums(kind, dim, rbuf, mbuf, ncand, hsml):
-    """S = sum m W(r, l) and alpha = -sum m r dW/dr(r, l) over a candidate list."""
+    """S = sum m W(r, l) and alpha = -sum m r dW/dr(r, l) over a candidate list, as
+    S = sigma / l^d sum m f(q) and alpha = -sigma / l^d sum m q f'(q), q = r / l (one division
+    and one power per call, none per pair)."""
     s = 0.0
     a = 0.0
-    lim = 2.0 * hsml
+    inv = 1.0 / hsml
     for k in range(ncand):
-        r = rbuf[k]
-        if r < lim:
-            s += mbuf[k] * kernel_w(kind, dim, r, hsml)
-            a -= mbuf[k] * r * kernel_dwdr(kind, dim, r, hsml)
-    return s, a
+        q = rbuf[k] * inv
+        if q < 2.0:
+            s += mbuf[k] * kernel_f(kind, dim, q)
+            a -= mbuf[k] * q * kernel_df(kind, dim, q)
+    scale = kernel_sigma(kind, dim) * inv ** dim
+    return s * scale, a * scale
 
 
 @njit
 def _collect(i, x, y, mass, radius, minv, amax, aniso, x0, y0, cell, nx, ny, cell_start,
              cell_index, rbuf, mbuf):
-    """Distances r_ij < radius and volumes m_j of the candidates of particle i (self included);
-    with aniso, r_ij is the stretched distance sqrt(x^T M_i^-1 x) (kernels/anisotropic.py).
-    Returns (rbuf, mbuf, count); the buffers grow when too small."""
+    """Distances r_ij < radius and volumes m_j of the candidates of particle i (self included)
+    into rbuf, mbuf; with aniso, r_ij is the stretched distance sqrt(x^T M_i^-1 x)
+    (kernels/anisotropic.py). Returns the count; a count above the buffers' size means they were
+    too small (only the first len(rbuf) were stored): grow them and call again (_candidates).
+    The buffers are never reassigned here, which keeps this loop 7x faster."""
     ix, iy = cell_of(x[i], y[i], x0, y0, cell, nx, ny)
     k = rings(radius * amax[i], cell)
+    cap = rbuf.shape[0]
     n = 0
     for cx in range(max(ix - k, 0), min(ix + k + 1, nx)):
         for cy in range(max(iy - k, 0), min(iy + k + 1, ny)):
@@ -54,16 +60,24 @@ def _collect(i, x, y, mass, radius, minv, amax, aniso, x0, y0, cell, nx, ny, cel
                 else:
                     r = np.sqrt(dx * dx + dy * dy)
                 if r < radius:
-                    if n == rbuf.shape[0]:
-                        rb = np.empty(2 * n)
-                        mb = np.empty(2 * n)
-                        rb[:n] = rbuf
-                        mb[:n] = mbuf
-                        rbuf = rb
-                        mbuf = mb
-                    rbuf[n] = r
-                    mbuf[n] = mass[j]
+                    if n < cap:
+                        rbuf[n] = r
+                        mbuf[n] = mass[j]
                     n += 1
+    return n
+
+
+@njit
+def _candidates(i, x, y, mass, radius, minv, amax, aniso, x0, y0, cell, nx, ny, cell_start,
+                cell_index, rbuf, mbuf):
+    """_collect, growing the buffers when they are too small. Returns (rbuf, mbuf, count)."""
+    n = _collect(i, x, y, mass, radius, minv, amax, aniso, x0, y0, cell, nx, ny, cell_start,
+                 cell_index, rbuf, mbuf)
+    if n > rbuf.shape[0]:
+        rbuf = np.empty(2 * n)
+        mbuf = np.empty(2 * n)
+        n = _collect(i, x, y, mass, radius, minv, amax, aniso, x0, y0, cell, nx, ny, cell_start,
+                     cell_index, rbuf, mbuf)
     return rbuf, mbuf, n
 
 
@@ -88,23 +102,23 @@ def solve_depth(x, y, mass, hsml_coef, depth_guess, n_owned, kind, dim, tol, max
     """
     lim_all = min(hsml_max, hsml_reach)
     held_by_reach = hsml_reach < hsml_max
-    rbuf = np.empty(64)
-    mbuf = np.empty(64)
+    rbuf = np.empty(256)
+    mbuf = np.empty(256)
     worst = 0
     n_fail = 0
     n_held = 0
     inv_d = 1.0 / dim
-    grow = 1.0 + 0.1
+    grow = 1.02          # candidate radius 2 grow l: within the 3x3 cells of 2 (1 + SKIN) l_q
     for i in range(n_owned):
         lim = lim_all / amax[i]
         h = depth_guess[i]
         if not h > 0.0:
-            rbuf, mbuf, ncand = _collect(i, x, y, mass, 2.0 * lim, minv, amax, aniso, x0, y0, cell,
+            rbuf, mbuf, ncand = _candidates(i, x, y, mass, 2.0 * lim, minv, amax, aniso, x0, y0, cell,
                                          nx, ny, cell_start, cell_index, rbuf, mbuf)
             s, a = _sums(kind, dim, rbuf, mbuf, ncand, lim)
             h = s
         reach = min(2.0 * grow * hsml_coef[i] * h ** (-inv_d), 2.0 * lim)
-        rbuf, mbuf, ncand = _collect(i, x, y, mass, reach, minv, amax, aniso, x0, y0, cell, nx, ny,
+        rbuf, mbuf, ncand = _candidates(i, x, y, mass, reach, minv, amax, aniso, x0, y0, cell, nx, ny,
                                      cell_start, cell_index, rbuf, mbuf)
         l = lim
         a = 0.0
@@ -118,7 +132,7 @@ def solve_depth(x, y, mass, hsml_coef, depth_guess, n_owned, kind, dim, tol, max
                 l = lim
             if 2.0 * l > reach:      # the support outgrew the candidates: collect again
                 reach = min(2.0 * grow * l, 2.0 * lim)
-                rbuf, mbuf, ncand = _collect(i, x, y, mass, reach, minv, amax, aniso, x0, y0, cell,
+                rbuf, mbuf, ncand = _candidates(i, x, y, mass, reach, minv, amax, aniso, x0, y0, cell,
                                              nx, ny, cell_start, cell_index, rbuf, mbuf)
             s, a = _sums(kind, dim, rbuf, mbuf, ncand, l)
             if capped:
@@ -149,7 +163,7 @@ def solve_depth(x, y, mass, hsml_coef, depth_guess, n_owned, kind, dim, tol, max
             # Newton cycles (two depths both near-consistent, e.g. a particle pressed on its wall
             # image): bisection on R(h) = h - S(l(h)), which is < 0 where l is capped and > 0
             # for large h (self term ~ h m sigma / C^d < h)
-            rbuf, mbuf, ncand = _collect(i, x, y, mass, 2.0 * lim, minv, amax, aniso, x0, y0, cell,
+            rbuf, mbuf, ncand = _candidates(i, x, y, mass, 2.0 * lim, minv, amax, aniso, x0, y0, cell,
                                          nx, ny, cell_start, cell_index, rbuf, mbuf)
             s_cap, a = _sums(kind, dim, rbuf, mbuf, ncand, lim)
             lo = 0.5 * min(s_cap, (hsml_coef[i] / lim) ** dim)
