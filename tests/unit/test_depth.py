@@ -87,3 +87,21 @@ def test_isolated_particle_and_cap():
     assert np.all(l == 5.0)
     assert d == pytest.approx(2.0 * kernel_w(CUBIC_SPLINE, 1, 0.0, 5.0) * np.ones(2))
     assert np.all(np.isfinite(a)) and np.all(a > 0)
+
+
+def test_wide_supports_grow_the_candidate_buffers():
+    # l0 = 5 dx on a 30 x 30 lattice: ~300 candidates within 2 l, beyond the first buffer
+    # (256): the buffers grow and the solve still matches brute force
+    x, y, mass, h0 = jittered(2, n_side=30, depth=lambda x, y: 1.0 + 0.01 * x)
+    coef = 5.0 * h0 ** 0.5
+    n = x.size
+    depth, hsml, alpha = np.empty(n), np.empty(n), np.empty(n)
+    worst, nfail, nheld = solve_depth(x, y, mass, coef, h0.copy(), n, CUBIC_SPLINE, 2, 1e-14, 50,
+                                      100.0, 100.0, *circle(n), *cells(x, y, 2.2 * 5.0 * 1.1),
+                                      depth, hsml, alpha)
+    assert nfail == 0 and nheld == 0
+    i = n // 2 + 15                      # the middle of the lattice
+    assert np.sum(np.hypot(x[i] - x, y[i] - y) < 2.04 * hsml[i]) > 256
+    hb, lb, ab = brute_depth(i, x, y, mass, coef[i], 2, CUBIC_SPLINE)
+    assert depth[i] == pytest.approx(hb, rel=1e-12)
+    assert alpha[i] == pytest.approx(ab, rel=1e-10)
