@@ -62,11 +62,13 @@ def _lattice(case):
 
 def _wet(case, x, y, area, h, u=None, v=None):
     """Keep the lattice points where the depth exceeds the dry threshold (friction.dry_depth),
-    outside the obstacles."""
+    outside the obstacles and at least the wall gap (a quarter spacing) away from them."""
     keep = h > case.friction.dry_depth
     if case.obstacles:
         from parsw.obstacles import obstacles_of
-        keep &= ~obstacles_of(case).inside(x, y)
+        ob = obstacles_of(case)
+        _, dist, _ = ob.nearest_edge(x, y)
+        keep &= ~ob.inside(x, y) & (dist >= 0.25 * case.particles.spacing)
     u = np.zeros_like(x) if u is None else np.broadcast_to(u, x.shape)
     v = np.zeros_like(x) if v is None else np.broadcast_to(v, x.shape)
     return x[keep], y[keep], h[keep], area[keep], u[keep].copy(), v[keep].copy()

@@ -9,7 +9,7 @@ walls' particles):
    onto the nodes it started on), over the wet particles' bounding box grown by their reach;
 2. front detection: a node is kept where the Shepard sum S_k = sum_j w_j W_kj >= shepard_min
    (0.5: inside the wet area or on its edge) and the remapped depth exceeds friction.dry_depth,
-   outside the obstacles;
+   outside the obstacles and at least the wall gap (a quarter spacing) away from them;
 3. eta and v by MLS (Shepard where the moment matrix is ill conditioned); h_k = eta_k - b(x_k)
    with b the bed itself (not its well-balancing correction: the summation sees the corrected
    bed again as soon as the depth is solved);
@@ -157,7 +157,10 @@ class Redistribution:
         h = val[:, 0] - b
         keep = (s >= self.shepard_min) & (h > case.friction.dry_depth)
         if dom.obstacles:
-            keep &= ~dom.obstacles.inside(px, py)
+            # no node inside an obstacle or closer to it than the wall gap (lattice nodes can lie
+            # anywhere near a slanted edge)
+            _, dist, _ = dom.obstacles.nearest_edge(px, py)
+            keep &= ~dom.obstacles.inside(px, py) & (dist >= 0.25 * case.particles.spacing)
         n_new = int(keep.sum())
         new = _particles(case, px[keep], py[keep], h[keep], np.full(n_new, area),
                          val[keep, 1].copy(), val[keep, 2].copy())

@@ -1,6 +1,7 @@
 """Interior obstacles in a flow: an obstacle edge along a wall line acts exactly as the domain
 wall, and a dam break against a rotated building (cases/building_2d.toml, coarse) never puts a
-particle inside it, piles up to the stagnation head on its upstream face and leaves a dry wake."""
+particle inside it (with and without redistribution), piles up to the stagnation head on its
+upstream face and leaves a dry wake."""
 import numpy as np
 import pytest
 from mpi4py import MPI
@@ -34,10 +35,9 @@ def test_an_obstacle_edge_acts_as_the_domain_wall():
         assert np.max(np.abs(ga[k] - gb[k])) < 1e-10, k
 
 
-@pytest.fixture(scope="module")
-def building():
+def run_building(*sets):
     case = config.with_overrides(config.load(CASES / "building_2d.toml"),
-                                 ["particles.spacing=0.1"])
+                                 ["particles.spacing=0.1", *sets])
     sim = Simulation(case, comm=MPI.COMM_SELF.Dup())
     ob = Obstacles(dict(case.obstacles))
     v0 = sim.total("mass")
@@ -50,9 +50,24 @@ def building():
     return case, sim, closest, sim.total("mass") / v0 - 1.0
 
 
+@pytest.fixture(scope="module")
+def building():
+    # the plain scheme: circular kernel, no redistribution
+    return run_building("numerics.kernel_shape=circular", "redistribution.every=0")
+
+
 def test_no_particle_enters_the_building(building):
     case, sim, closest, dv = building
     assert closest >= 0.25 * case.particles.spacing - 1e-12      # measured 0.028 (gap 0.025)
+    assert abs(dv) < 1e-14
+
+
+def test_no_particle_enters_the_building_with_redistribution():
+    # the case as shipped (elliptic kernel, redistributed every 20 steps): no lattice node of a
+    # redistribution lies inside the building or within the wall gap of its slanted edges
+    case, sim, closest, dv = run_building()
+    assert sim.redistribution.count >= 10
+    assert closest >= 0.25 * case.particles.spacing - 1e-12      # measured 0.02503
     assert abs(dv) < 1e-14
 
 
