@@ -98,8 +98,10 @@ SCHEMA = {
     "domain": {
         "x": (_pair, REQUIRED, "channel extent along x [m]"),
         "y": (_pair, None, "extent along y [m] (2D only)"),
-        "x_lo": (_choice("wall", "open"), "wall", "low x end: reflecting wall, or open (water runs on past it)"),
-        "x_hi": (_choice("wall", "open"), "wall", "high x end: reflecting wall, or open (water runs on past it)"),
+        "x_lo": (_choice("wall", "open", "periodic"), "wall", "low x end: reflecting wall, open (water "
+                 "runs on past it), or periodic (with x_hi periodic: water leaving at x_hi enters here)"),
+        "x_hi": (_choice("wall", "open", "periodic"), "wall", "high x end: reflecting wall, open (water "
+                 "runs on past it), or periodic (with x_lo)"),
         "y_sides": (_choice("periodic", "wall"), "periodic", "boundary on both y sides (2D)"),
     },
     "dam_break": {
@@ -341,6 +343,14 @@ def _check_consistency(c):
     if not x1 > x0:
         raise _err(p, f"[domain] x = {c.domain.x}", "expected lo < hi (an empty domain)")
     dx = c.particles.spacing
+    if (c.domain.x_lo == "periodic") != (c.domain.x_hi == "periodic"):
+        raise _err(p, f"[domain] x_lo = {c.domain.x_lo!r}, x_hi = {c.domain.x_hi!r}",
+                   "expected both periodic or neither (a periodic pair of ends)")
+    if c.domain.x_lo == "periodic":
+        cells = (x1 - x0) / dx
+        if abs(cells - round(cells)) > 1e-9 * max(cells, 1.0):
+            raise _err(p, f"[particles] spacing = {dx}", f"expected a spacing that divides the "
+                       f"periodic length {x1 - x0} m into whole cells (no seam in the lattice)")
     if c.case.dim == 2:
         if c.domain.y is None:
             raise _err(p, "[domain] y", "missing; expected [lo, hi] for a 2D case")

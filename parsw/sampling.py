@@ -2,7 +2,7 @@
 
 Each rank adds its own particles' share of the sums (kernels/interpolate.py) and a sum over the
 ranks finishes them, so a point reads the same wherever it lies relative to the strips. Periodic
-sides are handled by image particles."""
+sides (y, and x when its ends are periodic) are handled by image particles, corners included."""
 import numpy as np
 
 from parsw.kernels.anisotropic import inverse_metric
@@ -28,16 +28,23 @@ def local_sums(case, parts, px, py, extra=None):
     else:
         minv, amax = np.empty((0, 3)), np.ones(x.size)
     cell = 2.0 * float((get("hsml") * amax).max())
+    idx = np.arange(x.size)
+    if case.domain.x_lo == "periodic":
+        x0, x1 = case.domain.x
+        L = x1 - x0
+        lo = np.flatnonzero(x < x0 + cell)
+        hi = np.flatnonzero(x > x1 - cell)
+        idx = np.concatenate([idx, lo, hi])
+        x = np.concatenate([x, x[lo] + L, x[hi] - L])
+        y = y[idx]
     if case.case.dim == 2 and case.domain.y_sides == "periodic":
         y0, y1 = case.domain.y
         L = y1 - y0
         lo = np.flatnonzero(y < y0 + cell)
         hi = np.flatnonzero(y > y1 - cell)
-        idx = np.concatenate([np.arange(x.size), lo, hi])
+        idx = np.concatenate([idx, idx[lo], idx[hi]])
         y = np.concatenate([y, y[lo] + L, y[hi] - L])
-        x = x[idx]
-    else:
-        idx = np.arange(x.size)
+        x = np.concatenate([x, x[lo], x[hi]])
     grid = cell_grid(x, y, cell)
     cs, ci = bin_particles(x, y, grid[0], grid[1], cell, grid[2], grid[3])
     point_sums(np.ascontiguousarray(px, dtype=float), np.ascontiguousarray(py, dtype=float), x, y,

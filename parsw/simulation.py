@@ -27,7 +27,8 @@ def make_domain(case, x_all, comm=None, edges=None):
     walls = (d.x[0] if d.x_lo == "wall" else None, d.x[1] if d.x_hi == "wall" else None)
     y_kind = d.y_sides if case.case.dim == 2 else None
     y_range = tuple(d.y) if case.case.dim == 2 else (0.0, 0.0)
-    return Domain(edges, walls, y_kind, y_range, comm, obstacles_of(case))
+    x_period = tuple(d.x) if d.x_lo == "periodic" else None
+    return Domain(edges, walls, y_kind, y_range, comm, obstacles_of(case), x_period)
 
 
 def reflect_walls(p, dom, gap):
@@ -182,6 +183,9 @@ class Simulation:
         if dom.y_kind == "periodic":
             y0, y1 = dom.y_range
             p.y = y0 + np.mod(p.y - y0, y1 - y0)
+        if dom.x_period is not None:
+            x0, x1 = dom.x_period
+            p.x = x0 + np.mod(p.x - x0, x1 - x0)
         self.state = p = Particles.from_dict(dom.migrate(p.as_dict(), p.x))
         self.t += dt
         self.step += 1

@@ -19,10 +19,13 @@ class Domain:
 
     walls_x: (x_lo or None, x_hi or None) positions of reflecting walls.
     y_kind: None (1D), "periodic" or "wall", on [y_lo, y_hi].
-    obstacles: interior polygons whose edges mirror the particles in front of them."""
+    obstacles: interior polygons whose edges mirror the particles in front of them.
+    x_period: (x_lo, x_hi) when the x ends are periodic: the strips form a ring (the last strip's
+    right neighbour is strip 0), ghosts across the seam are shifted by the period; one rank
+    makes shifted images of its own particles instead."""
 
     def __init__(self, edges, walls_x=(None, None), y_kind=None, y_range=(0.0, 0.0), comm=None,
-                 obstacles=None):
+                 obstacles=None, x_period=None):
         self.comm = MPI.COMM_WORLD.Dup() if comm is None else comm
         self.rank = self.comm.Get_rank()
         self.size = self.comm.Get_size()
@@ -33,8 +36,13 @@ class Domain:
         self.y_kind = y_kind
         self.y_range = y_range
         self.obstacles = obstacles      # parsw.obstacles.Obstacles or None
+        self.x_period = x_period
         self.left = self.rank - 1 if self.rank > 0 else None
         self.right = self.rank + 1 if self.rank < self.size - 1 else None
+        self.ring = x_period is not None and self.size > 1
+        if self.ring:
+            self.left = (self.rank - 1) % self.size
+            self.right = (self.rank + 1) % self.size
 
     # ----------------------------------------------------------------- reductions
     def min(self, value):
@@ -52,17 +60,29 @@ class Domain:
     # ----------------------------------------------------------------- ghosts
     def edge_widths(self, reach, drift):
         """Ghost widths at the strip edges: edge e (between strips e-1 and e) gets
-        max(reach of both strips) + drift, reach being each rank's 2 (1 + skin) l_max. Raises on
-        every rank if a ghost layer would reach past the strip beside it."""
+        max(reach of both strips) + drift, reach being each rank's 2 (1 + skin) l_max; with a
+        periodic x, entry 0 is the seam between the last strip and strip 0. Raises on every rank
+        if a ghost layer would reach past the strip beside it."""
         reaches = np.array(self.comm.allgather(float(reach)))
         widths = np.maximum(reaches[:-1], reaches[1:]) + drift      # edges 1..size-1
         strip = np.diff(self.edges)                                  # inf for the end strips
+        if self.ring:
+            x0, x1 = self.x_period
+            strip[0] = self.edges[1] - x0
+            strip[-1] = x1 - self.edges[-2]
+            seam = max(reaches[0], reaches[-1]) + drift
+            if seam > strip[0] or seam > strip[-1]:
+                raise DecompositionError(
+                    f"ghost layer of {seam:.4g} m at the periodic seam is wider than an end strip "
+                    f"({min(strip[0], strip[-1]):.4g} m): use fewer ranks or a finer resolution")
         for e, w in enumerate(widths, start=1):
             if w > strip[e - 1] or w > strip[e]:
                 raise DecompositionError(
                     f"ghost layer of {w:.4g} m at the strip edge x = {self.edges[e]:.6g} m is wider "
                     f"than a strip beside it ({min(strip[e - 1], strip[e]):.4g} m): use fewer ranks, "
                     f"a finer resolution or a smaller hsml_max_factor")
+        if self.ring:
+            return np.concatenate([[seam], widths])
         return widths
 
     def ghost_plan(self, x, y, reach, drift, *extra):
@@ -71,19 +91,37 @@ class Domain:
         2 (1 + skin) l_max; drift: how far any owned particle may be outside its strip.
         Returns (plan, x_local, y_local, *extra_local) where extra are (array, kind) pairs."""
         widths = self.edge_widths(reach, drift)
-        w_left = widths[self.rank - 1] if self.left is not None else 0.0
-        w_right = widths[self.rank] if self.right is not None else 0.0
+        if self.ring:               # widths[k] is the edge left of strip k (0: the seam)
+            w_left, w_right = widths[self.rank], widths[(self.rank + 1) % self.size]
+            x0, x1 = self.x_period
+            lo = x0 if self.rank == 0 else self.edges[self.rank]
+            hi = x1 if self.rank == self.size - 1 else self.edges[self.rank + 1]
+        else:
+            w_left = widths[self.rank - 1] if self.left is not None else 0.0
+            w_right = widths[self.rank] if self.right is not None else 0.0
+            lo, hi = self.edges[self.rank], self.edges[self.rank + 1]
         width = max(w_left, w_right, reach + drift)
         n = x.shape[0]
-        send_left = np.flatnonzero(x < self.edges[self.rank] + w_left) if self.left is not None \
+        send_left = np.flatnonzero(x < lo + w_left) if self.left is not None \
             else np.empty(0, np.int64)
-        send_right = np.flatnonzero(x >= self.edges[self.rank + 1] - w_right) if self.right is not None \
+        send_right = np.flatnonzero(x >= hi - w_right) if self.right is not None \
             else np.empty(0, np.int64)
         n_from_left, n_from_right = self._swap_counts(send_left.size, send_right.size)
         plan = GhostPlan(self.comm, send_left, send_right, n, n_from_left, n_from_right,
                          self.left, self.right)
+        if self.ring:
+            period = self.x_period[1] - self.x_period[0]
+            if self.rank == 0:
+                plan.shift_left = -period
+            if self.rank == self.size - 1:
+                plan.shift_right = period
         xl, yl = plan.gather((x, "px"), (y, "py"))
         groups = []
+        if self.x_period is not None and self.size == 1:
+            x0, x1 = self.x_period
+            period = x1 - x0
+            groups.append((0, "periodic", period, lambda a, b: np.flatnonzero(a < x0 + width)))
+            groups.append((0, "periodic", -period, lambda a, b: np.flatnonzero(a >= x1 - width)))
         lo, hi = self.walls_x
         if lo is not None and self.rank == 0:
             groups.append((0, "wall", lo, lambda a, b: np.flatnonzero(a < lo + width)))
@@ -106,7 +144,8 @@ class Domain:
             src = select(*base)
             plan.images.append((axis, kind, offset, src))
             if axis == 0:
-                xl = np.concatenate([xl, 2.0 * offset - xl[src]])
+                img = (2.0 * offset - xl[src]) if kind == "wall" else xl[src] + offset
+                xl = np.concatenate([xl, img])
                 yl = np.concatenate([yl, yl[src]])
             else:
                 img = (2.0 * offset - yl[src]) if kind == "wall" else yl[src] + offset
@@ -125,15 +164,21 @@ class Domain:
         return (plan, xl, yl, *rest)
 
     def _swap_counts(self, to_left, to_right):
-        """Tell the neighbours how many rows they get; return (from_left, from_right)."""
-        from_left = from_right = 0
+        """Tell the neighbours how many rows they get; return (from_left, from_right).
+        Non-blocking, so that a ring of strips (periodic x) cannot deadlock; with two ranks on a
+        ring both neighbours are the same rank and the tags tell the directions apart."""
+        got = np.zeros(2, np.int64)
+        out = np.array([to_left, to_right], np.int64)
+        reqs = []
         if self.left is not None:
-            from_left = self.comm.sendrecv(to_left, dest=self.left, sendtag=21,
-                                           source=self.left, recvtag=22)
+            reqs.append(self.comm.Irecv(got[0:1], source=self.left, tag=22))
+            reqs.append(self.comm.Isend(out[0:1], dest=self.left, tag=21))
         if self.right is not None:
-            from_right = self.comm.sendrecv(to_right, dest=self.right, sendtag=22,
-                                            source=self.right, recvtag=21)
-        return from_left, from_right
+            reqs.append(self.comm.Irecv(got[1:2], source=self.right, tag=21))
+            reqs.append(self.comm.Isend(out[1:2], dest=self.right, tag=22))
+        if reqs:
+            MPI.Request.Waitall(reqs)
+        return int(got[0]), int(got[1])
 
     # ----------------------------------------------------------------- migration
     def rebalance(self, fields, x):
@@ -155,11 +200,17 @@ class Domain:
         the new dict. Raises DecompositionError on every rank if any particle jumped further than
         one strip (the time step or the strips are wrong)."""
         owner = owner_of(x, self.edges)
-        far = np.any(np.abs(owner - self.rank) > 1)
+        if self.ring:               # neighbours on the ring (with 2 ranks both are the other one)
+            d = (owner - self.rank) % self.size
+            far = np.any((d > 1) & (d < self.size - 1))
+            go_right = d == 1
+            go_left = (d == self.size - 1) & ~go_right
+        else:
+            far = np.any(np.abs(owner - self.rank) > 1)
+            go_left = owner < self.rank
+            go_right = owner > self.rank
         if self.any(far):
             raise DecompositionError("a particle moved by more than one strip in one step")
-        go_left = owner < self.rank
-        go_right = owner > self.rank
         if not self.any(go_left.any() or go_right.any()):
             return fields
         keep = ~(go_left | go_right)

@@ -45,6 +45,8 @@ class GhostPlan:
         self.left = left
         self.right = right
         self.images = []          # list of (axis, kind, offset, src) applied in order
+        self.shift_left = 0.0     # added to the x of rows from the left (periodic x, rank 0: -L)
+        self.shift_right = 0.0    # ... from the right (periodic x, last rank: +L)
 
     @property
     def n_halo(self):
@@ -98,6 +100,13 @@ class GhostPlan:
         full[:self.n_owned] = cols
         n = self.n_owned + self.n_halo
         full[self.n_owned:n] = recv
+        if self.shift_left != 0.0 or self.shift_right != 0.0:
+            c = 0
+            for (_, kind), w in zip(fields, widths):
+                if kind == "px":
+                    full[self.n_owned:self.n_owned + self.n_from_left, c] += self.shift_left
+                    full[self.n_owned + self.n_from_left:n, c] += self.shift_right
+                c += w
         kinds = []
         for (_, kind), w in zip(fields, widths):
             kinds += [kind] * w

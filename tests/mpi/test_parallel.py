@@ -232,3 +232,36 @@ def test_building_across_a_strip_edge_equals_one_rank():
         assert gp["x"].max() > 11.0                     # the water went past the building
         for k in ("x", "y", "vx", "vy", "depth"):
             assert np.max(np.abs(gp[k] - gs[k])) < 1e-10 * max(1.0, np.max(np.abs(gs[k]))), k
+
+
+def _periodic_solitary(dim, spacing):
+    raw = config.load(CASES / "solitary_1d.toml").as_dict()
+    raw["domain"].update(x=[0.0, 80.0], x_lo="periodic", x_hi="periodic")
+    if dim == 2:
+        raw["case"]["dim"] = 2
+        raw["domain"].update(y=[0.0, 4.0], y_sides="periodic")
+    raw["solitary"]["x0"] = 60.0
+    raw["particles"]["spacing"] = spacing
+    raw["run"]["t_end"] = 8.0
+    return config.from_dict(raw, "periodic.toml")
+
+
+@pytest.mark.parametrize("dim,spacing", [(1, 0.5), (2, 1.0)])
+def test_periodic_x_ring_equals_one_rank(dim, spacing):
+    # a solitary wave crosses the periodic seam at x = 80 -> 0 (the strips form a ring: the last
+    # strip's ghosts go to strip 0 shifted by the period, particles migrate across the seam)
+    comm = MPI.COMM_WORLD
+    case = _periodic_solitary(dim, spacing)
+    par = Simulation(case, comm=comm.Dup(), edges=_edges(comm.Get_size(), 20.0, 60.0))
+    v0 = par.total("mass")
+    par.run()
+    ser = Simulation(case, comm=MPI.COMM_SELF.Dup()).run()
+    gp, gs = par.gather(), ser.gather()
+    assert abs(par.total("mass") / v0 - 1.0) < 1e-14
+    if comm.rank == 0:
+        assert par.step == ser.step and np.array_equal(gp["gid"], gs["gid"])
+        crest = gp["x"][np.argmax(gp["depth"])]
+        assert crest < 20.0                     # the crest went over the seam (60 + 8 c - 80)
+        assert gp["x"].min() >= 0.0 and gp["x"].max() < 80.0
+        for k in ("x", "y", "vx", "vy", "depth"):
+            assert np.max(np.abs(gp[k] - gs[k])) < 1e-10 * max(1.0, np.max(np.abs(gs[k]))), k

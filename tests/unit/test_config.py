@@ -42,7 +42,18 @@ BAD = [
     ("dim = 1", "dim = 2", ["[domain] y", "missing"]),
     ("x_lo = \"wall\"", "x_lo = \"sponge\"", ["[domain] x_lo", "'open'"]),
     ("cfl = 0.4", "cfl = 5.0", ["[numerics] cfl", "at most 2"]),
+    ("x_lo = \"wall\"", "x_lo = \"periodic\"", ["[domain] x_lo = 'periodic', x_hi = 'wall'",
+                                                 "both periodic"]),
 ]
+
+
+def test_periodic_x_needs_a_spacing_that_divides_the_length(tmp_path):
+    text = GOOD.replace('x_lo = "wall"\nx_hi = "wall"', 'x_lo = "periodic"\nx_hi = "periodic"')
+    assert text != GOOD
+    config.load(write(tmp_path, text))                 # 2000 m / 2 m: whole cells
+    p = write(tmp_path, text.replace("spacing = 2.0", "spacing = 3.0"))
+    with pytest.raises(config.CaseError, match=r"\[particles\] spacing = 3.0.*divides the periodic"):
+        config.load(p)
 
 
 @pytest.mark.parametrize("old,new,words", BAD)

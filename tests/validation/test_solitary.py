@@ -42,3 +42,30 @@ def test_solitary_wave_celerity_and_amplitude():
     assert 0 < loss < 0.10
     print(f"celerity: centroid {centroid / c - 1:+.2%}, crest {crest / c - 1:+.2%} of sqrt(g(h0+H)); "
           f"amplitude loss over 10 s {loss:.1%}")
+
+
+def test_periodic_channel_carries_the_wave_over_the_seam():
+    # the wave in an 80 m periodic channel (x_lo = x_hi = "periodic") crosses the seam at
+    # x = 80 -> 0 and reads, wrapped, as the same wave in a 160 m channel: the seam is invisible
+    # (the difference is the solitary tails that wrap round, 4e-4 m)
+    def make(x1, periodic):
+        raw = config.load(CASES / "solitary_1d.toml").as_dict()
+        raw["domain"]["x"] = [0.0, x1]
+        if periodic:
+            raw["domain"].update(x_lo="periodic", x_hi="periodic")
+        raw["solitary"]["x0"] = 60.0
+        raw["particles"]["spacing"] = 0.5
+        raw["run"]["t_end"] = 10.0
+        return config.from_dict(raw, "periodic.toml")
+    per, long = make(80.0, True), make(160.0, False)
+    a = Simulation(per, comm=MPI.COMM_SELF.Dup())
+    v0 = a.total("mass")
+    a.run()
+    b = Simulation(long, comm=MPI.COMM_SELF.Dup()).run()
+    xs = np.linspace(85.0, 110.0, 200)                    # around the crest (at 92.3 m)
+    ha, _, _ = interpolate(per, a.state, xs - 80.0, 0 * xs)
+    hb, _, _ = interpolate(long, b.state, xs, 0 * xs)
+    assert xs[np.argmax(ha)] == xs[np.argmax(hb)] and xs[np.argmax(ha)] > 90.0
+    assert np.max(np.abs(ha - hb)) < 1e-3                 # measured 3.8e-4 m
+    assert a.state.x.min() >= 0.0 and a.state.x.max() < 80.0
+    assert abs(a.total("mass") / v0 - 1.0) < 1e-14
