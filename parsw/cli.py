@@ -90,12 +90,15 @@ def plot(args, comm):
 
 def keys():
     """Print the case-file schema: [section] key = default  # meaning."""
-    from parsw.config import REQUIRED, SCHEMA
+    from parsw.config import FREE_SECTIONS, REQUIRED, SCHEMA
     for section, table in SCHEMA.items():
         print(f"[{section}]")
         for key, (check, default, meaning) in table.items():
             d = "(required)" if default is REQUIRED else repr(default)
             print(f"  {key:16s} {d:14s} {meaning}; {getattr(check, 'expected', '')}")
+    for section, (check, meaning) in FREE_SECTIONS.items():
+        print(f"[{section}]")
+        print(f"  {'<name>':16s} {'':14s} {meaning}; {getattr(check, 'expected', '')}")
     return 0
 
 

@@ -177,8 +177,9 @@ SCHEMA = {
     "redistribution": {
         "every": (_int_in(0, 10**9), 0, "steps between redistributions of the particles on the "
                   "initial lattice over the wet area (MLS remap; parsw/redistribution.py); 0: never"),
-        "disorder": (_nonneg, 0.0, "also redistribute when the mean |S_i - 1| of the particles' "
-                     "Shepard sums exceeds this; 0: no disorder trigger"),
+        "disorder": (_nonneg, 0.0, "also redistribute when the cloud's disorder exceeds this: 1 - the "
+                     "mean ratio of the smallest to the largest spread of each particle's neighbours "
+                     "(0.008 on the lattice; 0.02 is a good threshold); 0: no disorder trigger"),
         "check_every": (_int_in(1, 10**9), 10, "steps between disorder checks"),
         "shepard_min": (_positive, 0.5, "front detection: a lattice node is wet where the Shepard "
                         "sum of the particles there is at least this"),
