@@ -29,7 +29,7 @@ import numpy as np
 from parsw.kernels import njit
 from parsw.kernels.anisotropic import stretch
 from parsw.kernels.neighbours import cell_of, rings
-from parsw.kernels.smoothing import kernel_dwdr
+from parsw.kernels.smoothing import kernel_df, kernel_dwdr, kernel_sigma
 
 
 @njit
@@ -52,19 +52,32 @@ def _owns_pair(i, j, li, lj):
 def accel_variational(x, y, vx, vy, mass, depth, hsml, alpha, minv, amax, aniso, n_owned, kind,
                       dim, g, visc_alpha, visc_beta, visc_eps,
                       x0, y0, cell, nx, ny, cell_start, cell_index, out_ax, out_ay):
-    """Variational SWE-SPH acceleration of the owned particles. Returns interacting pairs counted."""
+    """Variational SWE-SPH acceleration of the owned particles. Returns interacting pairs counted.
+    Per-particle factors (h/alpha, sqrt(g h), 1/l, sigma/l^(d+1)) are computed once, not per pair:
+    dW/dr(r, l) = sigma f'(r/l) / l^(d+1)."""
     half_gd = 0.5 * g * dim
     npairs = 0
     out_ax[:n_owned] = 0.0
     out_ay[:n_owned] = 0.0
     visc = visc_alpha != 0.0 or visc_beta != 0.0
-    for i in range(x.shape[0]):
+    n = x.shape[0]
+    sigma = kernel_sigma(kind, dim)
+    inv_l = np.empty(n)
+    dscale = np.empty(n)
+    ratio = np.empty(n)
+    cel = np.empty(n)
+    for i in range(n):
+        inv_l[i] = 1.0 / hsml[i]
+        dscale[i] = sigma * inv_l[i] ** (dim + 1)
+        ratio[i] = depth[i] / alpha[i]
+        cel[i] = np.sqrt(g * depth[i])
+    for i in range(n):
         li = hsml[i]
         reach_i = li * amax[i]
         ix, iy = cell_of(x[i], y[i], x0, y0, cell, nx, ny)
         k = rings(2.0 * reach_i, cell)
-        fi = depth[i] / alpha[i]
-        ci = np.sqrt(g * depth[i])
+        fi = ratio[i]
+        ci = cel[i]
         lim2 = 4.0 * reach_i * reach_i
         for cx in range(max(ix - k, 0), min(ix + k + 1, nx)):
             for cy in range(max(iy - k, 0), min(iy + k + 1, ny)):
@@ -86,14 +99,15 @@ def accel_variational(x, y, vx, vy, mass, depth, hsml, alpha, minv, amax, aniso,
                     if ri >= 2.0 * li and rj >= 2.0 * lj:
                         continue
                     npairs += 1
-                    gi = kernel_dwdr(kind, dim, ri, li) / ri        # grad_i W(l_i) = gi * e_i
-                    gj = kernel_dwdr(kind, dim, rj, lj) / rj
+                    # grad_i W(l_i) = gi * e_i
+                    gi = dscale[i] * kernel_df(kind, dim, ri * inv_l[i]) / ri
+                    gj = dscale[j] * kernel_df(kind, dim, rj * inv_l[j]) / rj
                     ci_ = half_gd * fi * gi
-                    cj_ = half_gd * depth[j] / alpha[j] * gj
+                    cj_ = half_gd * ratio[j] * gj
                     if visc:
                         pij = 0.5 * viscosity_pi(
                             dx, dy, vx[i] - vx[j], vy[i] - vy[j], r2, 0.5 * (li + lj),
-                            0.5 * (ci + np.sqrt(g * depth[j])), 0.5 * (depth[i] + depth[j]),
+                            0.5 * (ci + cel[j]), 0.5 * (depth[i] + depth[j]),
                             visc_alpha, visc_beta, visc_eps)
                         ci_ += pij * gi
                         cj_ += pij * gj
