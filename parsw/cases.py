@@ -5,6 +5,12 @@ import numpy as np
 from parsw.particles import Particles
 
 
+def wall_gap(case):
+    """The closest a particle may come to a wall or an obstacle edge: a quarter of the initial
+    spacing (lattice particles start half a spacing off the domain walls)."""
+    return 0.25 * case.particles.spacing
+
+
 def lattice_spacing(case):
     """(dx, dy) of the initial lattice; dy divides the y extent exactly (periodic sides)."""
     dx = case.particles.spacing
@@ -66,9 +72,7 @@ def _wet(case, x, y, area, h, u=None, v=None):
     keep = h > case.friction.dry_depth
     if case.obstacles:
         from parsw.obstacles import obstacles_of
-        ob = obstacles_of(case)
-        _, dist, _ = ob.nearest_edge(x, y)
-        keep &= ~ob.inside(x, y) & (dist >= 0.25 * case.particles.spacing)
+        keep &= obstacles_of(case).clear(x, y, wall_gap(case))
     u = np.zeros_like(x) if u is None else np.broadcast_to(u, x.shape)
     v = np.zeros_like(x) if v is None else np.broadcast_to(v, x.shape)
     return x[keep], y[keep], h[keep], area[keep], u[keep].copy(), v[keep].copy()

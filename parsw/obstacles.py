@@ -14,6 +14,14 @@ Obstacles thinner than a kernel support (2 l) let the water on both sides see ea
 import numpy as np
 
 
+def mirror(line, x, y):
+    """Image of points (x, y) across the line through (ax, ay) with unit normal (nx, ny):
+    p' = p - 2 ((p - a).n) n."""
+    ax, ay, nx, ny = line
+    d = (x - ax) * nx + (y - ay) * ny
+    return x - 2.0 * d * nx, y - 2.0 * d * ny
+
+
 class Obstacles:
     """Polygons given as {name: [[x, y], ...]} (at least 3 vertices each, any orientation)."""
 
@@ -73,8 +81,7 @@ class Obstacles:
             near = np.flatnonzero((np.abs(d) < width) & (s > -width) & (s < length + width))
             if near.size == 0:
                 continue
-            ix = x[near] - 2.0 * d[near] * nx
-            iy = y[near] - 2.0 * d[near] * ny
+            ix, iy = mirror((ax, ay, nx, ny), x[near], y[near])
             poly = self.polygons[int(k)]
             # in front of the edge with the image behind it, or (mid-step) the other way round
             keep = np.where(d[near] > 0.0, self._inside_polygon(poly, ix, iy),
@@ -83,6 +90,12 @@ class Obstacles:
             if src.size:
                 groups.append(((ax, ay, nx, ny), src))
         return groups
+
+    def clear(self, x, y, gap):
+        """Points outside every obstacle and at least `gap` from its edges (where a lattice
+        node may carry water)."""
+        _, dist, _ = self.nearest_edge(x, y)
+        return ~self.inside(x, y) & (dist >= gap)
 
     def nearest_edge(self, x, y):
         """(index of the nearest edge, distance to it, signed distance to its line) for each

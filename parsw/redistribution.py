@@ -25,11 +25,10 @@ clump and part), checked every `redistribution.check_every` steps. After a redis
 strips are rebalanced (Domain.rebalance) so every rank owns the same number of new particles."""
 import numpy as np
 
-from parsw.cases import _particles, lattice_axes
+from parsw.cases import _particles, lattice_axes, wall_gap
 from parsw.kernels.anisotropic import inverse_metric
 from parsw.kernels.mls import mls_points
 from parsw.kernels.neighbours import bin_particles, cell_grid
-from parsw.particles import Particles
 
 RCOND = 1e-3        # det M / prod diag M below this: Shepard instead of the linear MLS
 
@@ -47,7 +46,6 @@ class Redistribution:
         self.check_every = r.check_every
         self.shepard_min = r.shepard_min
         self.count = 0
-        self.last_disorder = None
         self.last = {}
 
     @property
@@ -59,8 +57,7 @@ class Redistribution:
         if self.every and step % self.every == 0:
             return True
         if self.threshold and step % self.check_every == 0:
-            self.last_disorder = self.disorder(p)
-            return self.last_disorder > self.threshold
+            return self.disorder(p) > self.threshold
         return False
 
     # ------------------------------------------------------------------ local particle sums
@@ -159,8 +156,7 @@ class Redistribution:
         if dom.obstacles:
             # no node inside an obstacle or closer to it than the wall gap (lattice nodes can lie
             # anywhere near a slanted edge)
-            _, dist, _ = dom.obstacles.nearest_edge(px, py)
-            keep &= ~dom.obstacles.inside(px, py) & (dist >= 0.25 * case.particles.spacing)
+            keep &= dom.obstacles.clear(px, py, wall_gap(case))
         n_new = int(keep.sum())
         new = _particles(case, px[keep], py[keep], h[keep], np.full(n_new, area),
                          val[keep, 1].copy(), val[keep, 2].copy())
@@ -192,4 +188,4 @@ class Redistribution:
         return new
 
 
-__all__ = ["Redistribution", "Particles"]
+__all__ = ["Redistribution"]

@@ -11,6 +11,17 @@ from parsw.kernels.neighbours import bin_particles, cell_grid
 from parsw.kernels.smoothing import KERNEL_IDS
 
 
+def _periodic_images(idx, a, b, lo, hi, cell):
+    """Append the images, shifted by the period hi - lo along coordinate a, of the points within
+    `cell` of either end of [lo, hi): (source indices, a, b) of points and images."""
+    period = hi - lo
+    near_lo = np.flatnonzero(a < lo + cell)
+    near_hi = np.flatnonzero(a > hi - cell)
+    return (np.concatenate([idx, idx[near_lo], idx[near_hi]]),
+            np.concatenate([a, a[near_lo] + period, a[near_hi] - period]),
+            np.concatenate([b, b[near_lo], b[near_hi]]))
+
+
 def local_sums(case, parts, px, py, extra=None):
     """(npts, 5) partial sums (H, S, H vx, H vy, sum w f W) at (px, py) of the particles in
     `parts` (a dict of arrays or a Particles); f = extra per particle (default 0)."""
@@ -30,21 +41,9 @@ def local_sums(case, parts, px, py, extra=None):
     cell = 2.0 * float((get("hsml") * amax).max())
     idx = np.arange(x.size)
     if case.domain.x_lo == "periodic":
-        x0, x1 = case.domain.x
-        L = x1 - x0
-        lo = np.flatnonzero(x < x0 + cell)
-        hi = np.flatnonzero(x > x1 - cell)
-        idx = np.concatenate([idx, lo, hi])
-        x = np.concatenate([x, x[lo] + L, x[hi] - L])
-        y = y[idx]
+        idx, x, y = _periodic_images(idx, x, y, *case.domain.x, cell)
     if case.case.dim == 2 and case.domain.y_sides == "periodic":
-        y0, y1 = case.domain.y
-        L = y1 - y0
-        lo = np.flatnonzero(y < y0 + cell)
-        hi = np.flatnonzero(y > y1 - cell)
-        idx = np.concatenate([idx, idx[lo], idx[hi]])
-        y = np.concatenate([y, y[lo] + L, y[hi] - L])
-        x = np.concatenate([x, x[lo], x[hi]])
+        idx, y, x = _periodic_images(idx, y, x, *case.domain.y, cell)
     grid = cell_grid(x, y, cell)
     cs, ci = bin_particles(x, y, grid[0], grid[1], cell, grid[2], grid[3])
     point_sums(np.ascontiguousarray(px, dtype=float), np.ascontiguousarray(py, dtype=float), x, y,

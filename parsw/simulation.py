@@ -3,7 +3,7 @@ import time
 
 import numpy as np
 
-from parsw.cases import global_particles, rest_level
+from parsw.cases import global_particles, rest_level, wall_gap
 from parsw.integrator import rk4_step
 from parsw.kernels.anisotropic import evolve_metric
 from parsw.kernels.cfl import min_cfl_time
@@ -179,7 +179,7 @@ class Simulation:
             apply_manning(p.vx, p.vy, p.depth, p.n, dt, self.case.numerics.gravity, fr.manning,
                           fr.dry_depth)
         dom = self.domain
-        reflect_walls(p, dom, 0.25 * self.case.particles.spacing)
+        reflect_walls(p, dom, wall_gap(self.case))
         if dom.y_kind == "periodic":
             y0, y1 = dom.y_range
             p.y = y0 + np.mod(p.y - y0, y1 - y0)

@@ -6,6 +6,7 @@ its ghosts are only the boundary images."""
 import numpy as np
 from mpi4py import MPI
 
+from parsw.obstacles import mirror
 from parsw.parallel.halo import GhostPlan
 from parsw.parallel.strips import owner_of
 
@@ -143,23 +144,18 @@ class Domain:
                 base_axis, base = axis, (xl, yl)
             src = select(*base)
             plan.images.append((axis, kind, offset, src))
-            if axis == 0:
-                img = (2.0 * offset - xl[src]) if kind == "wall" else xl[src] + offset
-                xl = np.concatenate([xl, img])
-                yl = np.concatenate([yl, yl[src]])
-            else:
-                img = (2.0 * offset - yl[src]) if kind == "wall" else yl[src] + offset
-                xl = np.concatenate([xl, xl[src]])
-                yl = np.concatenate([yl, img])
+            along = xl if axis == 0 else yl
+            img = (2.0 * offset - along[src]) if kind == "wall" else along[src] + offset
+            xl = np.concatenate([xl, img if axis == 0 else xl[src]])
+            yl = np.concatenate([yl, img if axis == 1 else yl[src]])
         if self.obstacles:
             # mirror images across the obstacle edges, of every particle so far (domain images
             # included: an obstacle at a periodic side or a wall); none of an obstacle image
             for line, src in self.obstacles.image_groups(xl, yl, width):
                 plan.images.append((None, "line", line, src))
-                ax, ay, nx, ny = line
-                d = (xl[src] - ax) * nx + (yl[src] - ay) * ny
-                xl = np.concatenate([xl, xl[src] - 2.0 * d * nx])
-                yl = np.concatenate([yl, yl[src] - 2.0 * d * ny])
+                ix, iy = mirror(line, xl[src], yl[src])
+                xl = np.concatenate([xl, ix])
+                yl = np.concatenate([yl, iy])
         rest = plan.gather(*extra) if extra else []
         return (plan, xl, yl, *rest)
 

@@ -16,6 +16,8 @@ R = I - 2 n n^T; "px" needs "py" and "vx" needs "vy" in the same gather.
 """
 import numpy as np
 
+from parsw.obstacles import mirror
+
 # one boundary image group: (axis 0|1, "wall"|"periodic", position or shift, source indices)
 _NORMAL = {0: ("px", "vx"), 1: ("py", "vy")}
 
@@ -143,7 +145,7 @@ class GhostPlan:
 def _reflect_line(block, fields, widths, line):
     """Reflect the rows of `block` (columns laid out as fields/widths) across the line through
     (ax, ay) with unit normal (nx, ny), in place."""
-    ax, ay, nx, ny = line
+    nx, ny = line[2], line[3]
     cols = {}
     c = 0
     for (_, kind), w in zip(fields, widths):
@@ -153,14 +155,10 @@ def _reflect_line(block, fields, widths, line):
         raise ValueError("an obstacle image needs both components of a position or vector")
     if "px" in cols:
         i, j = cols["px"], cols["py"]
-        d = (block[:, i] - ax) * nx + (block[:, j] - ay) * ny
-        block[:, i] -= 2.0 * d * nx
-        block[:, j] -= 2.0 * d * ny
-    if "vx" in cols:
+        block[:, i], block[:, j] = mirror(line, block[:, i], block[:, j])
+    if "vx" in cols:                 # a vector: the mirror through the origin
         i, j = cols["vx"], cols["vy"]
-        d = block[:, i] * nx + block[:, j] * ny
-        block[:, i] -= 2.0 * d * nx
-        block[:, j] -= 2.0 * d * ny
+        block[:, i], block[:, j] = mirror((0.0, 0.0, nx, ny), block[:, i], block[:, j])
     r = np.array([[1.0 - 2.0 * nx * nx, -2.0 * nx * ny], [-2.0 * nx * ny, 1.0 - 2.0 * ny * ny]])
     c = 0
     for (_, kind), w in zip(fields, widths):
