@@ -33,6 +33,10 @@ def _parser():
     bench.add_argument("--particles", type=int, default=100_000, help="about this many particles")
     bench.add_argument("--steps", type=int, default=5, help="RK4 steps timed")
     bench.add_argument("--momentum", default="variational", choices=["variational", "vila"])
+    wp = sub.add_parser("workprecision", add_help=False,
+                        help="run time against error at several spacings and configurations "
+                             "(parsw workprecision --help)")
+    wp.add_argument("rest", nargs=argparse.REMAINDER)
     return ap
 
 
@@ -43,6 +47,10 @@ def _fail(comm, msg, code=2):
 
 
 def main(argv=None):
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["workprecision"]:
+        from parsw.studies.workprecision import main as workprecision
+        return workprecision(argv[1:])
     args = _parser().parse_args(argv)
     from mpi4py import MPI
     comm = MPI.COMM_WORLD

@@ -152,6 +152,8 @@ SCHEMA = {
         "kernel_shape": (_choice("circular", "elliptic"), "circular",
                          "circular kernel, or elliptic (2D: shape follows the flow's stretching)"),
         "axis_ratio_max": (_positive, 4.0, "largest axis ratio of the elliptic kernel (paper: 3..5)"),
+        "integrator": (_choice("rk4", "leapfrog"), "rk4", "time stepping: rk4 (the paper's, four "
+                       "depth solves + forces per step) or leapfrog (kick-drift-kick, one per step)"),
         "cfl": (_positive, 0.4, "CFL number of the time step"),
         "depth_tol": (_positive, 1e-14, "Newton-Raphson tolerance |R|/h of the depth solve"),
         "depth_maxiter": (_int_in(1, 1000), 50, "Newton-Raphson iteration limit"),
@@ -183,6 +185,11 @@ SCHEMA = {
         "check_every": (_int_in(1, 10**9), 10, "steps between disorder checks"),
         "shepard_min": (_positive, 0.5, "front detection: a lattice node is wet where the Shepard "
                         "sum of the particles there is at least this"),
+    },
+    "measured": {
+        "gauges": (_str, None, "measured gauge record (columns Time G1 G2 ..., as the NTHMP files) "
+                   "relative to the case file: what parsw workprecision scores the gauges against"),
+        "shift": (_finite, 0.0, "lab time = model time + shift [s]"),
     },
     "output": {
         "snapshot_every": (_nonneg, 0.0, "simulated time between particle snapshots (HDF5 + XDMF) "
@@ -234,6 +241,7 @@ class Case:
     run: object
     parallel: object
     redistribution: object
+    measured: object
     output: object
     gauges: dict        # name -> (x, y)
     obstacles: dict = dataclasses.field(default_factory=dict)   # name -> ((x, y), ...)
@@ -401,8 +409,11 @@ def _check_consistency(c):
         if not inside:
             raise _err(p, f"[gauges] {name} = {[gx, gy] if c.case.dim == 2 else gx}",
                        "expected a point inside the domain")
-    if c.numerics.cfl > 2.0:
-        raise _err(p, f"[numerics] cfl = {c.numerics.cfl}", "expected at most 2 (RK4 is unstable beyond)")
+    from parsw.integrator import INTEGRATORS
+    integ = INTEGRATORS[c.numerics.integrator]
+    if c.numerics.cfl > integ.cfl_max:
+        raise _err(p, f"[numerics] cfl = {c.numerics.cfl}",
+                   f"expected at most {integ.cfl_max:g} ({integ.name} is unstable beyond)")
 
 
 def _toml_value(v):

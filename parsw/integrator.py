@@ -1,7 +1,21 @@
-"""Classic fourth-order Runge-Kutta for the particle state (x, v) (the paper, section 3.4).
+"""Time integrators for the particle state (x, v); one registry entry each.
 
-The depth is not integrated: each stage's rhs solves it from the stage positions, so one step is
-four (depth solve + force) evaluations; the first is the caller's, made at the start of the step."""
+The depth is never integrated: each evaluation rhs(p) solves it from the current positions (the
+Newton-Raphson depth solve) and returns the accelerations. Integrators differ in how many
+evaluations a step costs and in how large a CFL number they take:
+
+- "rk4": classic fourth-order Runge-Kutta (the paper, section 3.4): four evaluations per step,
+  the first being the caller's (made at the end of the previous step). The paper's reference.
+- "leapfrog": kick-drift-kick (velocity Verlet, second order, symplectic for the conservative
+  part; as SWE-SPHysics and PySPH step SPH): one evaluation per step. The viscosity, which
+  depends on the velocity, sees the predicted end-of-step velocity v_n + dt a_n.
+
+An integrator's `step(p, rhs, dt, acc)` advances p in place from the accelerations `acc` of the
+current state; it returns the accelerations of the new state when it has evaluated them there
+(leapfrog: the caller carries them to the next step), or None (rk4: the caller evaluates).
+"""
+from dataclasses import dataclass
+from typing import Callable
 
 
 def rk4_step(p, rhs, dt, acc):
@@ -27,3 +41,35 @@ def rk4_step(p, rhs, dt, acc):
     p.y = y0 + dt / 6.0 * sy
     p.vx = u0 + dt / 6.0 * su
     p.vy = w0 + dt / 6.0 * sw
+    return None
+
+
+def leapfrog_step(p, rhs, dt, acc):
+    """Kick-drift-kick: v' = v_n + dt/2 a_n, x_{n+1} = x_n + dt v', a_{n+1} = rhs(x_{n+1}, v*) with
+    the predicted velocity v* = v_n + dt a_n, v_{n+1} = v' + dt/2 a_{n+1}. Returns a_{n+1}."""
+    ax, ay = acc
+    hx = p.vx + 0.5 * dt * ax
+    hy = p.vy + 0.5 * dt * ay
+    p.x = p.x + dt * hx
+    p.y = p.y + dt * hy
+    p.vx = hx + 0.5 * dt * ax
+    p.vy = hy + 0.5 * dt * ay
+    bx, by = rhs(p)
+    p.vx = hx + 0.5 * dt * bx
+    p.vy = hy + 0.5 * dt * by
+    return bx, by
+
+
+@dataclass(frozen=True)
+class Integrator:
+    name: str
+    step: Callable
+    evaluations: int        # rhs evaluations per step
+    carries_acc: bool       # step() returns the new state's accelerations
+    cfl_max: float          # largest CFL number accepted in a case (stability, measured)
+
+
+INTEGRATORS = {
+    "rk4": Integrator("rk4", rk4_step, 4, False, 2.0),
+    "leapfrog": Integrator("leapfrog", leapfrog_step, 1, True, 1.0),
+}

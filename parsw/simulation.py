@@ -4,7 +4,7 @@ import time
 import numpy as np
 
 from parsw.cases import global_particles, rest_level, wall_gap
-from parsw.integrator import rk4_step
+from parsw.integrator import INTEGRATORS
 from parsw.kernels.anisotropic import evolve_metric
 from parsw.kernels.cfl import min_cfl_time
 from parsw.kernels.friction import apply_manning
@@ -80,6 +80,7 @@ class Simulation:
             self.t, self.step = restart["time"], restart["step"]
             if restart["edges"] is not None:
                 edges = restart["edges"]
+        self.integrator = INTEGRATORS[case.numerics.integrator]
         self.domain = make_domain(case, allp.x, comm, edges)
         self.physics = ShallowWater(case, self.domain)
         self.redistribution = Redistribution(case, self.physics, self.domain)
@@ -165,10 +166,12 @@ class Simulation:
         return self.case.numerics.cfl * self.domain.min(local)
 
     def advance(self, dt):
-        """One RK4 step of length dt, then friction, periodic wrap and migration."""
+        """One step of length dt (the case's integrator), then the kernel shapes, friction, walls,
+        periodic wrap, migration, redistribution and rebalancing; ends with the accelerations of
+        the new state (evaluated here, or carried from the integrator's last evaluation)."""
         p = self.state
         grad = self.physics.grad              # velocity gradient at the start of the step
-        rk4_step(p, self.physics.evaluate, dt, self.acc)
+        acc = self.integrator.step(p, self.physics.evaluate, dt, self.acc)
         if self.physics.aniso:
             # the kernel shape follows the stretching: dM/dt = G M + M G^T over the step
             m = p.metric()
@@ -186,7 +189,8 @@ class Simulation:
         if dom.x_period is not None:
             x0, x1 = dom.x_period
             p.x = x0 + np.mod(p.x - x0, x1 - x0)
-        self.state = p = Particles.from_dict(dom.migrate(p.as_dict(), p.x))
+        carried = dom.migrate(self._carry(p, acc), p.x)
+        self.state = p = Particles.from_dict(carried)
         self.t += dt
         self.step += 1
         self.particle_steps += self.n_global
@@ -195,11 +199,29 @@ class Simulation:
         if redist:
             self.state = p = self.redistribution(p)
             self.n_global = self.redistribution.last["particles_after"]
+            acc = None                          # new particles: evaluate them
+            carried = self._carry(p, None)
         if dom.size > 1 and (redist or (every and self.step % every == 0)):
             # strips rebalanced with every redistribution, and on their own schedule
-            self.state = p = Particles.from_dict(dom.rebalance(p.as_dict(), p.x))
+            carried = dom.rebalance(carried, p.x)
+            self.state = p = Particles.from_dict(carried)
             self.rebalances += 1
-        self.acc = self.physics.evaluate(p)
+        if acc is None:
+            self.acc = self.physics.evaluate(p)
+        else:
+            self.acc = (carried["_ax"], carried["_ay"])
+            if "_grad" in carried:
+                self.physics.grad = carried["_grad"]
+
+    def _carry(self, p, acc):
+        """The particle fields, with the accelerations (and velocity gradient) of an integrator
+        that evaluated the new state, so that they migrate with their particles."""
+        d = p.as_dict()
+        if acc is not None:
+            d["_ax"], d["_ay"] = acc
+            if self.physics.grad is not None:
+                d["_grad"] = self.physics.grad
+        return d
 
     def run(self, t_end=None, max_steps=None, hooks=()):
         """Advance to t_end (or max_steps). hooks: callables hook(sim, dt) run after each step;

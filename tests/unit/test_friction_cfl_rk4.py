@@ -49,3 +49,50 @@ def test_rk4_is_fourth_order():
         errs.append(abs(p.x[0] - np.cos(1.0)) + abs(p.y[0] - np.sin(1.0)))
     orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
     assert np.all(orders > 3.8)
+
+
+def test_leapfrog_is_second_order_and_symplectic():
+    # x'' = -x: the error at t = 1 falls as dt^2; over 1000 periods at 20 steps per period the
+    # energy stays bounded (symplectic: no drift), where a non-symplectic second-order method drifts
+    from parsw.integrator import leapfrog_step
+
+    def rhs(p):
+        return -p.x, -p.y
+
+    errs = []
+    for nsteps in (20, 40, 80):
+        p = _P()
+        p.x, p.y = np.array([1.0]), np.array([0.0])
+        p.vx, p.vy = np.array([0.0]), np.array([1.0])
+        dt = 1.0 / nsteps
+        acc = rhs(p)
+        for _ in range(nsteps):
+            acc = leapfrog_step(p, rhs, dt, acc)
+        errs.append(abs(p.x[0] - np.cos(1.0)) + abs(p.y[0] - np.sin(1.0)))
+    orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
+    assert np.all(orders > 1.9) and np.all(orders < 2.2)
+    p = _P()
+    p.x, p.y, p.vx, p.vy = np.array([1.0]), np.array([0.0]), np.array([0.0]), np.array([0.0])
+    dt = 2 * np.pi / 20
+    acc = rhs(p)
+    energy = []
+    for _ in range(20 * 1000):
+        acc = leapfrog_step(p, rhs, dt, acc)
+        energy.append(0.5 * (p.vx[0] ** 2 + p.x[0] ** 2))
+    energy = np.array(energy)
+    assert np.max(np.abs(energy - 0.5)) < 0.03                 # bounded, ~ (dt/2)^2 / 2
+    assert abs(energy[-2000:].mean() - energy[:2000].mean()) < 1e-4   # no secular drift
+
+
+def test_leapfrog_returns_the_new_states_accelerations():
+    from parsw.integrator import leapfrog_step
+    calls = []
+
+    def rhs(p):
+        calls.append(p.x.copy())
+        return -p.x, -p.y
+
+    p = _P()
+    p.x, p.y, p.vx, p.vy = np.array([1.0]), np.array([0.0]), np.array([0.5]), np.array([0.0])
+    acc = leapfrog_step(p, rhs, 0.1, rhs(p))
+    assert len(calls) == 2 and np.array_equal(acc[0], -p.x)       # one evaluation per step

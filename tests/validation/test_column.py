@@ -9,7 +9,7 @@ from parsw import config
 from parsw.sampling import interpolate
 from parsw.simulation import Simulation
 from tests.conftest import CASES
-from tests.validation.radial_reference import radial_dam_break
+from parsw.radial_reference import radial_dam_break
 
 
 def test_cylindrical_dam_break_axisymmetric_and_matches_radial_reference():

@@ -3,8 +3,8 @@
     h_t + (h u)_r = -h u / r,    (h u)_t + (h u^2 + g h^2 / 2)_r = -h u^2 / r
 
 HLL fluxes with dry-state wave speeds (Toro, Shock-capturing methods for free-surface shallow
-flows, 2001, ch. 10), first order in space, SSP-RK2 in time, a reflecting centre. Written for the
-tests only: an independent method to compare the SPH particles with."""
+flows, 2001, ch. 10), first order in space, SSP-RK2 in time, a reflecting centre. An independent method to compare the
+SPH particles with (the column test, the work-precision study)."""
 import numpy as np
 
 
