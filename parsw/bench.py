@@ -1,9 +1,15 @@
 """`parsw bench`: throughput of a 2D dam break of about N particles (run it under mpirun -n P).
 
-Reports, on rank 0: JIT compile time (cold cache, in a subprocess) and warm start, wall time per
-RK4 step, particle-steps per second, pair evaluations per second of the depth and force sweeps,
-peak memory per particle, and the reference sweep of the issue (plain depth summation over 3x3
-cells of 2 l_max, cubic spline, l = 1.3 dx) in candidate pairs per second."""
+The timed steps start from a developed flow: the dam break at t = --develop seconds (10 s: the
+rarefaction 100 m into the reservoir, the front 200 m out, Newton-Raphson doing real work), read
+from a checkpoint that the first bench of that size makes (out/bench/, reused after). Reports, on
+rank 0: JIT compile time (cold cache, in a subprocess) and warm start, wall time per step,
+particle-steps per second, evaluations per step, Newton-Raphson iterations per particle per
+evaluation, ns per particle per evaluation and share of the step for each part (depth solve,
+renormalisation + velocity gradient, force, ghosts + cells, the rest), pair evaluations per
+second of the force sweep, peak memory per particle, the reference sweep (plain depth summation
+over the box of 2 l_max, cubic spline; compare ../shared/tools/ref_kernel.c) in candidate pairs
+per second, and the snapshot and checkpoint cost."""
 import os
 import resource
 import subprocess
@@ -11,12 +17,15 @@ import sys
 import tempfile
 import time
 
+from pathlib import Path
+
 import numpy as np
 
 from parsw import config
 from parsw.io.parallel_h5 import has_mpio
 from parsw.kernels.depth import sum_depth
-from parsw.kernels.neighbours import bin_particles, cell_grid, count_candidates
+from parsw.kernels.neighbours import count_candidates, make_grid
+from parsw.kernels.records import make_support
 
 CASE = """
 [case]
@@ -33,18 +42,46 @@ depth_upstream = 10.0
 spacing = {spacing}
 [numerics]
 momentum = "{momentum}"
+integrator = "{integrator}"
+cfl = {cfl}
 [run]
 t_end = 1e9
 """
 
 
-def bench_case(n_particles, momentum):
+def bench_case(n_particles, momentum, integrator="rk4", cfl=0.4):
     """A 2D dam break (1000 m reservoir) with about n_particles on a lattice of spacing 1 m
     widened or narrowed across y (periodic), so every size has the same per-particle work."""
     spacing = 1.0
     width = max(round(n_particles / 1000.0), 4) * spacing
-    return config.from_dict(_toml(CASE.format(width=width, spacing=spacing, momentum=momentum)),
-                            "<bench>")
+    return config.from_dict(_toml(CASE.format(width=width, spacing=spacing, momentum=momentum,
+                                              integrator=integrator, cfl=cfl)), "<bench>")
+
+
+def developed(case, comm, t_dev, folder="out/bench"):
+    """A Simulation of `case` at t = t_dev, restarted from the checkpoint of a run to t_dev
+    (made here the first time, on these ranks; any rank count reads it). Returns (sim, made_s):
+    the seconds it took to make the checkpoint, or 0 when it was there."""
+    from parsw.io.checkpoint import CheckpointError, check_checkpoint, read_checkpoint, write_checkpoint
+    from parsw.simulation import Simulation
+    path = Path(folder) / (f"developed_{case.domain.y[1]:g}m_{case.numerics.momentum}_"
+                           f"{case.numerics.integrator}_cfl{case.numerics.cfl:g}_t{t_dev:g}.h5")
+    made = 0.0
+    ok = False
+    if comm.rank == 0 and path.exists():
+        try:
+            check_checkpoint(path, case)
+            ok = True
+        except CheckpointError:
+            ok = False
+    if not comm.bcast(ok, root=0):
+        t0 = time.perf_counter()
+        sim = Simulation(case, comm=comm.Dup()).run(t_end=t_dev)
+        if comm.rank == 0:
+            path.parent.mkdir(parents=True, exist_ok=True)
+        write_checkpoint(path, sim, config.to_toml(case), {})
+        made = time.perf_counter() - t0
+    return Simulation(case, comm=comm.Dup(), restart=read_checkpoint(path, comm)), made
 
 
 def _toml(text):
@@ -78,15 +115,13 @@ def reference_sweep(sim, repeats=3):
     dom = sim.domain
     lmax = float(p.hsml.max())
     plan, xl, yl, ml = dom.ghost_plan(p.x, p.y, 2.0 * lmax, 0.0, (p.mass, "s"))
-    cell = 2.0 * lmax
-    g = cell_grid(xl, yl, cell)
-    cs, ci = bin_particles(xl, yl, g[0], g[1], cell, g[2], g[3])
+    g = make_grid(xl, yl, 2.0 * lmax)
     hs = np.full(p.n, lmax)
     out = np.empty(p.n)
-    sum_depth(xl, yl, ml, hs, p.n, phys.kind, phys.dim, g[0], g[1], cell, g[2], g[3], cs, ci, out)
+    sum_depth(xl, yl, ml, hs, p.n, phys.kind, phys.dim, g, out)
     t0 = time.perf_counter()
     for _ in range(repeats):
-        cand = sum_depth(xl, yl, ml, hs, p.n, phys.kind, phys.dim, g[0], g[1], cell, g[2], g[3], cs, ci, out)
+        cand = sum_depth(xl, yl, ml, hs, p.n, phys.kind, phys.dim, g, out)
     return cand * repeats / (time.perf_counter() - t0)
 
 
@@ -96,10 +131,12 @@ def force_candidates(sim):
     dom = sim.domain
     phys = sim.physics
     reach = min(float(p.hsml.max()) * 1.1, phys.cap)
-    plan, xl, yl, ll = dom.ghost_plan(p.x, p.y, 2.0 * reach, 0.0, (p.hsml, "s"))
-    g = cell_grid(xl, yl, phys.cell)
-    cs, ci = bin_particles(xl, yl, g[0], g[1], phys.cell, g[2], g[3])
-    return count_candidates(xl, yl, ll, p.n, g[0], g[1], phys.cell, g[2], g[3], cs, ci)
+    fields = [(p.hsml, "s")] + ([(p.metric(), "m")] if phys.aniso else [])
+    plan, xl, yl, ll, *m = dom.ghost_plan(p.x, p.y, 2.0 * reach, 0.0, *fields)
+    minv = phys.shape(m[0])[0] if phys.aniso else np.empty((0, 3))
+    sup = make_support(ll, minv, phys.aniso)
+    g = make_grid(xl, yl, phys.cell)
+    return count_candidates(xl, yl, sup.bx, sup.by, p.n, g)
 
 
 def output_cost(sim, comm, repeats=3):
@@ -131,13 +168,14 @@ def bench(args, comm):
     from parsw.simulation import Simulation
     rank, size = comm.Get_rank(), comm.Get_size()
     say = print if rank == 0 else (lambda *a, **k: None)
+    mpi = __import__("mpi4py").MPI
     t0 = time.perf_counter()
-    warm = Simulation(bench_case(2000, args.momentum), comm=comm.Dup())
+    warm = Simulation(bench_case(2000, args.momentum, args.integrator, args.cfl), comm=comm.Dup())
     warm.advance(warm.time_step())
-    warm_s = comm.allreduce(time.perf_counter() - t0, op=__import__("mpi4py").MPI.MAX)
+    warm_s = comm.allreduce(time.perf_counter() - t0, op=mpi.MAX)
     rss0 = _rss_mb()
-    case = bench_case(args.particles, args.momentum)
-    sim = Simulation(case, comm=comm.Dup())
+    case = bench_case(args.particles, args.momentum, args.integrator, args.cfl)
+    sim, made_s = developed(case, comm, args.develop)
     n = sim.count()
     sim.advance(sim.time_step())                     # one untimed step
     st = sim.physics.stats
@@ -148,7 +186,8 @@ def bench(args, comm):
         sim.advance(sim.time_step())
     comm.Barrier()
     wall = time.perf_counter() - t0
-    d = {k: st[k] - base[k] for k in ("depth_s", "force_s", "ghost_s", "pairs", "evaluations")}
+    d = {k: st[k] - base[k] for k in ("depth_s", "force_s", "ghost_s", "renorm_s", "pairs",
+                                     "evaluations", "nr_iterations", "solves")}
     cand_force = force_candidates(sim) * d["evaluations"]
     ref = reference_sweep(sim)
     rss = _rss_mb()
@@ -156,24 +195,32 @@ def bench(args, comm):
     comm.Barrier()
     cold = cold_compile_seconds() if rank == 0 else None   # last: it would slow the other ranks
     tot = lambda v: comm.allreduce(v)
-    mx = lambda v: comm.allreduce(v, op=__import__("mpi4py").MPI.MAX)
+    mx = lambda v: comm.allreduce(v, op=mpi.MAX)
     owned = comm.allgather(sim.state.n)
-    solves = tot(sim.state.n) * d["evaluations"]
+    solves = tot(d["solves"])
     pairs = tot(d["pairs"])
     cand_force = tot(cand_force)
+    evals = d["evaluations"]
     mem = mx((rss - rss0) * 1024 * 1024 / max(sim.state.n, 1))
-    say(f"parsw bench: 2D dam break, {n} particles, {size} rank(s) (owned per rank {owned}), "
-        f"{args.momentum} momentum, {args.steps} RK4 steps of {d['evaluations'] // args.steps} evaluations")
+    say(f"parsw bench: 2D dam break from t = {args.develop:g} s (developed; checkpoint "
+        f"{'made in ' + format(made_s, '.1f') + ' s' if made_s else 'reused'}), {n} particles, "
+        f"{size} rank(s) (owned per rank {owned}), {args.momentum} momentum, {args.integrator} at "
+        f"CFL {args.cfl:g}: {args.steps} steps of {evals / args.steps:g} evaluations")
     say(f"  JIT compile, cold cache (subprocess)   {cold:8.2f} s" if cold is not None else "")
     say(f"  warm start (import + cached JIT + step) {warm_s:8.2f} s")
     say(f"  wall per step                          {wall / args.steps:8.3f} s")
     say(f"  particle-steps per second              {n * args.steps / wall:10.4g}")
-    say(f"  depth solves per second (per rank)     {solves / mx(d['depth_s']) / size:10.4g}")
+    say(f"  Newton-Raphson iterations per particle per evaluation {tot(d['nr_iterations']) / max(solves, 1):.3f}")
+    # ns per particle per evaluation (per rank: the slowest rank's time over its share)
+    per = 1e9 * size / max(n * evals, 1)
+    parts = (("depth solve", mx(d["depth_s"])), ("renormalisation + velocity gradient", mx(d["renorm_s"])),
+             ("force", mx(d["force_s"])), ("ghosts + cells", mx(d["ghost_s"])))
+    rest = wall - sum(v for _, v in parts)
+    for name, v in parts + (("the rest (integrator, walls, migration, CFL)", rest),):
+        say(f"  {name:45s} {v * per:8.0f} ns/particle/evaluation  {v / wall:6.1%}")
     say(f"  force sweep: interacting pairs/s       {pairs / mx(d['force_s']) / size:10.4g} per rank "
         f"(each pair once), candidates/s {cand_force / mx(d['force_s']) / size:10.4g}")
-    say(f"  time split: depth {mx(d['depth_s']):.2f} s, force {mx(d['force_s']):.2f} s, "
-        f"ghosts+cells {mx(d['ghost_s']):.2f} s, other {wall - mx(d['depth_s']) - mx(d['force_s']) - mx(d['ghost_s']):.2f} s")
-    say(f"  reference depth sweep (3x3 cells of 2 l_max): {tot(ref) / size:10.4g} candidate pairs/s per rank")
+    say(f"  reference depth sweep (box of 2 l_max): {tot(ref) / size:10.4g} candidate pairs/s per rank")
     say(f"  peak memory per particle               {mem:8.0f} B")
     step = wall / args.steps
     say(f"  snapshot write (HDF5{' mpio' if has_mpio() else ''} + XDMF)        {snap_s:8.3f} s "

@@ -31,8 +31,12 @@ def _parser():
     pg.add_argument("--out", help="PNG file (default: beside gauges.csv, gauges.png)")
     bench = sub.add_parser("bench", help="throughput benchmark on a 2D dam break")
     bench.add_argument("--particles", type=int, default=100_000, help="about this many particles")
-    bench.add_argument("--steps", type=int, default=5, help="RK4 steps timed")
+    bench.add_argument("--steps", type=int, default=5, help="steps timed")
     bench.add_argument("--momentum", default="variational", choices=["variational", "vila"])
+    bench.add_argument("--integrator", default="rk4", choices=["rk4", "leapfrog"])
+    bench.add_argument("--cfl", type=float, default=0.4)
+    bench.add_argument("--develop", type=float, default=10.0,
+                       help="simulated seconds of dam break before the timed steps (checkpointed)")
     wp = sub.add_parser("workprecision", add_help=False,
                         help="run time against error at several spacings and configurations "
                              "(parsw workprecision --help)")

@@ -1,7 +1,8 @@
 """Time integrators for the particle state (x, v); one registry entry each.
 
-The depth is never integrated: each evaluation rhs(p) solves it from the current positions (the
-Newton-Raphson depth solve) and returns the accelerations. Integrators differ in how many
+The depth is never integrated: each evaluation rhs(p, since) solves it from the current positions
+(the Newton-Raphson depth solve, started from the continuity equation over the time `since` the
+previous evaluation) and returns the accelerations. Integrators differ in how many
 evaluations a step costs and in how large a CFL number they take:
 
 - "rk4": classic fourth-order Runge-Kutta (the paper, section 3.4): four evaluations per step,
@@ -26,13 +27,14 @@ def rk4_step(p, rhs, dt, acc):
     ax, ay = acc
     sx, sy = u0.copy(), w0.copy()          # running sums of the position slopes
     su, sw = ax.copy(), ay.copy()          # running sums of the velocity slopes
-    for frac, weight in ((0.5, 2.0), (0.5, 2.0), (1.0, 1.0)):
+    # (stage, weight, time since the previous evaluation: for the depth solve's first guess)
+    for frac, weight, since in ((0.5, 2.0, 0.5), (0.5, 2.0, 0.0), (1.0, 1.0, 0.5)):
         ku, kw = p.vx, p.vy            # position slope: the previous stage's velocity
         p.x = x0 + frac * dt * ku
         p.y = y0 + frac * dt * kw
         p.vx = u0 + frac * dt * ax
         p.vy = w0 + frac * dt * ay
-        ax, ay = rhs(p)
+        ax, ay = rhs(p, since * dt)
         sx += weight * p.vx
         sy += weight * p.vy
         su += weight * ax
@@ -54,7 +56,7 @@ def leapfrog_step(p, rhs, dt, acc):
     p.y = p.y + dt * hy
     p.vx = hx + 0.5 * dt * ax
     p.vy = hy + 0.5 * dt * ay
-    bx, by = rhs(p)
+    bx, by = rhs(p, dt)
     p.vx = hx + 0.5 * dt * bx
     p.vy = hy + 0.5 * dt * by
     return bx, by

@@ -8,11 +8,12 @@ import time
 import numpy as np
 
 from parsw.cases import hsml_cap
-from parsw.kernels.anisotropic import inverse_metric, velocity_gradient
+from parsw.kernels.anisotropic import inverse_metric
 from parsw.kernels.depth import solve_depth
 from parsw.bathymetry import bed_of
-from parsw.kernels.momentum import accel_eta, accel_variational, accel_vila, renormalisation_matrix
-from parsw.kernels.neighbours import bin_particles, cell_grid
+from parsw.kernels.momentum import accel_eta, accel_variational, accel_vila, renormalise
+from parsw.kernels.neighbours import make_grid
+from parsw.kernels.records import Sph, make_support
 from parsw.kernels.smoothing import KERNEL_IDS
 
 SKIN = 0.1          # ghosts reach 2 l_max (1 + SKIN): l may grow 10 % in a solve without a rebuild
@@ -46,9 +47,12 @@ class ShallowWater:
         self.grad = None          # velocity gradient of the owned particles (elliptic kernel)
         v = case.viscosity
         self.visc = (v.alpha, v.beta, v.eps)
+        self.num = Sph(self.kind, self.dim, float(self.g), float(v.alpha), float(v.beta),
+                       float(v.eps))
         self.lmax = None
-        self.stats = dict(evaluations=0, depth_s=0.0, force_s=0.0, ghost_s=0.0, pairs=0,
-                          ghosts=0, rebuilds=0, nr_iter_max=0)
+        self.dlnh = None          # d ln h / dt of the owned particles at the last evaluation
+        self.stats = dict(evaluations=0, depth_s=0.0, force_s=0.0, ghost_s=0.0, renorm_s=0.0, pairs=0,
+                          ghosts=0, rebuilds=0, nr_iter_max=0, nr_iterations=0, solves=0)
 
     def _bed_terms(self, p, bed, ax, ay):
         """Add the bed to the accelerations in place. On entry ax, ay are the internal forces -t
@@ -98,10 +102,19 @@ class ShallowWater:
             d = max(d, float(y0 - p.y.min()), float(p.y.max() - y1))
         return d
 
-    def solve(self, p):
+    def guess(self, p, dt):
+        """First depths for the solve: the continuity equation over the dt since the last
+        evaluation, h exp(dt d ln h/dt) (the last depths where that rate is not known)."""
+        if dt == 0.0 or self.dlnh is None or self.dlnh.shape[0] != p.n:
+            return p.depth
+        return p.depth * np.exp(np.clip(dt * self.dlnh, -0.5, 0.5))
+
+    def solve(self, p, dt=0.0):
         """Ghosts for the current positions and the Newton-Raphson depth solve of the owned
-        particles (updates p.depth, p.hsml, p.alpha). Returns what the force sweep needs."""
+        particles (updates p.depth, p.hsml, p.alpha), from the guess after dt since the last
+        evaluation. Returns what the force sweep needs."""
         dom = self.domain
+        guess = self.guess(p, dt)
         st = self.stats
         st["evaluations"] += 1
         minv, amax = self.shape(p.metric()) if self.aniso else self._circle(p.n)
@@ -115,17 +128,16 @@ class ShallowWater:
             reach = min(self.lmax * (1.0 + SKIN), self.cap)
             plan, xl, yl, ml, cl = dom.ghost_plan(p.x, p.y, 2.0 * reach, drift, (p.mass, "s"),
                                                  (p.hsml_coef, "s"))
-            grid = cell_grid(xl, yl, cell)
-            cs, ci = bin_particles(xl, yl, grid[0], grid[1], cell, grid[2], grid[3])
+            grid = make_grid(xl, yl, cell)
             t1 = time.perf_counter()
-            worst, nfail, nheld = solve_depth(xl, yl, ml, cl, p.depth, p.n, self.kind, self.dim,
+            worst, nfail, nheld, iters = solve_depth(xl, yl, ml, cl, guess, p.n, self.kind, self.dim,
                                               self.tol, self.maxiter, self.cap, reach, minv, amax,
-                                              self.aniso, grid[0], grid[1],
-                                              cell, grid[2], grid[3], cs, ci,
-                                              p.depth, p.hsml, p.alpha)
+                                              self.aniso, grid, p.depth, p.hsml, p.alpha)
             t2 = time.perf_counter()
             st["ghost_s"] += t1 - t0
             st["depth_s"] += t2 - t1
+            st["nr_iterations"] += iters
+            st["solves"] += p.n
             if not dom.any(nheld > 0):
                 break
             st["rebuilds"] += 1
@@ -136,13 +148,14 @@ class ShallowWater:
             raise DepthSolveError(f"depth solve did not converge to {self.tol:g} in "
                                   f"{self.maxiter} iterations for some particles")
         st["nr_iter_max"] = max(st["nr_iter_max"], worst)
-        return plan, xl, yl, ml, grid, cell, cs, ci, minv, amax
+        return plan, xl, yl, ml, grid
 
-    def evaluate(self, p):
+    def evaluate(self, p, dt=0.0):
         """Solve the depth of the owned particles at their current positions (updates p.depth,
-        p.hsml, p.alpha) and return their accelerations (ax, ay)."""
+        p.hsml, p.alpha; dt: the time since the last evaluation, for the first guess) and return
+        their accelerations (ax, ay)."""
         st = self.stats
-        plan, xl, yl, ml, grid, cell, cs, ci, minv, amax = self.solve(p)
+        plan, xl, yl, ml, grid = self.solve(p, dt)
         t0 = time.perf_counter()
         fields = [(p.vx, "vx"), (p.vy, "vy"), (p.depth, "s"), (p.hsml, "s"), (p.alpha, "s")]
         bed = self.bed.at(p.x, p.y) if (self.has_bed or self.eta_form) else None
@@ -152,40 +165,43 @@ class ShallowWater:
             fields.append((p.metric(), "m"))
         vx, vy, hl, ll, al, *rest = plan.gather(*fields)
         el = rest.pop(0) if self.eta_form else None
-        minv_l, amax_l = self.shape(rest[0]) if self.aniso else self._circle(plan.n_local)
+        minv_l = self.shape(rest[0])[0] if self.aniso else self._circle(plan.n_local)[0]
+        sup = make_support(ll, minv_l, self.aniso)
+        num = self.num
         ax = np.empty(p.n)
         ay = np.empty(p.n)
-        va, vb, ve = self.visc
-        args = (grid[0], grid[1], cell, grid[2], grid[3], cs, ci)
+        rate = np.empty(p.n)
+        t1 = time.perf_counter()
         if self.vila or self.aniso or self.eta_form:
+            # one sweep: the renormalisation B, and the velocity gradient the elliptic kernel needs
             b = np.empty((p.n, 4))
-            renormalisation_matrix(xl, yl, ml, hl, ll, minv_l, amax_l, self.aniso, p.n, self.kind,
-                                   self.dim, *args, b)
-        if self.aniso:
-            self.grad = np.empty((p.n, 4))
-            velocity_gradient(xl, yl, vx, vy, ml, hl, ll, b, minv_l, amax_l, p.n, self.kind, True,
-                              *args, self.grad)
+            grad = np.empty((p.n if self.aniso else 0, 4))
+            renormalise(xl, yl, vx, vy, ml, hl, sup, grid, num, p.n, self.aniso, b, grad)
+            if self.aniso:
+                self.grad = grad
+        t2 = time.perf_counter()
+        ghost_s = t1 - t0
+        renorm_s = t2 - t1
         if self.eta_form:
-            t1 = time.perf_counter()
-            npairs = accel_eta(xl, yl, vx, vy, ml, hl, ll, el, b, minv_l, amax_l, self.aniso, p.n,
-                               self.kind, self.dim, self.g, va, vb, ve, *args, ax, ay)
+            npairs = accel_eta(xl, yl, vx, vy, ml, hl, el, b, sup, grid, num, p.n, ax, ay, rate)
         elif self.vila:
             (bl,) = plan.gather((b, "t"))
-            t1 = time.perf_counter()
-            npairs = accel_vila(xl, yl, vx, vy, ml, hl, ll, bl, minv_l, amax_l, self.aniso, p.n,
-                                self.kind, self.dim, self.g, va, vb, ve, *args, ax, ay)
+            t3 = time.perf_counter()
+            ghost_s += t3 - t2                 # the ghosts' B is ghost work
+            t2 = t3
+            npairs = accel_vila(xl, yl, vx, vy, ml, hl, bl, sup, grid, num, p.n, ax, ay, rate)
         else:
-            t1 = time.perf_counter()
-            npairs = accel_variational(xl, yl, vx, vy, ml, hl, ll, al, minv_l, amax_l, self.aniso,
-                                       p.n, self.kind, self.dim, self.g, va, vb, ve, *args, ax, ay)
+            npairs = accel_variational(xl, yl, vx, vy, ml, hl, al, sup, grid, num, p.n, ax, ay,
+                                       rate)
+        self.dlnh = self.dim * rate / p.alpha
         if self.has_bed:
             self._bed_terms(p, bed, ax, ay)
         if self.residual is not None:      # well-balancing: minus the rest state's residual
             ax -= self.residual[0].value(p.x, p.y)
             ay -= self.residual[1].value(p.x, p.y)
-        t2 = time.perf_counter()
-        st["ghost_s"] += t1 - t0
-        st["force_s"] += t2 - t1
+        st["ghost_s"] += ghost_s
+        st["renorm_s"] += renorm_s
+        st["force_s"] += time.perf_counter() - t2
         st["pairs"] += npairs
         st["ghosts"] = plan.n_local - plan.n_owned
         st["halo"] = plan.n_halo

@@ -97,6 +97,7 @@ class Simulation:
             self.state = allp               # this rank's own block, in its own order
             self.acc = (restart["ax"], restart["ay"])
             self.physics.grad = restart["grad"]
+            self.physics.dlnh = restart["dlnh"]
             self.n_global = self.count()
             self.particle_steps = 0
             return
@@ -210,6 +211,7 @@ class Simulation:
             self.acc = self.physics.evaluate(p)
         else:
             self.acc = (carried["_ax"], carried["_ay"])
+            self.physics.dlnh = carried["_dlnh"]
             if "_grad" in carried:
                 self.physics.grad = carried["_grad"]
 
@@ -219,6 +221,7 @@ class Simulation:
         d = p.as_dict()
         if acc is not None:
             d["_ax"], d["_ay"] = acc
+            d["_dlnh"] = self.physics.dlnh
             if self.physics.grad is not None:
                 d["_grad"] = self.physics.grad
         return d

@@ -4,6 +4,7 @@ A checkpoint is one HDF5 file written by all ranks (io/parallel_h5.py), whole or
   /fields/<name>   every particle field (particles.FIELDS) at full precision, rank blocks in rank order
   /stage/ax, ay    the accelerations of the current state (the next step's first RK4 stage)
   /stage/grad      the velocity gradient (elliptic kernel only)
+  /stage/dlnh      d ln h / dt (the next depth solve's first guess)
   /ranks/counts    particles per rank; /ranks/edges the strip edges
   /output/...      the flood-map maxima and gauge records so far
   attrs: time, step, case (the case file's text), n_ranks, format, schedule (JSON)
@@ -34,6 +35,8 @@ def write_checkpoint(path, sim, case_text, output_state, parallel=None):
     blocks["stage/ax"], blocks["stage/ay"] = sim.acc
     if sim.physics.grad is not None:
         blocks["stage/grad"] = sim.physics.grad
+    if sim.physics.dlnh is not None:
+        blocks["stage/dlnh"] = sim.physics.dlnh
     counts = np.array(comm.allgather(p.n), dtype=np.int64)
     extra = {"ranks/counts": counts, "ranks/edges": np.asarray(sim.domain.edges, dtype=float)}
     extra.update({f"output/{k}": np.asarray(v) for k, v in output_state.get("arrays", {}).items()})
@@ -101,7 +104,7 @@ def check_checkpoint(path, case):
 
 
 def read_checkpoint(path, comm):
-    """Collective, after check_checkpoint: this rank's share. Returns dict(fields, ax, ay, grad,
+    """Collective, after check_checkpoint: this rank's share. Returns dict(fields, ax, ay, grad, dlnh,
     edges (None when re-partitioned), time, step, output arrays, schedule)."""
     import h5py
     rank, size = comm.Get_rank(), comm.Get_size()
@@ -116,8 +119,9 @@ def read_checkpoint(path, comm):
         fields = {k: f[f"fields/{k}"][sl] for k in FIELDS}
         ax, ay = f["stage/ax"][sl], f["stage/ay"][sl]
         grad = f["stage/grad"][sl] if "stage/grad" in f else None
+        dlnh = f["stage/dlnh"][sl] if "stage/dlnh" in f else None
         out = {k: f[f"output/{k}"][...] for k in f["output"]} if "output" in f else {}
-        return dict(fields=fields, ax=ax, ay=ay, grad=grad,
+        return dict(fields=fields, ax=ax, ay=ay, grad=grad, dlnh=dlnh,
                     edges=f["ranks/edges"][...] if same else None,
                     time=float(f.attrs["time"]), step=int(f.attrs["step"]), output=out,
                     schedule=json.loads(str(f.attrs["schedule"])))

@@ -11,13 +11,11 @@ with r' = sqrt(x^T M^-1 x) (the stretched distance) and M^-1 = adj(M) since det 
 circular kernel exactly. The support is the ellipse r' < 2 l, whose longest semi-axis is 2 l a_max,
 a_max = sqrt(largest eigenvalue of M).
 
-Shape evolution: dM/dt = G M + M G^T with G = grad v (renormalised), renormalised to det M = 1,
+Shape evolution: dM/dt = G M + M G^T with G = grad v (renormalised; momentum.renormalise), renormalised to det M = 1,
 with the axis ratio a_max / a_min = a_max^2 limited to kappa."""
 import numpy as np
 
 from parsw.kernels import njit
-from parsw.kernels.neighbours import cell_of, rings
-from parsw.kernels.smoothing import kernel_dwdr
 
 
 @njit
@@ -48,47 +46,6 @@ def inverse_metric(m, out_inv, out_amax):
         half_tr = 0.5 * (a + c)
         lam = half_tr + np.sqrt(max(half_tr * half_tr - (a * c - b * b), 0.0))
         out_amax[i] = np.sqrt(lam)
-
-
-@njit
-def velocity_gradient(x, y, vx, vy, mass, depth, hsml, bmat, minv, amax, n_owned, kind, aniso,
-                      x0, y0, cell, nx, ny, cell_start, cell_index, out_g):
-    """G_i = sum_j w_j (v_j - v_i) (x) B_i grad_i W_ij, rows (gxx, gxy, gyx, gyy), G_ab = dv_a/dx_b;
-    exact for linear v (with the renormalisation B of momentum.renormalisation_matrix)."""
-    for i in range(n_owned):
-        ix, iy = cell_of(x[i], y[i], x0, y0, cell, nx, ny)
-        li = hsml[i]
-        k = rings(2.0 * li * amax[i], cell)
-        gxx = 0.0
-        gxy = 0.0
-        gyx = 0.0
-        gyy = 0.0
-        for cx in range(max(ix - k, 0), min(ix + k + 1, nx)):
-            for cy in range(max(iy - k, 0), min(iy + k + 1, ny)):
-                c = cx * ny + cy
-                for kk in range(cell_start[c], cell_start[c + 1]):
-                    j = cell_index[kk]
-                    if j == i:
-                        continue
-                    dx = x[i] - x[j]
-                    dy = y[i] - y[j]
-                    r, ex, ey = stretch(dx, dy, minv, i, aniso)
-                    if r >= 2.0 * li or r == 0.0:
-                        continue
-                    gw = kernel_dwdr(kind, 2, r, li) / r
-                    wx = gw * (bmat[i, 0] * ex + bmat[i, 1] * ey)
-                    wy = gw * (bmat[i, 2] * ex + bmat[i, 3] * ey)
-                    wj = mass[j] / depth[j]
-                    du = vx[j] - vx[i]
-                    dv = vy[j] - vy[i]
-                    gxx += wj * du * wx
-                    gxy += wj * du * wy
-                    gyx += wj * dv * wx
-                    gyy += wj * dv * wy
-        out_g[i, 0] = gxx
-        out_g[i, 1] = gxy
-        out_g[i, 2] = gyx
-        out_g[i, 3] = gyy
 
 
 @njit

@@ -13,8 +13,8 @@ import numpy as np
 
 from parsw.kernels import njit
 from parsw.kernels.anisotropic import metric_distance
-from parsw.kernels.neighbours import cell_of, rings
-from parsw.kernels.smoothing import kernel_df, kernel_f, kernel_sigma, kernel_w
+from parsw.kernels.neighbours import box_cells
+from parsw.kernels.smoothing import kernel_df, kernel_f, kernel_sigma
 
 TINY = 1e-300
 
@@ -37,54 +37,57 @@ def _sums(kind, dim, rbuf, mbuf, ncand, hsml):
 
 
 @njit
-def _collect(i, x, y, mass, radius, minv, amax, aniso, x0, y0, cell, nx, ny, cell_start,
-             cell_index, rbuf, mbuf):
+def _collect(i, x, y, mass, radius, minv, aniso, grid, rbuf, mbuf):
     """Distances r_ij < radius and volumes m_j of the candidates of particle i (self included)
     into rbuf, mbuf; with aniso, r_ij is the stretched distance sqrt(x^T M_i^-1 x)
-    (kernels/anisotropic.py). Returns the count; a count above the buffers' size means they were
-    too small (only the first len(rbuf) were stored): grow them and call again (_candidates).
-    The buffers are never reassigned here, which keeps this loop 7x faster."""
-    ix, iy = cell_of(x[i], y[i], x0, y0, cell, nx, ny)
-    k = rings(radius * amax[i], cell)
+    (kernels/anisotropic.py), searched over the box of that ellipse. Squared distances are
+    compared first: one sqrt per neighbour, none per candidate. Returns the count; a count above
+    the buffers' size means they were too small (only the first len(rbuf) were stored): grow
+    them and call again (_candidates). The buffers are never reassigned here, which keeps this
+    loop 7x faster."""
+    xi = x[i]
+    yi = y[i]
+    if aniso:
+        ixx, ixy, iyy = minv[i, 0], minv[i, 1], minv[i, 2]
+        bx = radius * np.sqrt(iyy)          # M_xx = (M^-1)_yy since det M = 1
+        by = radius * np.sqrt(ixx)
+    else:
+        ixx, ixy, iyy = 1.0, 0.0, 1.0
+        bx = radius
+        by = radius
+    r2max = radius * radius
+    cx0, cx1, cy0, cy1 = box_cells(grid, xi, yi, bx, by)
+    ny, start, index = grid.ny, grid.start, grid.index
     cap = rbuf.shape[0]
     n = 0
-    for cx in range(max(ix - k, 0), min(ix + k + 1, nx)):
-        for cy in range(max(iy - k, 0), min(iy + k + 1, ny)):
-            c = cx * ny + cy
-            for kk in range(cell_start[c], cell_start[c + 1]):
-                j = cell_index[kk]
-                dx = x[i] - x[j]
-                dy = y[i] - y[j]
-                if aniso:
-                    r = metric_distance(dx, dy, minv[i, 0], minv[i, 1], minv[i, 2])
-                else:
-                    r = np.sqrt(dx * dx + dy * dy)
-                if r < radius:
-                    if n < cap:
-                        rbuf[n] = r
-                        mbuf[n] = mass[j]
-                    n += 1
+    for cx in range(cx0, cx1 + 1):
+        for kk in range(start[cx * ny + cy0], start[cx * ny + cy1 + 1]):
+            j = index[kk]
+            dx = xi - x[j]
+            dy = yi - y[j]
+            r2 = dx * dx * ixx + 2.0 * dx * dy * ixy + dy * dy * iyy
+            if r2 < r2max:
+                if n < cap:
+                    rbuf[n] = np.sqrt(r2)
+                    mbuf[n] = mass[j]
+                n += 1
     return n
 
 
 @njit
-def _candidates(i, x, y, mass, radius, minv, amax, aniso, x0, y0, cell, nx, ny, cell_start,
-                cell_index, rbuf, mbuf):
+def _candidates(i, x, y, mass, radius, minv, aniso, grid, rbuf, mbuf):
     """_collect, growing the buffers when they are too small. Returns (rbuf, mbuf, count)."""
-    n = _collect(i, x, y, mass, radius, minv, amax, aniso, x0, y0, cell, nx, ny, cell_start,
-                 cell_index, rbuf, mbuf)
+    n = _collect(i, x, y, mass, radius, minv, aniso, grid, rbuf, mbuf)
     if n > rbuf.shape[0]:
         rbuf = np.empty(2 * n)
         mbuf = np.empty(2 * n)
-        n = _collect(i, x, y, mass, radius, minv, amax, aniso, x0, y0, cell, nx, ny, cell_start,
-                     cell_index, rbuf, mbuf)
+        n = _collect(i, x, y, mass, radius, minv, aniso, grid, rbuf, mbuf)
     return rbuf, mbuf, n
 
 
 @njit
 def solve_depth(x, y, mass, hsml_coef, depth_guess, n_owned, kind, dim, tol, maxiter, hsml_max,
-                hsml_reach, minv, amax, aniso, x0, y0, cell, nx, ny, cell_start, cell_index,
-                out_depth, out_hsml, out_alpha):
+                hsml_reach, minv, amax, aniso, grid, out_depth, out_hsml, out_alpha):
     """Newton-Raphson depth solve for the owned particles 0..n_owned-1.
 
     hsml_coef C_i = l_i0 h_i0^(1/d). The smoothing length is capped at min(hsml_max, hsml_reach),
@@ -94,7 +97,7 @@ def solve_depth(x, y, mass, hsml_coef, depth_guess, n_owned, kind, dim, tol, max
 
     Returns (iterations of the slowest particle, number not converged within maxiter, number whose
     smoothing length was held by hsml_reach below hsml_max: the caller must widen the ghost layer
-    and solve again).
+    and solve again, total iterations: kernel sums over the candidates, all particles).
 
     Elliptic kernel (aniso): the shape M_i (inverse minv, longest axis factor amax) is held, the
     size l_i is solved as above with stretched distances; the caps apply to the longest semi-axis
@@ -107,19 +110,18 @@ def solve_depth(x, y, mass, hsml_coef, depth_guess, n_owned, kind, dim, tol, max
     worst = 0
     n_fail = 0
     n_held = 0
+    total = 0
     inv_d = 1.0 / dim
     grow = 1.02          # candidate radius 2 grow l: within the 3x3 cells of 2 (1 + SKIN) l_q
     for i in range(n_owned):
         lim = lim_all / amax[i]
         h = depth_guess[i]
         if not h > 0.0:
-            rbuf, mbuf, ncand = _candidates(i, x, y, mass, 2.0 * lim, minv, amax, aniso, x0, y0, cell,
-                                         nx, ny, cell_start, cell_index, rbuf, mbuf)
+            rbuf, mbuf, ncand = _candidates(i, x, y, mass, 2.0 * lim, minv, aniso, grid, rbuf, mbuf)
             s, a = _sums(kind, dim, rbuf, mbuf, ncand, lim)
             h = s
         reach = min(2.0 * grow * hsml_coef[i] * h ** (-inv_d), 2.0 * lim)
-        rbuf, mbuf, ncand = _candidates(i, x, y, mass, reach, minv, amax, aniso, x0, y0, cell, nx, ny,
-                                     cell_start, cell_index, rbuf, mbuf)
+        rbuf, mbuf, ncand = _candidates(i, x, y, mass, reach, minv, aniso, grid, rbuf, mbuf)
         l = lim
         a = 0.0
         done = False
@@ -132,8 +134,7 @@ def solve_depth(x, y, mass, hsml_coef, depth_guess, n_owned, kind, dim, tol, max
                 l = lim
             if 2.0 * l > reach:      # the support outgrew the candidates: collect again
                 reach = min(2.0 * grow * l, 2.0 * lim)
-                rbuf, mbuf, ncand = _candidates(i, x, y, mass, reach, minv, amax, aniso, x0, y0, cell,
-                                             nx, ny, cell_start, cell_index, rbuf, mbuf)
+                rbuf, mbuf, ncand = _candidates(i, x, y, mass, reach, minv, aniso, grid, rbuf, mbuf)
             s, a = _sums(kind, dim, rbuf, mbuf, ncand, l)
             if capped:
                 if hsml_coef[i] * s ** (-inv_d) >= lim:   # still at the cap: fixed point h = S(cap)
@@ -163,8 +164,7 @@ def solve_depth(x, y, mass, hsml_coef, depth_guess, n_owned, kind, dim, tol, max
             # Newton cycles (two depths both near-consistent, e.g. a particle pressed on its wall
             # image): bisection on R(h) = h - S(l(h)), which is < 0 where l is capped and > 0
             # for large h (self term ~ h m sigma / C^d < h)
-            rbuf, mbuf, ncand = _candidates(i, x, y, mass, 2.0 * lim, minv, amax, aniso, x0, y0, cell,
-                                         nx, ny, cell_start, cell_index, rbuf, mbuf)
+            rbuf, mbuf, ncand = _candidates(i, x, y, mass, 2.0 * lim, minv, aniso, grid, rbuf, mbuf)
             s_cap, a = _sums(kind, dim, rbuf, mbuf, ncand, lim)
             lo = 0.5 * min(s_cap, (hsml_coef[i] / lim) ** dim)
             hi = max(h, s_cap)
@@ -190,35 +190,36 @@ def solve_depth(x, y, mass, hsml_coef, depth_guess, n_owned, kind, dim, tol, max
                 n_fail += 1
             l = min(hsml_coef[i] * h ** (-inv_d), lim)
         worst = max(worst, it)
+        total += it
         out_depth[i] = h
         out_hsml[i] = l
         # isolated particle (only its self term): alpha = 0; use the lattice value d h so that
         # the force's h / alpha stays finite (it has no neighbour to act on anyway)
         out_alpha[i] = a if a > 1e-12 * h else dim * h
-    return worst, n_fail, n_held
+    return worst, n_fail, n_held, total
 
 
 @njit
-def sum_depth(x, y, mass, hsml, n_owned, kind, dim, x0, y0, cell, nx, ny, cell_start, cell_index,
-              out_depth):
-    """Plain summation h_i = sum_j m_j W(r_ij, l_i) at fixed l (the depth sweep of the benchmark).
-    Returns the number of candidate pairs examined."""
+def sum_depth(x, y, mass, hsml, n_owned, kind, dim, grid, out_depth):
+    """Plain summation h_i = sum_j m_j W(r_ij, l_i) at fixed l over the box of 2 l (the depth
+    sweep of the benchmark, the C reference's loop). Returns the number of candidates examined."""
     cand = 0
+    sigma = kernel_sigma(kind, dim)
+    ny = grid.ny
     for i in range(n_owned):
-        ix, iy = cell_of(x[i], y[i], x0, y0, cell, nx, ny)
         li = hsml[i]
+        inv = 1.0 / li
         lim2 = 4.0 * li * li
+        cx0, cx1, cy0, cy1 = box_cells(grid, x[i], y[i], 2.0 * li, 2.0 * li)
         s = 0.0
-        for cx in range(max(ix - 1, 0), min(ix + 2, nx)):
-            for cy in range(max(iy - 1, 0), min(iy + 2, ny)):
-                c = cx * ny + cy
-                for k in range(cell_start[c], cell_start[c + 1]):
-                    j = cell_index[k]
-                    dx = x[i] - x[j]
-                    dy = y[i] - y[j]
-                    r2 = dx * dx + dy * dy
-                    cand += 1
-                    if r2 < lim2:
-                        s += mass[j] * kernel_w(kind, dim, np.sqrt(r2), li)
-        out_depth[i] = s
+        for cx in range(cx0, cx1 + 1):
+            for kk in range(grid.start[cx * ny + cy0], grid.start[cx * ny + cy1 + 1]):
+                j = grid.index[kk]
+                dx = x[i] - x[j]
+                dy = y[i] - y[j]
+                r2 = dx * dx + dy * dy
+                cand += 1
+                if r2 < lim2:
+                    s += mass[j] * kernel_f(kind, dim, np.sqrt(r2) * inv)
+        out_depth[i] = s * sigma * inv ** dim
     return cand

@@ -19,17 +19,27 @@ With the elliptic kernel (aniso) grad W(x_ij, l_i) is dW/dr(r'_i, l_i)/r'_i M_i^
 stretched distance r'_i = sqrt(x_ij^T M_i^-1 x_ij) (kernels/anisotropic.py); M = I is the circular
 kernel, the same arithmetic.
 
-Pairs interact where r_ij < 2 max(l_i, l_j) (stretched distances with the elliptic kernel). Each pair is visited once, from the particle with the
-larger support (ties: the lower index), searching its own radius 2 l; every local particle (owned
-and ghost) searches, and the antisymmetric pair force is added to whichever of the two is owned.
-So smoothing lengths can differ widely between neighbours (fronts) without widening the cells.
+Pairs interact where r'_i < 2 l_i or r'_j < 2 l_j (stretched distances with the elliptic kernel).
+Every local particle (owned and ghost) searches the box around its own support (Support.bx, by;
+neighbours.box_cells); an interacting pair has j in i's box or i in j's box, and is handled once:
+by i when j is in i's box, unless i is in j's box as well and j < i. The antisymmetric pair force
+is added to whichever of the two is owned. So smoothing lengths and shapes can differ widely
+between neighbours (fronts, stretched kernels) without widening the cells.
+
+Kernel arguments: the local arrays, then the records Support (supports), Grid (cell list) and Sph
+(numerics) of kernels/records.py.
+
+Every force sweep also returns the continuity rate of the owned particles (out_rate)
+    rate_i = sum_j m_j (v_i - v_j) . grad_i W(x_ij, l_i),
+so that d ln h_i / dt = d rate_i / alpha_i (Rodriguez-Paz & Bonet 2005; physics.md 2): the next
+depth solve starts from h exp(dt d rate / alpha) and Newton-Raphson needs about one iteration less.
 """
 import numpy as np
 
 from parsw.kernels import njit
 from parsw.kernels.anisotropic import stretch
-from parsw.kernels.neighbours import cell_of, rings
-from parsw.kernels.smoothing import kernel_df, kernel_dwdr, kernel_sigma
+from parsw.kernels.neighbours import box_cells
+from parsw.kernels.smoothing import kernel_df, kernel_sigma
 
 
 @njit
@@ -43,252 +53,324 @@ def viscosity_pi(dx, dy, dvx, dvy, r2, hsml_ij, c_ij, depth_ij, visc_alpha, visc
 
 
 @njit
-def _owns_pair(i, j, li, lj):
-    """True when the search from i handles pair (i, j): i has the larger reach, ties by index."""
-    return li > lj or (li == lj and i < j)
+def _grad_factors(hsml, kind, dim, n):
+    """Per-particle 1/l and sigma / l^(d+1): dW/dr(r, l) = sigma f'(r/l) / l^(d+1)."""
+    sigma = kernel_sigma(kind, dim)
+    inv_l = np.empty(n)
+    dscale = np.empty(n)
+    for i in range(n):
+        inv_l[i] = 1.0 / hsml[i]
+        dscale[i] = sigma * inv_l[i] ** (dim + 1)
+    return inv_l, dscale
 
 
 @njit
-def accel_variational(x, y, vx, vy, mass, depth, hsml, alpha, minv, amax, aniso, n_owned, kind,
-                      dim, g, visc_alpha, visc_beta, visc_eps,
-                      x0, y0, cell, nx, ny, cell_start, cell_index, out_ax, out_ay):
+def accel_variational(x, y, vx, vy, mass, depth, alpha, sup, grid, num, n_owned, out_ax, out_ay,
+                      out_rate):
     """Variational SWE-SPH acceleration of the owned particles. Returns interacting pairs counted.
-    Per-particle factors (h/alpha, sqrt(g h), 1/l, sigma/l^(d+1)) are computed once, not per pair:
-    dW/dr(r, l) = sigma f'(r/l) / l^(d+1)."""
+    Per-particle factors (h/alpha, sqrt(g h), 1/l, sigma/l^(d+1)) are computed once, not per pair."""
+    kind, dim, g = num.kind, num.dim, num.g
     half_gd = 0.5 * g * dim
     npairs = 0
     out_ax[:n_owned] = 0.0
     out_ay[:n_owned] = 0.0
-    visc = visc_alpha != 0.0 or visc_beta != 0.0
+    out_rate[:n_owned] = 0.0
+    visc = num.visc_alpha != 0.0 or num.visc_beta != 0.0
     n = x.shape[0]
-    sigma = kernel_sigma(kind, dim)
-    inv_l = np.empty(n)
-    dscale = np.empty(n)
+    hsml = sup.hsml
+    inv_l, dscale = _grad_factors(hsml, kind, dim, n)
     ratio = np.empty(n)
     cel = np.empty(n)
     for i in range(n):
-        inv_l[i] = 1.0 / hsml[i]
-        dscale[i] = sigma * inv_l[i] ** (dim + 1)
         ratio[i] = depth[i] / alpha[i]
         cel[i] = np.sqrt(g * depth[i])
+    ny, start, index = grid.ny, grid.start, grid.index
+    bx, by, minv, aniso = sup.bx, sup.by, sup.minv, sup.aniso
     for i in range(n):
         li = hsml[i]
-        reach_i = li * amax[i]
-        ix, iy = cell_of(x[i], y[i], x0, y0, cell, nx, ny)
-        k = rings(2.0 * reach_i, cell)
+        bxi = bx[i]
+        byi = by[i]
+        ghost_i = i >= n_owned
+        cx0, cx1, cy0, cy1 = box_cells(grid, x[i], y[i], bxi, byi)
         fi = ratio[i]
         ci = cel[i]
-        lim2 = 4.0 * reach_i * reach_i
-        for cx in range(max(ix - k, 0), min(ix + k + 1, nx)):
-            for cy in range(max(iy - k, 0), min(iy + k + 1, ny)):
-                c = cx * ny + cy
-                for kk in range(cell_start[c], cell_start[c + 1]):
-                    j = cell_index[kk]
-                    if i >= n_owned and j >= n_owned:
-                        continue
-                    lj = hsml[j]
-                    if not _owns_pair(i, j, reach_i, lj * amax[j]):
-                        continue
-                    dx = x[i] - x[j]
-                    dy = y[i] - y[j]
-                    r2 = dx * dx + dy * dy
-                    if r2 >= lim2 or r2 == 0.0:
-                        continue
-                    ri, eix, eiy = stretch(dx, dy, minv, i, aniso)
-                    rj, ejx, ejy = stretch(dx, dy, minv, j, aniso)
-                    if ri >= 2.0 * li and rj >= 2.0 * lj:
-                        continue
-                    npairs += 1
-                    # grad_i W(l_i) = gi * e_i
-                    gi = dscale[i] * kernel_df(kind, dim, ri * inv_l[i]) / ri
-                    gj = dscale[j] * kernel_df(kind, dim, rj * inv_l[j]) / rj
-                    ci_ = half_gd * fi * gi
-                    cj_ = half_gd * ratio[j] * gj
-                    if visc:
-                        pij = 0.5 * viscosity_pi(
-                            dx, dy, vx[i] - vx[j], vy[i] - vy[j], r2, 0.5 * (li + lj),
-                            0.5 * (ci + cel[j]), 0.5 * (depth[i] + depth[j]),
-                            visc_alpha, visc_beta, visc_eps)
-                        ci_ += pij * gi
-                        cj_ += pij * gj
-                    fx = ci_ * eix + cj_ * ejx
-                    fy = ci_ * eiy + cj_ * ejy
-                    if i < n_owned:
-                        out_ax[i] -= mass[j] * fx
-                        out_ay[i] -= mass[j] * fy
-                    if j < n_owned:
-                        out_ax[j] += mass[i] * fx
-                        out_ay[j] += mass[i] * fy
+        for cx in range(cx0, cx1 + 1):
+            for kk in range(start[cx * ny + cy0], start[cx * ny + cy1 + 1]):
+                j = index[kk]
+                if j == i or (ghost_i and j >= n_owned):
+                    continue
+                dx = x[i] - x[j]
+                adx = abs(dx)
+                if adx >= bxi:
+                    continue
+                dy = y[i] - y[j]
+                ady = abs(dy)
+                if ady >= byi or (j < i and adx < bx[j] and ady < by[j]):
+                    continue
+                r2 = dx * dx + dy * dy
+                if r2 == 0.0:
+                    continue
+                lj = hsml[j]
+                ri, eix, eiy = stretch(dx, dy, minv, i, aniso)
+                rj, ejx, ejy = stretch(dx, dy, minv, j, aniso)
+                if ri >= 2.0 * li and rj >= 2.0 * lj:
+                    continue
+                npairs += 1
+                # grad_i W(l_i) = gi * e_i
+                gi = dscale[i] * kernel_df(kind, dim, ri * inv_l[i]) / ri
+                gj = dscale[j] * kernel_df(kind, dim, rj * inv_l[j]) / rj
+                ci_ = half_gd * fi * gi
+                cj_ = half_gd * ratio[j] * gj
+                if visc:
+                    pij = 0.5 * viscosity_pi(
+                        dx, dy, vx[i] - vx[j], vy[i] - vy[j], r2, 0.5 * (li + lj),
+                        0.5 * (ci + cel[j]), 0.5 * (depth[i] + depth[j]),
+                        num.visc_alpha, num.visc_beta, num.visc_eps)
+                    ci_ += pij * gi
+                    cj_ += pij * gj
+                fx = ci_ * eix + cj_ * ejx
+                fy = ci_ * eiy + cj_ * ejy
+                dvx = vx[i] - vx[j]
+                dvy = vy[i] - vy[j]
+                if i < n_owned:
+                    out_ax[i] -= mass[j] * fx
+                    out_ay[i] -= mass[j] * fy
+                    out_rate[i] += mass[j] * gi * (dvx * eix + dvy * eiy)
+                if j < n_owned:
+                    out_ax[j] += mass[i] * fx
+                    out_ay[j] += mass[i] * fy
+                    out_rate[j] += mass[i] * gj * (dvx * ejx + dvy * ejy)
     return npairs
 
 
 @njit
-def renormalisation_matrix(x, y, mass, depth, hsml, minv, amax, aniso, n_owned, kind, dim,
-                           x0, y0, cell, nx, ny, cell_start, cell_index, out_b):
-    """B_i = [sum_j w_j grad_i W(x_ij, l_i) (x) (x_j - x_i)]^-1 (row-major bxx, bxy, byx, byy),
-    so that sum_j w_j (f_j - f_i) B_i grad_i W_ij is exact for linear f. In 1D byy = 1.
-    Falls back to the identity where |det| < 1e-3 (trace/2)^2 or the 1D entry is not positive."""
+def _invert(axx, axy, ayx, ayy, dim, out_b, i):
+    """B_i = A^-1 into out_b[i] (row-major), identity where |det| < 1e-3 (trace/2)^2 (a particle
+    with one or collinear neighbours) or, in 1D, where the entry is not positive."""
+    if dim == 1:
+        out_b[i, 0] = 1.0 / axx if axx > 1e-12 else 1.0
+        out_b[i, 1] = 0.0
+        out_b[i, 2] = 0.0
+        out_b[i, 3] = 1.0
+        return
+    det = axx * ayy - axy * ayx
+    tr = 0.5 * (axx + ayy)
+    if tr <= 0.0 or abs(det) < 1e-3 * tr * tr:
+        out_b[i, 0] = 1.0
+        out_b[i, 1] = 0.0
+        out_b[i, 2] = 0.0
+        out_b[i, 3] = 1.0
+    else:
+        out_b[i, 0] = ayy / det
+        out_b[i, 1] = -axy / det
+        out_b[i, 2] = -ayx / det
+        out_b[i, 3] = axx / det
+
+
+@njit
+def renormalise(x, y, vx, vy, mass, depth, sup, grid, num, n_owned, want_grad, out_b, out_g):
+    """One gather sweep over each owned particle's support for both
+
+        B_i = [sum_j w_j grad_i W(x_ij, l_i) (x) (x_j - x_i)]^-1   (row-major bxx, bxy, byx, byy)
+        G_i = sum_j w_j (v_j - v_i) (x) B_i grad_i W_ij = D_i B_i^T,  D_i = sum_j w_j (v_j - v_i) (x) grad_i W_ij
+
+    (w_j = m_j / h_j; G_ab = dv_a/dx_b, rows gxx, gxy, gyx, gyy, only when want_grad). B makes
+    sum_j w_j (f_j - f_i) B_i grad_i W_ij exact for linear f, so G is exact for linear v
+    (physics.md 3 and 7). In 1D byy = 1; B falls back to I where ill conditioned (_invert)."""
+    kind, dim = num.kind, num.dim
+    hsml = sup.hsml
+    inv_l, dscale = _grad_factors(hsml, kind, dim, n_owned)
+    ny, start, index = grid.ny, grid.start, grid.index
+    bx, by, minv, aniso = sup.bx, sup.by, sup.minv, sup.aniso
     for i in range(n_owned):
-        ix, iy = cell_of(x[i], y[i], x0, y0, cell, nx, ny)
         li = hsml[i]
-        k = rings(2.0 * li * amax[i], cell)
+        bxi = bx[i]
+        byi = by[i]
+        cx0, cx1, cy0, cy1 = box_cells(grid, x[i], y[i], bxi, byi)
         axx = 0.0
         axy = 0.0
         ayx = 0.0
         ayy = 0.0
-        for cx in range(max(ix - k, 0), min(ix + k + 1, nx)):
-            for cy in range(max(iy - k, 0), min(iy + k + 1, ny)):
-                c = cx * ny + cy
-                for kk in range(cell_start[c], cell_start[c + 1]):
-                    j = cell_index[kk]
-                    if j == i:
-                        continue
-                    dx = x[i] - x[j]
-                    dy = y[i] - y[j]
-                    r, ex, ey = stretch(dx, dy, minv, i, aniso)
-                    if r >= 2.0 * li or r == 0.0:
-                        continue
-                    gw = kernel_dwdr(kind, dim, r, li) / r
-                    wj = mass[j] / depth[j]
-                    gx = gw * ex
-                    gy = gw * ey
-                    # (x_j - x_i) = -(dx, dy)
-                    axx -= wj * gx * dx
-                    axy -= wj * gx * dy
-                    ayx -= wj * gy * dx
-                    ayy -= wj * gy * dy
-        if dim == 1:
-            out_b[i, 0] = 1.0 / axx if axx > 1e-12 else 1.0
-            out_b[i, 1] = 0.0
-            out_b[i, 2] = 0.0
-            out_b[i, 3] = 1.0
-            continue
-        det = axx * ayy - axy * ayx
-        tr = 0.5 * (axx + ayy)
-        # ill-conditioned (a particle with one or collinear neighbours): fall back to I
-        if tr <= 0.0 or abs(det) < 1e-3 * tr * tr:
-            out_b[i, 0] = 1.0
-            out_b[i, 1] = 0.0
-            out_b[i, 2] = 0.0
-            out_b[i, 3] = 1.0
-        else:
-            out_b[i, 0] = ayy / det
-            out_b[i, 1] = -axy / det
-            out_b[i, 2] = -ayx / det
-            out_b[i, 3] = axx / det
+        dxx = 0.0
+        dxy = 0.0
+        dyx = 0.0
+        dyy = 0.0
+        for cx in range(cx0, cx1 + 1):
+            for kk in range(start[cx * ny + cy0], start[cx * ny + cy1 + 1]):
+                j = index[kk]
+                if j == i:
+                    continue
+                dx = x[i] - x[j]
+                if abs(dx) >= bxi:
+                    continue
+                dy = y[i] - y[j]
+                if abs(dy) >= byi:
+                    continue
+                r, ex, ey = stretch(dx, dy, minv, i, aniso)
+                if r >= 2.0 * li or r == 0.0:
+                    continue
+                gw = dscale[i] * kernel_df(kind, dim, r * inv_l[i]) / r * mass[j] / depth[j]
+                gx = gw * ex
+                gy = gw * ey
+                # (x_j - x_i) = -(dx, dy)
+                axx -= gx * dx
+                axy -= gx * dy
+                ayx -= gy * dx
+                ayy -= gy * dy
+                if want_grad:
+                    du = vx[j] - vx[i]
+                    dv = vy[j] - vy[i]
+                    dxx += du * gx
+                    dxy += du * gy
+                    dyx += dv * gx
+                    dyy += dv * gy
+        _invert(axx, axy, ayx, ayy, dim, out_b, i)
+        if want_grad:
+            b0, b1, b2, b3 = out_b[i, 0], out_b[i, 1], out_b[i, 2], out_b[i, 3]
+            out_g[i, 0] = dxx * b0 + dxy * b1
+            out_g[i, 1] = dxx * b2 + dxy * b3
+            out_g[i, 2] = dyx * b0 + dyy * b1
+            out_g[i, 3] = dyx * b2 + dyy * b3
 
 
 @njit
-def accel_vila(x, y, vx, vy, mass, depth, hsml, bmat, minv, amax, aniso, n_owned, kind, dim, g,
-               visc_alpha, visc_beta, visc_eps,
-               x0, y0, cell, nx, ny, cell_start, cell_index, out_ax, out_ay):
-    """Vila / renormalised SWE-SPH acceleration of the owned particles. Returns interacting pairs."""
+def accel_vila(x, y, vx, vy, mass, depth, bmat, sup, grid, num, n_owned, out_ax, out_ay, out_rate):
+    """Vila / renormalised SWE-SPH acceleration of the owned particles. Returns interacting pairs.
+    Per-particle g h^2 / 2, sqrt(g h), w = m / h, 1/l and sigma/l^(d+1) are computed once."""
+    kind, dim, g = num.kind, num.dim, num.g
     npairs = 0
     out_ax[:n_owned] = 0.0
     out_ay[:n_owned] = 0.0
-    visc = visc_alpha != 0.0 or visc_beta != 0.0
-    for i in range(x.shape[0]):
+    out_rate[:n_owned] = 0.0
+    visc = num.visc_alpha != 0.0 or num.visc_beta != 0.0
+    n = x.shape[0]
+    hsml = sup.hsml
+    inv_l, dscale = _grad_factors(hsml, kind, dim, n)
+    press = np.empty(n)
+    cel = np.empty(n)
+    w = np.empty(n)
+    for i in range(n):
+        press[i] = 0.5 * g * depth[i] * depth[i]
+        cel[i] = np.sqrt(g * depth[i])
+        w[i] = mass[i] / depth[i]
+    ny, start, index = grid.ny, grid.start, grid.index
+    bx, by, minv, aniso = sup.bx, sup.by, sup.minv, sup.aniso
+    for i in range(n):
         li = hsml[i]
-        reach_i = li * amax[i]
-        ix, iy = cell_of(x[i], y[i], x0, y0, cell, nx, ny)
-        k = rings(2.0 * reach_i, cell)
+        bxi = bx[i]
+        byi = by[i]
+        ghost_i = i >= n_owned
+        cx0, cx1, cy0, cy1 = box_cells(grid, x[i], y[i], bxi, byi)
         hi = depth[i]
-        pi_ = 0.5 * g * hi * hi
-        ci = np.sqrt(g * hi)
-        lim2 = 4.0 * reach_i * reach_i
-        for cx in range(max(ix - k, 0), min(ix + k + 1, nx)):
-            for cy in range(max(iy - k, 0), min(iy + k + 1, ny)):
-                c = cx * ny + cy
-                for kk in range(cell_start[c], cell_start[c + 1]):
-                    j = cell_index[kk]
-                    if i >= n_owned and j >= n_owned:
-                        continue
-                    lj = hsml[j]
-                    if not _owns_pair(i, j, reach_i, lj * amax[j]):
-                        continue
-                    dx = x[i] - x[j]
-                    dy = y[i] - y[j]
-                    r2 = dx * dx + dy * dy
-                    if r2 >= lim2 or r2 == 0.0:
-                        continue
-                    ri, eix, eiy = stretch(dx, dy, minv, i, aniso)
-                    rj, ejx, ejy = stretch(dx, dy, minv, j, aniso)
-                    if ri >= 2.0 * li and rj >= 2.0 * lj:
-                        continue
-                    npairs += 1
-                    hj = depth[j]
-                    gi = kernel_dwdr(kind, dim, ri, li) / ri
-                    gj = kernel_dwdr(kind, dim, rj, lj) / rj
-                    pj = 0.5 * g * hj * hj
-                    half_visc = 0.0
-                    if visc:
-                        half_visc = 0.5 * hi * hj * viscosity_pi(
-                            dx, dy, vx[i] - vx[j], vy[i] - vy[j], r2, 0.5 * (li + lj),
-                            0.5 * (ci + np.sqrt(g * hj)), 0.5 * (hi + hj), visc_alpha, visc_beta, visc_eps)
-                    si = (pi_ + half_visc) * gi
-                    sj = (pj + half_visc) * gj
-                    # F = (P_i + V) B_i grad W(l_i) + (P_j + V) B_j grad W(l_j), grad W = g e
-                    fx = si * (bmat[i, 0] * eix + bmat[i, 1] * eiy) + sj * (bmat[j, 0] * ejx + bmat[j, 1] * ejy)
-                    fy = si * (bmat[i, 2] * eix + bmat[i, 3] * eiy) + sj * (bmat[j, 2] * ejx + bmat[j, 3] * ejy)
-                    if i < n_owned:
-                        out_ax[i] -= mass[j] / hj * fx / hi
-                        out_ay[i] -= mass[j] / hj * fy / hi
-                    if j < n_owned:
-                        out_ax[j] += mass[i] / hi * fx / hj
-                        out_ay[j] += mass[i] / hi * fy / hj
+        for cx in range(cx0, cx1 + 1):
+            for kk in range(start[cx * ny + cy0], start[cx * ny + cy1 + 1]):
+                j = index[kk]
+                if j == i or (ghost_i and j >= n_owned):
+                    continue
+                dx = x[i] - x[j]
+                adx = abs(dx)
+                if adx >= bxi:
+                    continue
+                dy = y[i] - y[j]
+                ady = abs(dy)
+                if ady >= byi or (j < i and adx < bx[j] and ady < by[j]):
+                    continue
+                r2 = dx * dx + dy * dy
+                if r2 == 0.0:
+                    continue
+                lj = hsml[j]
+                ri, eix, eiy = stretch(dx, dy, minv, i, aniso)
+                rj, ejx, ejy = stretch(dx, dy, minv, j, aniso)
+                if ri >= 2.0 * li and rj >= 2.0 * lj:
+                    continue
+                npairs += 1
+                hj = depth[j]
+                gi = dscale[i] * kernel_df(kind, dim, ri * inv_l[i]) / ri
+                gj = dscale[j] * kernel_df(kind, dim, rj * inv_l[j]) / rj
+                visc_ij = 0.0          # half the viscous pressure term h_i h_j Pi_ij / 2
+                if visc:
+                    visc_ij = 0.5 * hi * hj * viscosity_pi(
+                        dx, dy, vx[i] - vx[j], vy[i] - vy[j], r2, 0.5 * (li + lj),
+                        0.5 * (cel[i] + cel[j]), 0.5 * (hi + hj), num.visc_alpha,
+                        num.visc_beta, num.visc_eps)
+                si = (press[i] + visc_ij) * gi
+                sj = (press[j] + visc_ij) * gj
+                # F = (P_i + V) B_i grad W(l_i) + (P_j + V) B_j grad W(l_j), grad W = g e
+                fx = si * (bmat[i, 0] * eix + bmat[i, 1] * eiy) + sj * (bmat[j, 0] * ejx + bmat[j, 1] * ejy)
+                fy = si * (bmat[i, 2] * eix + bmat[i, 3] * eiy) + sj * (bmat[j, 2] * ejx + bmat[j, 3] * ejy)
+                dvx = vx[i] - vx[j]
+                dvy = vy[i] - vy[j]
+                if i < n_owned:
+                    out_ax[i] -= w[j] * fx / hi
+                    out_ay[i] -= w[j] * fy / hi
+                    out_rate[i] += mass[j] * gi * (dvx * eix + dvy * eiy)
+                if j < n_owned:
+                    out_ax[j] += w[i] * fx / hj
+                    out_ay[j] += w[i] * fy / hj
+                    out_rate[j] += mass[i] * gj * (dvx * ejx + dvy * ejy)
     return npairs
 
 
 @njit
-def accel_eta(x, y, vx, vy, mass, depth, hsml, eta, bmat, minv, amax, aniso, n_owned, kind, dim, g,
-              visc_alpha, visc_beta, visc_eps,
-              x0, y0, cell, nx, ny, cell_start, cell_index, out_ax, out_ay):
+def accel_eta(x, y, vx, vy, mass, depth, eta, bmat, sup, grid, num, n_owned, out_ax, out_ay,
+              out_rate):
     """Well-balanced (surface-gradient) acceleration of the owned particles, bed slope included:
 
         Dv_i/Dt = -g sum_j w_j (eta_j - eta_i) B_i grad_i W(x_ij, l_i) - sum_j m_j Pi_ij grad_i W(x_ij, l_i)
 
-    with eta = h + b, w_j = m_j / h_j and the renormalisation B_i (renormalisation_matrix): exact
+    with eta = h + b, w_j = m_j / h_j and the renormalisation B_i (renormalise): exact
     (zero) for still water over any bed, first-order consistent for -g grad eta (physics.md 3, the
     lake-at-rest-exact alternative). Not pairwise antisymmetric: momentum is conserved only to the
     accuracy of the gradient. Gather form over each owned particle's own support. Returns pairs."""
+    kind, dim, g = num.kind, num.dim, num.g
     npairs = 0
-    visc = visc_alpha != 0.0 or visc_beta != 0.0
+    visc = num.visc_alpha != 0.0 or num.visc_beta != 0.0
+    hsml = sup.hsml
+    inv_l, dscale = _grad_factors(hsml, kind, dim, n_owned)
+    ny, start, index = grid.ny, grid.start, grid.index
+    bx, by, minv, aniso = sup.bx, sup.by, sup.minv, sup.aniso
     for i in range(n_owned):
         li = hsml[i]
-        ix, iy = cell_of(x[i], y[i], x0, y0, cell, nx, ny)
-        k = rings(2.0 * li * amax[i], cell)
+        bxi = bx[i]
+        byi = by[i]
+        cx0, cx1, cy0, cy1 = box_cells(grid, x[i], y[i], bxi, byi)
         ci = np.sqrt(g * depth[i])
         sx = 0.0
         sy = 0.0
         vxs = 0.0
         vys = 0.0
-        for cx in range(max(ix - k, 0), min(ix + k + 1, nx)):
-            for cy in range(max(iy - k, 0), min(iy + k + 1, ny)):
-                c = cx * ny + cy
-                for kk in range(cell_start[c], cell_start[c + 1]):
-                    j = cell_index[kk]
-                    if j == i:
-                        continue
-                    dx = x[i] - x[j]
-                    dy = y[i] - y[j]
-                    r, ex, ey = stretch(dx, dy, minv, i, aniso)
-                    if r >= 2.0 * li or r == 0.0:
-                        continue
-                    npairs += 1
-                    gw = kernel_dwdr(kind, dim, r, li) / r
-                    gx = gw * ex
-                    gy = gw * ey
-                    de = (eta[j] - eta[i]) * mass[j] / depth[j]
-                    sx += de * gx
-                    sy += de * gy
-                    if visc:
-                        lj = hsml[j]
-                        pij = viscosity_pi(dx, dy, vx[i] - vx[j], vy[i] - vy[j], dx * dx + dy * dy,
-                                           0.5 * (li + lj), 0.5 * (ci + np.sqrt(g * depth[j])),
-                                           0.5 * (depth[i] + depth[j]), visc_alpha, visc_beta,
-                                           visc_eps)
-                        vxs += mass[j] * pij * gx
-                        vys += mass[j] * pij * gy
+        rate = 0.0
+        for cx in range(cx0, cx1 + 1):
+            for kk in range(start[cx * ny + cy0], start[cx * ny + cy1 + 1]):
+                j = index[kk]
+                if j == i:
+                    continue
+                dx = x[i] - x[j]
+                if abs(dx) >= bxi:
+                    continue
+                dy = y[i] - y[j]
+                if abs(dy) >= byi:
+                    continue
+                r, ex, ey = stretch(dx, dy, minv, i, aniso)
+                if r >= 2.0 * li or r == 0.0:
+                    continue
+                npairs += 1
+                gw = dscale[i] * kernel_df(kind, dim, r * inv_l[i]) / r
+                gx = gw * ex
+                gy = gw * ey
+                de = (eta[j] - eta[i]) * mass[j] / depth[j]
+                sx += de * gx
+                sy += de * gy
+                rate += mass[j] * ((vx[i] - vx[j]) * gx + (vy[i] - vy[j]) * gy)
+                if visc:
+                    lj = hsml[j]
+                    pij = viscosity_pi(dx, dy, vx[i] - vx[j], vy[i] - vy[j], dx * dx + dy * dy,
+                                       0.5 * (li + lj), 0.5 * (ci + np.sqrt(g * depth[j])),
+                                       0.5 * (depth[i] + depth[j]), num.visc_alpha,
+                                       num.visc_beta, num.visc_eps)
+                    vxs += mass[j] * pij * gx
+                    vys += mass[j] * pij * gy
         out_ax[i] = -g * (bmat[i, 0] * sx + bmat[i, 1] * sy) - vxs
         out_ay[i] = -g * (bmat[i, 2] * sx + bmat[i, 3] * sy) - vys
+        out_rate[i] = rate
     return npairs

@@ -1,10 +1,59 @@
 """Cell-list neighbour search (Hockney & Eastwood): a uniform grid of square cells of side `cell`,
-particles bucketed by counting sort. A particle searching a radius R looks at the cells within
-k = ceil(R / cell) rings around its own ((2k+1)^2 cells in 2D, 2k+1 in 1D), so smoothing lengths
-may vary widely: the cell size is a speed knob, never a correctness condition."""
+particles bucketed by counting sort into a `Grid`. A particle searching the box |dx| < bx,
+|dy| < by around itself looks at the cells that box overlaps (`box_cells`); the cells of one
+column are contiguous in the sorted index, so the search is one loop per column:
+
+    cx0, cx1, cy0, cy1 = box_cells(grid, x[i], y[i], bx, by)
+    for cx in range(cx0, cx1 + 1):
+        for kk in range(grid.start[cx * grid.ny + cy0], grid.start[cx * grid.ny + cy1 + 1]):
+            j = grid.index[kk]
+
+Every sweep of the solver iterates this way. Smoothing lengths may vary widely and supports may be
+elliptic (a box per particle): the cell size is a speed knob, never a correctness condition."""
+from collections import namedtuple
+import math
+
 import numpy as np
 
 from parsw.kernels import njit
+
+Grid = namedtuple("Grid", "x0 y0 cell nx ny start index")
+Grid.__doc__ = """A binned particle set: origin, cell side, cell counts, and the counting sort
+(start[nx*ny+1], index[n]: the particles of cell c = ix*ny + iy are index[start[c]:start[c+1]])."""
+
+
+def make_grid(x, y, cell):
+    """Bin points (x, y) into square cells of side `cell`: the Grid."""
+    x0, y0, nx, ny = cell_grid(x, y, cell)
+    start, index = bin_particles(x, y, x0, y0, cell, nx, ny)
+    return Grid(float(x0), float(y0), float(cell), int(nx), int(ny), start, index)
+
+
+@njit
+def box_cells(grid, xi, yi, bx, by):
+    """(cx0, cx1, cy0, cy1): the inclusive cell ranges that the box [xi - bx, xi + bx] x
+    [yi - by, yi + by] overlaps, clipped to the grid (as the binning clips particles)."""
+    inv = 1.0 / grid.cell
+    cx0 = min(max(int(math.floor((xi - bx - grid.x0) * inv)), 0), grid.nx - 1)
+    cx1 = min(max(int(math.floor((xi + bx - grid.x0) * inv)), 0), grid.nx - 1)
+    cy0 = min(max(int(math.floor((yi - by - grid.y0) * inv)), 0), grid.ny - 1)
+    cy1 = min(max(int(math.floor((yi + by - grid.y0) * inv)), 0), grid.ny - 1)
+    return cx0, cx1, cy0, cy1
+
+
+@njit
+def support_boxes(hsml, minv, aniso, scale, out_bx, out_by):
+    """Half-widths of the box around each particle's support r' < scale l: the ellipse
+    x^T M^-1 x < (scale l)^2 reaches scale l sqrt(M_xx) along x and scale l sqrt(M_yy) along y
+    (minv = adj(M) rows (M_yy, -M_xy, M_xx)); a circle reaches scale l both ways."""
+    for i in range(out_bx.shape[0]):
+        r = scale * hsml[i]
+        if aniso:
+            out_bx[i] = r * np.sqrt(minv[i, 2])
+            out_by[i] = r * np.sqrt(minv[i, 0])
+        else:
+            out_bx[i] = r
+            out_by[i] = r
 
 
 def cell_grid(x, y, cell):
@@ -73,40 +122,40 @@ def count_pairs_brute(x, y, n_owned, radius):
 
 
 @njit
-def count_pairs_cells(x, y, n_owned, radius, x0, y0, cell, nx, ny, cell_start, cell_index):
-    """Same count as count_pairs_brute through the cell list (any cell size)."""
+def count_pairs_cells(x, y, n_owned, radius, grid):
+    """Same count as count_pairs_brute through the cell list (any cell size), by the box search
+    every sweep uses."""
     total = 0
-    k = rings(radius, cell)
+    r2max = radius * radius
     for i in range(n_owned):
-        ix, iy = cell_of(x[i], y[i], x0, y0, cell, nx, ny)
-        for cx in range(max(ix - k, 0), min(ix + k + 1, nx)):
-            for cy in range(max(iy - k, 0), min(iy + k + 1, ny)):
-                c = cx * ny + cy
-                for k in range(cell_start[c], cell_start[c + 1]):
-                    j = cell_index[k]
-                    if j != i:
-                        dx = x[i] - x[j]
-                        dy = y[i] - y[j]
-                        if dx * dx + dy * dy < radius * radius:
-                            total += 1
+        cx0, cx1, cy0, cy1 = box_cells(grid, x[i], y[i], radius, radius)
+        for cx in range(cx0, cx1 + 1):
+            for kk in range(grid.start[cx * grid.ny + cy0], grid.start[cx * grid.ny + cy1 + 1]):
+                j = grid.index[kk]
+                if j != i:
+                    dx = x[i] - x[j]
+                    dy = y[i] - y[j]
+                    if dx * dx + dy * dy < r2max:
+                        total += 1
     return total
 
 
 @njit
-def count_candidates(x, y, hsml, n_owned, x0, y0, cell, nx, ny, cell_start, cell_index):
-    """Candidate pairs the force sweep examines: for every local particle i, the particles of the
-    cells within rings(2 l_i) (the ghost-ghost pairs it skips at once are not counted)."""
+def count_candidates(x, y, bx, by, n_owned, grid):
+    """Candidates a pairwise force sweep examines: for every local particle i, the particles of
+    the cells its support box overlaps (for a ghost i, only the owned ones: ghost-ghost pairs are
+    skipped at once)."""
     total = 0
+    ny = grid.ny
     for i in range(x.shape[0]):
-        ix, iy = cell_of(x[i], y[i], x0, y0, cell, nx, ny)
-        k = rings(2.0 * hsml[i], cell)
-        for cx in range(max(ix - k, 0), min(ix + k + 1, nx)):
-            for cy in range(max(iy - k, 0), min(iy + k + 1, ny)):
-                c = cx * ny + cy
-                if i < n_owned:
-                    total += cell_start[c + 1] - cell_start[c]
-                else:
-                    for kk in range(cell_start[c], cell_start[c + 1]):
-                        if cell_index[kk] < n_owned:
-                            total += 1
+        cx0, cx1, cy0, cy1 = box_cells(grid, x[i], y[i], bx[i], by[i])
+        for cx in range(cx0, cx1 + 1):
+            a = grid.start[cx * ny + cy0]
+            b = grid.start[cx * ny + cy1 + 1]
+            if i < n_owned:
+                total += b - a
+            else:
+                for kk in range(a, b):
+                    if grid.index[kk] < n_owned:
+                        total += 1
     return total

@@ -1,7 +1,8 @@
 """Small particle sets for kernel tests (no MPI): jittered lattices and their cell lists."""
 import numpy as np
 
-from parsw.kernels.neighbours import bin_particles, cell_grid
+from parsw.kernels.neighbours import make_grid
+from parsw.kernels.records import Sph, make_support
 
 
 def jittered(dim, n_side=14, dx=1.0, jitter=0.15, seed=0, depth=lambda x, y: 2.0 + 0 * x):
@@ -22,9 +23,17 @@ def jittered(dim, n_side=14, dx=1.0, jitter=0.15, seed=0, depth=lambda x, y: 2.0
 
 
 def cells(x, y, cell):
-    x0, y0, nx, ny = cell_grid(x, y, cell)
-    start, index = bin_particles(x, y, x0, y0, cell, nx, ny)
-    return x0, y0, cell, nx, ny, start, index
+    """The Grid of the points with cells of side `cell`."""
+    return make_grid(x, y, cell)
+
+
+def support(hsml, minv=None):
+    """The Support record: circular kernel without minv, elliptic with it."""
+    return make_support(hsml, np.empty((0, 3)) if minv is None else minv, minv is not None)
+
+
+def sph(kind, dim, g=9.81, visc=(0.0, 0.0, 0.01)):
+    return Sph(kind, dim, g, *visc)
 
 
 def circle(n):

@@ -4,13 +4,12 @@ det M = 1 and the axis-ratio limit; the renormalised velocity gradient is exact 
 import numpy as np
 import pytest
 
-from parsw.kernels.anisotropic import (evolve_metric, inverse_metric, metric_distance,
-                                       velocity_gradient)
+from parsw.kernels.anisotropic import evolve_metric, inverse_metric, metric_distance
 from parsw.kernels.depth import solve_depth
-from parsw.kernels.momentum import accel_variational, accel_vila, renormalisation_matrix
+from parsw.kernels.momentum import accel_variational, accel_vila, renormalise
 from parsw.kernels.smoothing import CUBIC_SPLINE, WENDLAND_C2, kernel_dwdr, kernel_w
 
-from .lattice import cells, circle, jittered
+from .lattice import cells, circle, jittered, sph, support
 
 G = 9.81
 
@@ -69,8 +68,8 @@ def test_normalised_and_gradient_by_quadrature(kind, ratio, angle):
 def solve(x, y, mass, coef, m, minv, amax, aniso):
     n = x.size
     d, l, a = np.full(n, 1.0), np.empty(n), np.empty(n)
-    _, nfail, _ = solve_depth(x, y, mass, coef, d.copy(), n, CUBIC_SPLINE, 2, 1e-15, 100, 50.0, 50.0,
-                              minv, amax, aniso, *cells(x, y, 4.0), d, l, a)
+    _, nfail, _, _ = solve_depth(x, y, mass, coef, d.copy(), n, CUBIC_SPLINE, 2, 1e-15, 100, 50.0, 50.0,
+                              minv, amax, aniso, cells(x, y, 4.0), d, l, a)
     assert nfail == 0
     return d, l, a
 
@@ -86,15 +85,16 @@ def test_circular_limit_is_the_circular_kernel_exactly():
     for args in ((minv, amax, True), circle(n)):
         d, l, a = solve(x, y, mass, coef, None, *args)
         grid = cells(x, y, 4.0)
+        sup = support(l, args[0] if args[2] else None)
+        num = sph(CUBIC_SPLINE, 2, G, (1.0, 2.0, 0.01))
         ax, ay = np.empty(n), np.empty(n)
-        accel_variational(x, y, vx, vy, mass, d, l, a, *args, n, CUBIC_SPLINE, 2, G, 1.0, 2.0, 0.01,
-                          *grid, ax, ay)
+        accel_variational(x, y, vx, vy, mass, d, a, sup, grid, num, n, ax, ay, np.empty(x.size))
         b = np.empty((n, 4))
-        renormalisation_matrix(x, y, mass, d, l, *args, n, CUBIC_SPLINE, 2, *grid, b)
+        gr = np.empty((n, 4))
+        renormalise(x, y, vx, vy, mass, d, sup, grid, num, n, True, b, gr)
         bx, by = np.empty(n), np.empty(n)
-        accel_vila(x, y, vx, vy, mass, d, l, b, *args, n, CUBIC_SPLINE, 2, G, 1.0, 2.0, 0.01,
-                   *grid, bx, by)
-        out.append(np.concatenate([d, l, a, ax, ay, b.ravel(), bx, by]))
+        accel_vila(x, y, vx, vy, mass, d, b, sup, grid, num, n, bx, by, np.empty(x.size))
+        out.append(np.concatenate([d, l, a, ax, ay, b.ravel(), gr.ravel(), bx, by]))
     assert np.array_equal(out[0], out[1])
 
 
@@ -114,8 +114,8 @@ def test_elliptic_depth_and_force_is_energy_gradient(ratio, angle):
     minv, amax = minv[:n], amax[:n]
     d, l, a = solve(x, y, mass, coef, None, minv, amax, True)
     ax, ay = np.empty(n), np.empty(n)
-    accel_variational(x, y, np.zeros(n), np.zeros(n), mass, d, l, a, minv, amax, True, n, CUBIC_SPLINE,
-                      2, G, 0.0, 0.0, 0.01, *cells(x, y, 4.0), ax, ay)
+    accel_variational(x, y, np.zeros(n), np.zeros(n), mass, d, a, support(l, minv), cells(x, y, 4.0),
+                      sph(CUBIC_SPLINE, 2, G), n, ax, ay, np.empty(x.size))
     eps = 1e-6
     for k in [n // 2 + 3, 5, n - 14]:
         for axis, acc in ((0, ax), (1, ay)):
@@ -138,12 +138,11 @@ def test_velocity_gradient_exact_for_linear_flow():
     d, l, a = solve(x, y, mass, coef, None, minv, amax, True)
     grid = cells(x, y, 4.0)
     b = np.empty((n, 4))
-    renormalisation_matrix(x, y, mass, d, l, minv, amax, True, n, CUBIC_SPLINE, 2, *grid, b)
     Gt = np.array([[0.3, -1.1], [0.7, 0.2]])
     vx = Gt[0, 0] * x + Gt[0, 1] * y
     vy = Gt[1, 0] * x + Gt[1, 1] * y
     out = np.empty((n, 4))
-    velocity_gradient(x, y, vx, vy, mass, d, l, b, minv, amax, n, CUBIC_SPLINE, True, *grid, out)
+    renormalise(x, y, vx, vy, mass, d, support(l, minv), grid, sph(CUBIC_SPLINE, 2), n, True, b, out)
     assert np.allclose(out, Gt.ravel(), rtol=1e-10, atol=1e-10)
 
 
@@ -175,3 +174,43 @@ def test_limiter_keeps_the_stretch_direction_under_round_off():
     assert m[0] == pytest.approx([4.0, 0.0, 0.25], abs=1e-12)
     assert m[1] == pytest.approx([0.25, 0.0, 4.0], abs=1e-12)
     assert m[2] == pytest.approx([4.0, 0.0, 0.25], abs=1e-12)
+
+
+@pytest.mark.parametrize("form", ["variational", "vila"])
+def test_pair_search_over_mixed_ellipses_equals_all_pairs(form):
+    # every particle with its own shape (ratio up to 4, any angle) and size, a third of them
+    # ghosts: the box search with its pair rule finds exactly the interacting pairs that a search
+    # over all pairs (boxes without bound) finds, so the forces agree to round-off
+    x, y, mass, h0 = jittered(2, n_side=16, jitter=0.3, seed=7)
+    n = x.size
+    rng = np.random.default_rng(5)
+    ratio = rng.uniform(1.0, 4.0, n)
+    ang = rng.uniform(-np.pi, np.pi, n)
+    c, s = np.cos(ang), np.sin(ang)
+    lam = np.sqrt(ratio)                   # eigenvalues lam, 1/lam of M (det 1)
+    m = np.column_stack([lam * c * c + s * s / lam, (lam - 1 / lam) * c * s, lam * s * s + c * c / lam])
+    minv, amax = np.empty((n, 3)), np.empty(n)
+    inverse_metric(m, minv, amax)
+    l = 1.3 * rng.uniform(0.7, 1.4, n)
+    d = 1.0 + 0.1 * rng.uniform(size=n)
+    a = 2.0 * d
+    vx, vy = rng.normal(size=n), rng.normal(size=n)
+    n_owned = 2 * n // 3
+    grid = cells(x, y, 1.5)
+    num = sph(CUBIC_SPLINE, 2, G, (1.0, 0.5, 0.01))
+    sup = support(l, minv)
+    wide = sup._replace(bx=np.full(n, 1e9), by=np.full(n, 1e9))
+    b = np.empty((n, 4))
+    renormalise(x, y, vx, vy, mass, d, sup, grid, num, n, False, b, np.empty((0, 4)))
+    out = []
+    for s_ in (sup, wide):
+        ax, ay = np.empty(n), np.empty(n)
+        if form == "variational":
+            pairs = accel_variational(x, y, vx, vy, mass, d, a, s_, grid, num, n_owned, ax, ay, np.empty(x.size))
+        else:
+            pairs = accel_vila(x, y, vx, vy, mass, d, b, s_, grid, num, n_owned, ax, ay, np.empty(x.size))
+        out.append((pairs, ax[:n_owned], ay[:n_owned]))
+    assert out[0][0] == out[1][0] > 5 * n
+    scale = np.abs(out[1][1]).max()
+    assert np.allclose(out[0][1], out[1][1], rtol=0, atol=1e-12 * scale)
+    assert np.allclose(out[0][2], out[1][2], rtol=0, atol=1e-12 * scale)

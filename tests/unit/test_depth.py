@@ -38,9 +38,9 @@ def test_matches_brute_force(dim, kind):
     n = x.size
     depth, hsml, alpha = np.empty(n), np.empty(n), np.empty(n)
     guess = 0.5 * h0
-    worst, nfail, nheld = solve_depth(x, y, mass, coef, guess, n, kind, dim, 1e-14, 50, 100.0, 100.0,
+    worst, nfail, nheld, _ = solve_depth(x, y, mass, coef, guess, n, kind, dim, 1e-14, 50, 100.0, 100.0,
                                       *circle(n),
-                                      *cells(x, y, 2.0), depth, hsml, alpha)
+                                      cells(x, y, 2.0), depth, hsml, alpha)
     assert nfail == 0 and nheld == 0
     assert worst <= 12
     for i in [0, n // 3, n // 2, n - 5]:
@@ -50,7 +50,7 @@ def test_matches_brute_force(dim, kind):
         assert alpha[i] == pytest.approx(ab, rel=1e-10)
     # converged: the summation with the solved l gives back h
     check = np.empty(n)
-    sum_depth(x, y, mass, hsml, n, kind, dim, *cells(x, y, 2 * hsml.max()), check)
+    sum_depth(x, y, mass, hsml, n, kind, dim, cells(x, y, 2 * hsml.max()), check)
     assert np.max(np.abs(check / depth - 1)) < 1e-13
 
 
@@ -64,7 +64,7 @@ def test_quadratic_convergence():
     for maxiter in range(1, 7):
         d, l, a = np.empty(n), np.empty(n), np.empty(n)
         solve_depth(x, y, mass, coef, 0.5 * h0, n, CUBIC_SPLINE, 2, 1e-300, maxiter, 100.0, 100.0, *circle(n),
-                    *cells(x, y, 2.0), d, l, a)
+                    cells(x, y, 2.0), d, l, a)
         hb = brute_depth(i, x, y, mass, coef[i], 2, CUBIC_SPLINE)[0]
         res.append(abs(d[i] - hb) / hb)
     # each error at most ~ C * previous^2 until round-off
@@ -81,8 +81,8 @@ def test_isolated_particle_and_cap():
     mass = np.array([2.0, 2.0])
     coef = np.array([1.3, 1.3])
     d, l, a = np.empty(2), np.empty(2), np.empty(2)
-    worst, nfail, nheld = solve_depth(x, y, mass, coef, np.array([1.0, 1.0]), 2, CUBIC_SPLINE, 1,
-                                      1e-14, 50, 5.0, 5.0, *circle(2), *cells(x, y, 10.0), d, l, a)
+    worst, nfail, nheld, _ = solve_depth(x, y, mass, coef, np.array([1.0, 1.0]), 2, CUBIC_SPLINE, 1,
+                                      1e-14, 50, 5.0, 5.0, *circle(2), cells(x, y, 10.0), d, l, a)
     assert nfail == 0
     assert np.all(l == 5.0)
     assert d == pytest.approx(2.0 * kernel_w(CUBIC_SPLINE, 1, 0.0, 5.0) * np.ones(2))
@@ -96,8 +96,8 @@ def test_wide_supports_grow_the_candidate_buffers():
     coef = 5.0 * h0 ** 0.5
     n = x.size
     depth, hsml, alpha = np.empty(n), np.empty(n), np.empty(n)
-    worst, nfail, nheld = solve_depth(x, y, mass, coef, h0.copy(), n, CUBIC_SPLINE, 2, 1e-14, 50,
-                                      100.0, 100.0, *circle(n), *cells(x, y, 2.2 * 5.0 * 1.1),
+    worst, nfail, nheld, _ = solve_depth(x, y, mass, coef, h0.copy(), n, CUBIC_SPLINE, 2, 1e-14, 50,
+                                      100.0, 100.0, *circle(n), cells(x, y, 2.2 * 5.0 * 1.1),
                                       depth, hsml, alpha)
     assert nfail == 0 and nheld == 0
     i = n // 2 + 15                      # the middle of the lattice

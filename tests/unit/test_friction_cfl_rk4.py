@@ -35,7 +35,7 @@ class _P:
 
 def test_rk4_is_fourth_order():
     # x'' = -x (harmonic oscillator): the error at t = 1 falls as dt^4
-    def rhs(p):
+    def rhs(p, since=0.0):
         return -p.x, -p.y
 
     errs = []
@@ -56,7 +56,7 @@ def test_leapfrog_is_second_order_and_symplectic():
     # energy stays bounded (symplectic: no drift), where a non-symplectic second-order method drifts
     from parsw.integrator import leapfrog_step
 
-    def rhs(p):
+    def rhs(p, since=0.0):
         return -p.x, -p.y
 
     errs = []
@@ -88,7 +88,7 @@ def test_leapfrog_returns_the_new_states_accelerations():
     from parsw.integrator import leapfrog_step
     calls = []
 
-    def rhs(p):
+    def rhs(p, since=0.0):
         calls.append(p.x.copy())
         return -p.x, -p.y
 

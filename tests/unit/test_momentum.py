@@ -5,11 +5,10 @@ import numpy as np
 import pytest
 
 from parsw.kernels.depth import solve_depth
-from parsw.kernels.momentum import (accel_variational, accel_vila, renormalisation_matrix,
-                                    viscosity_pi)
+from parsw.kernels.momentum import accel_variational, accel_vila, renormalise, viscosity_pi
 from parsw.kernels.smoothing import CUBIC_SPLINE, WENDLAND_C2, kernel_dwdr
 
-from .lattice import cells, circle, jittered
+from .lattice import cells, circle, jittered, sph, support
 
 G = 9.81
 
@@ -17,8 +16,8 @@ G = 9.81
 def solve(x, y, mass, coef, dim, kind):
     n = x.size
     d, l, a = np.full(n, 1.0), np.empty(n), np.empty(n)
-    _, nfail, _ = solve_depth(x, y, mass, coef, d.copy(), n, kind, dim, 1e-15, 100, 50.0, 50.0, *circle(n),
-                              *cells(x, y, 4.0), d, l, a)
+    _, nfail, _, _ = solve_depth(x, y, mass, coef, d.copy(), n, kind, dim, 1e-15, 100, 50.0, 50.0, *circle(n),
+                              cells(x, y, 4.0), d, l, a)
     assert nfail == 0
     return d, l, a
 
@@ -29,12 +28,13 @@ def accel(x, y, mass, coef, dim, kind, form="variational", visc=(0.0, 0.0, 0.01)
     vx, vy = (np.zeros(n), np.zeros(n)) if v is None else v
     ax, ay = np.empty(n), np.empty(n)
     grid = cells(x, y, 4.0)
+    sup, num = support(l), sph(kind, dim, G, visc)
     if form == "variational":
-        accel_variational(x, y, vx, vy, mass, d, l, a, *circle(n), n, kind, dim, G, *visc, *grid, ax, ay)
+        accel_variational(x, y, vx, vy, mass, d, a, sup, grid, num, n, ax, ay, np.empty(x.size))
     else:
         b = np.empty((n, 4))
-        renormalisation_matrix(x, y, mass, d, l, *circle(n), n, kind, dim, *grid, b)
-        accel_vila(x, y, vx, vy, mass, d, l, b, *circle(n), n, kind, dim, G, *visc, *grid, ax, ay)
+        renormalise(x, y, vx, vy, mass, d, sup, grid, num, n, False, b, np.empty((0, 4)))
+        accel_vila(x, y, vx, vy, mass, d, b, sup, grid, num, n, ax, ay, np.empty(x.size))
     return ax, ay, d
 
 
@@ -90,7 +90,8 @@ def test_renormalised_gradient_exact_for_linear_fields():
     d, l, a = solve(x, y, mass, coef, 2, CUBIC_SPLINE)
     n = x.size
     b = np.empty((n, 4))
-    renormalisation_matrix(x, y, mass, d, l, *circle(n), n, CUBIC_SPLINE, 2, *cells(x, y, 4.0), b)
+    renormalise(x, y, x, x, mass, d, support(l), cells(x, y, 4.0), sph(CUBIC_SPLINE, 2), n, False, b,
+                np.empty((0, 4)))
     f = 3.0 * x - 2.0 * y
     w = mass / d
     for i in range(n):   # every particle, edges included: B restores first-order consistency
@@ -111,3 +112,32 @@ def test_viscosity_only_for_approaching_pairs():
     mu = 1.3 * (-1.0) / (1.0 + 0.01 * 1.3**2)
     expect = (-1.0 * 3.0 * mu + 2.0 * mu**2) / 1.5
     assert viscosity_pi(1.0, 0.0, -1.0, 0.0, 1.0, 1.3, 3.0, 1.5, 1.0, 2.0, 0.01) == pytest.approx(expect)
+
+
+@pytest.mark.parametrize("form", ["variational", "vila"])
+def test_continuity_rate_predicts_the_next_depth(form):
+    # d ln h / dt = d rate / alpha = -div v for v = G x (interior particles: 2 % on average), and the
+    # guess h exp(dt d rate / alpha) is the depth the solve finds after the particles move by v dt
+    # to O(dt^2): far closer than the old depth
+    x, y, mass, h0 = jittered(2, n_side=16, jitter=0.1, seed=2)
+    coef = 1.3 * h0 ** 0.5
+    n = x.size
+    Gt = np.array([[0.3, -0.2], [0.5, -0.1]])
+    vx, vy = Gt[0, 0] * x + Gt[0, 1] * y, Gt[1, 0] * x + Gt[1, 1] * y
+    d, l, a = solve(x, y, mass, coef, 2, CUBIC_SPLINE)
+    ax, ay, rate = np.empty(n), np.empty(n), np.empty(n)
+    sup, num, grid = support(l), sph(CUBIC_SPLINE, 2, G), cells(x, y, 4.0)
+    if form == "variational":
+        accel_variational(x, y, vx, vy, mass, d, a, sup, grid, num, n, ax, ay, rate)
+    else:
+        b = np.empty((n, 4))
+        renormalise(x, y, vx, vy, mass, d, sup, grid, num, n, False, b, np.empty((0, 4)))
+        accel_vila(x, y, vx, vy, mass, d, b, sup, grid, num, n, ax, ay, rate)
+    dlnh = 2 * rate / a
+    inner = (x > 5) & (x < 11) & (y > 5) & (y < 11)
+    assert np.allclose(dlnh[inner], -np.trace(Gt), rtol=0.15)     # unrenormalised: 12 % scatter
+    assert np.mean(dlnh[inner]) == pytest.approx(-np.trace(Gt), rel=0.02)
+    dt = 0.01
+    d1, _, _ = solve(x + dt * vx, y + dt * vy, mass, coef, 2, CUBIC_SPLINE)
+    guess = d * np.exp(dt * dlnh)
+    assert np.max(np.abs(guess - d1)[inner] / d1[inner]) < 0.05 * np.max(np.abs(d - d1)[inner] / d1[inner])
