@@ -14,7 +14,7 @@ import numpy as np
 from parsw.kernels import njit
 from parsw.kernels.anisotropic import metric_distance
 from parsw.kernels.neighbours import box_cells
-from parsw.kernels.smoothing import kernel_df, kernel_f, kernel_sigma
+from parsw.kernels.smoothing import inv_pow_dim, kernel_f, kernel_f_df, kernel_sigma
 
 TINY = 1e-300
 
@@ -30,59 +30,106 @@ def _sums(kind, dim, rbuf, mbuf, ncand, hsml):
     for k in range(ncand):
         q = rbuf[k] * inv
         if q < 2.0:
-            s += mbuf[k] * kernel_f(kind, dim, q)
-            a -= mbuf[k] * q * kernel_df(kind, dim, q)
-    scale = kernel_sigma(kind, dim) * inv ** dim
+            f, df = kernel_f_df(kind, dim, q)
+            s += mbuf[k] * f
+            a -= mbuf[k] * q * df
+    scale = kernel_sigma(kind, dim) * (inv if dim == 1 else inv * inv)
     return s * scale, a * scale
+
+
+@njit
+def _collect_sum(i, x, y, mass, radius, minv, aniso, grid, rbuf, mbuf, kind, dim, l):
+    """_collect, and in the same pass the sums of _sums at smoothing length l (the first
+    Newton-Raphson residual costs no second pass over the candidates). Returns (count, S, alpha)."""
+    xi = x[i]
+    yi = y[i]
+    r2max = radius * radius
+    ny, start, index = grid.ny, grid.start, grid.index
+    inv = 1.0 / l
+    s = 0.0
+    a = 0.0
+    n = 0
+    if aniso:
+        ixx, ixy, iyy = minv[i, 0], minv[i, 1], minv[i, 2]
+        cx0, cx1, cy0, cy1 = box_cells(grid, xi, yi, radius * np.sqrt(iyy), radius * np.sqrt(ixx))
+        for cx in range(cx0, cx1 + 1):
+            for kk in range(start[cx * ny + cy0], start[cx * ny + cy1 + 1]):
+                j = index[kk]
+                dx = xi - x[j]
+                dy = yi - y[j]
+                r2 = dx * dx * ixx + 2.0 * dx * dy * ixy + dy * dy * iyy
+                if r2 < r2max:
+                    r = np.sqrt(r2)
+                    rbuf[n] = r
+                    mbuf[n] = mass[j]
+                    n += 1
+                    q = r * inv
+                    if q < 2.0:
+                        f, df = kernel_f_df(kind, dim, q)
+                        s += mass[j] * f
+                        a -= mass[j] * q * df
+    else:
+        cx0, cx1, cy0, cy1 = box_cells(grid, xi, yi, radius, radius)
+        for cx in range(cx0, cx1 + 1):
+            for kk in range(start[cx * ny + cy0], start[cx * ny + cy1 + 1]):
+                j = index[kk]
+                dx = xi - x[j]
+                dy = yi - y[j]
+                r2 = dx * dx + dy * dy
+                if r2 < r2max:
+                    r = np.sqrt(r2)
+                    rbuf[n] = r
+                    mbuf[n] = mass[j]
+                    n += 1
+                    q = r * inv
+                    if q < 2.0:
+                        f, df = kernel_f_df(kind, dim, q)
+                        s += mass[j] * f
+                        a -= mass[j] * q * df
+    scale = kernel_sigma(kind, dim) * (inv if dim == 1 else inv * inv)
+    return n, s * scale, a * scale
 
 
 @njit
 def _collect(i, x, y, mass, radius, minv, aniso, grid, rbuf, mbuf):
     """Distances r_ij < radius and volumes m_j of the candidates of particle i (self included)
-    into rbuf, mbuf; with aniso, r_ij is the stretched distance sqrt(x^T M_i^-1 x)
-    (kernels/anisotropic.py), searched over the box of that ellipse. Squared distances are
-    compared first: one sqrt per neighbour, none per candidate. Returns the count; a count above
-    the buffers' size means they were too small (only the first len(rbuf) were stored): grow
-    them and call again (_candidates). The buffers are never reassigned here, which keeps this
-    loop 7x faster."""
+    into rbuf, mbuf (as long as the local arrays: never too small); with aniso, r_ij is the
+    stretched distance sqrt(x^T M_i^-1 x) (kernels/anisotropic.py), searched over the box of
+    that ellipse. Squared distances are compared first: one sqrt per neighbour, none per
+    candidate. Returns the count. The buffers are allocated once per solve and never returned or
+    reassigned (reassigning arrays in the particle loop costs refcounting: 2.5x this loop)."""
     xi = x[i]
     yi = y[i]
+    r2max = radius * radius
+    ny, start, index = grid.ny, grid.start, grid.index
+    n = 0
     if aniso:
         ixx, ixy, iyy = minv[i, 0], minv[i, 1], minv[i, 2]
-        bx = radius * np.sqrt(iyy)          # M_xx = (M^-1)_yy since det M = 1
-        by = radius * np.sqrt(ixx)
-    else:
-        ixx, ixy, iyy = 1.0, 0.0, 1.0
-        bx = radius
-        by = radius
-    r2max = radius * radius
-    cx0, cx1, cy0, cy1 = box_cells(grid, xi, yi, bx, by)
-    ny, start, index = grid.ny, grid.start, grid.index
-    cap = rbuf.shape[0]
-    n = 0
+        # the ellipse's box: M_xx = (M^-1)_yy and M_yy = (M^-1)_xx since det M = 1
+        cx0, cx1, cy0, cy1 = box_cells(grid, xi, yi, radius * np.sqrt(iyy), radius * np.sqrt(ixx))
+        for cx in range(cx0, cx1 + 1):
+            for kk in range(start[cx * ny + cy0], start[cx * ny + cy1 + 1]):
+                j = index[kk]
+                dx = xi - x[j]
+                dy = yi - y[j]
+                r2 = dx * dx * ixx + 2.0 * dx * dy * ixy + dy * dy * iyy
+                if r2 < r2max:
+                    rbuf[n] = np.sqrt(r2)
+                    mbuf[n] = mass[j]
+                    n += 1
+        return n
+    cx0, cx1, cy0, cy1 = box_cells(grid, xi, yi, radius, radius)
     for cx in range(cx0, cx1 + 1):
         for kk in range(start[cx * ny + cy0], start[cx * ny + cy1 + 1]):
             j = index[kk]
             dx = xi - x[j]
             dy = yi - y[j]
-            r2 = dx * dx * ixx + 2.0 * dx * dy * ixy + dy * dy * iyy
+            r2 = dx * dx + dy * dy
             if r2 < r2max:
-                if n < cap:
-                    rbuf[n] = np.sqrt(r2)
-                    mbuf[n] = mass[j]
+                rbuf[n] = np.sqrt(r2)
+                mbuf[n] = mass[j]
                 n += 1
     return n
-
-
-@njit
-def _candidates(i, x, y, mass, radius, minv, aniso, grid, rbuf, mbuf):
-    """_collect, growing the buffers when they are too small. Returns (rbuf, mbuf, count)."""
-    n = _collect(i, x, y, mass, radius, minv, aniso, grid, rbuf, mbuf)
-    if n > rbuf.shape[0]:
-        rbuf = np.empty(2 * n)
-        mbuf = np.empty(2 * n)
-        n = _collect(i, x, y, mass, radius, minv, aniso, grid, rbuf, mbuf)
-    return rbuf, mbuf, n
 
 
 @njit
@@ -105,39 +152,43 @@ def solve_depth(x, y, mass, hsml_coef, depth_guess, n_owned, kind, dim, tol, max
     """
     lim_all = min(hsml_max, hsml_reach)
     held_by_reach = hsml_reach < hsml_max
-    rbuf = np.empty(256)
-    mbuf = np.empty(256)
+    rbuf = np.empty(x.shape[0])      # a particle's candidates: at most all local particles
+    mbuf = np.empty(x.shape[0])
     worst = 0
     n_fail = 0
     n_held = 0
     total = 0
-    inv_d = 1.0 / dim
     grow = 1.02          # candidate radius 2 grow l: within the 3x3 cells of 2 (1 + SKIN) l_q
     for i in range(n_owned):
         lim = lim_all / amax[i]
         h = depth_guess[i]
         if not h > 0.0:
-            rbuf, mbuf, ncand = _candidates(i, x, y, mass, 2.0 * lim, minv, aniso, grid, rbuf, mbuf)
+            ncand = _collect(i, x, y, mass, 2.0 * lim, minv, aniso, grid, rbuf, mbuf)
             s, a = _sums(kind, dim, rbuf, mbuf, ncand, lim)
             h = s
-        reach = min(2.0 * grow * hsml_coef[i] * h ** (-inv_d), 2.0 * lim)
-        rbuf, mbuf, ncand = _candidates(i, x, y, mass, reach, minv, aniso, grid, rbuf, mbuf)
-        l = lim
+        l = min(hsml_coef[i] * inv_pow_dim(h, dim), lim)
+        reach = min(2.0 * grow * l, 2.0 * lim)
+        # the candidates, and the first residual's sums in the same pass
+        ncand, s1, a1 = _collect_sum(i, x, y, mass, reach, minv, aniso, grid, rbuf, mbuf, kind,
+                                     dim, l)
         a = 0.0
         done = False
         it = 0
         while it < maxiter:
             it += 1
-            l = hsml_coef[i] * h ** (-inv_d)
+            l = hsml_coef[i] * inv_pow_dim(h, dim)
             capped = l >= lim
             if capped:
                 l = lim
             if 2.0 * l > reach:      # the support outgrew the candidates: collect again
                 reach = min(2.0 * grow * l, 2.0 * lim)
-                rbuf, mbuf, ncand = _candidates(i, x, y, mass, reach, minv, aniso, grid, rbuf, mbuf)
-            s, a = _sums(kind, dim, rbuf, mbuf, ncand, l)
+                ncand = _collect(i, x, y, mass, reach, minv, aniso, grid, rbuf, mbuf)
+            if it == 1:
+                s, a = s1, a1
+            else:
+                s, a = _sums(kind, dim, rbuf, mbuf, ncand, l)
             if capped:
-                if hsml_coef[i] * s ** (-inv_d) >= lim:   # still at the cap: fixed point h = S(cap)
+                if hsml_coef[i] * inv_pow_dim(s, dim) >= lim:   # still at the cap: fixed point h = S(cap)
                     h = s
                     done = True
                     if held_by_reach:
@@ -164,19 +215,19 @@ def solve_depth(x, y, mass, hsml_coef, depth_guess, n_owned, kind, dim, tol, max
             # Newton cycles (two depths both near-consistent, e.g. a particle pressed on its wall
             # image): bisection on R(h) = h - S(l(h)), which is < 0 where l is capped and > 0
             # for large h (self term ~ h m sigma / C^d < h)
-            rbuf, mbuf, ncand = _candidates(i, x, y, mass, 2.0 * lim, minv, aniso, grid, rbuf, mbuf)
+            ncand = _collect(i, x, y, mass, 2.0 * lim, minv, aniso, grid, rbuf, mbuf)
             s_cap, a = _sums(kind, dim, rbuf, mbuf, ncand, lim)
             lo = 0.5 * min(s_cap, (hsml_coef[i] / lim) ** dim)
             hi = max(h, s_cap)
             for _ in range(200):
-                l = min(hsml_coef[i] * hi ** (-inv_d), lim)
+                l = min(hsml_coef[i] * inv_pow_dim(hi, dim), lim)
                 s, a = _sums(kind, dim, rbuf, mbuf, ncand, l)
                 if hi - s > 0.0:
                     break
                 hi *= 2.0
             for _ in range(200):
                 h = 0.5 * (lo + hi)
-                l = min(hsml_coef[i] * h ** (-inv_d), lim)
+                l = min(hsml_coef[i] * inv_pow_dim(h, dim), lim)
                 s, a = _sums(kind, dim, rbuf, mbuf, ncand, l)
                 res = h - s
                 if abs(res) <= tol * h or hi - lo <= 4e-16 * h:
@@ -188,7 +239,7 @@ def solve_depth(x, y, mass, hsml_coef, depth_guess, n_owned, kind, dim, tol, max
                     lo = h
             if not done:
                 n_fail += 1
-            l = min(hsml_coef[i] * h ** (-inv_d), lim)
+            l = min(hsml_coef[i] * inv_pow_dim(h, dim), lim)
         worst = max(worst, it)
         total += it
         out_depth[i] = h

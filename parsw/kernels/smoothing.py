@@ -58,6 +58,26 @@ def kernel_df(kind, dim, q):
 
 
 @njit
+def kernel_f_df(kind, dim, q):
+    """(f(q), f'(q)) together, for q < 2 (the caller has tested the support)."""
+    if kind == CUBIC_SPLINE:
+        if q < 1.0:
+            return 1.0 - 1.5 * q * q + 0.75 * q * q * q, -3.0 * q + 2.25 * q * q
+        t = 2.0 - q
+        return 0.25 * t * t * t, -0.75 * t * t
+    t = 1.0 - 0.5 * q
+    if dim == 1:
+        return t * t * t * (1.5 * q + 1.0), -3.0 * q * t * t
+    return t * t * t * t * (2.0 * q + 1.0), -5.0 * q * t * t * t
+
+
+@njit
+def inv_pow_dim(x, dim):
+    """x^(-1/d) without a pow: 1/x in 1D, 1/sqrt(x) in 2D."""
+    return 1.0 / x if dim == 1 else 1.0 / math.sqrt(x)
+
+
+@njit
 def kernel_w(kind, dim, r, hsml):
     """W(r, l) = sigma_d f(r/l) / l^d."""
     return kernel_sigma(kind, dim) * kernel_f(kind, dim, r / hsml) / hsml**dim
