@@ -18,7 +18,7 @@ from parsw.kernels.smoothing import KERNEL_IDS
 
 SKIN = 0.1          # ghosts reach 2 l_max (1 + SKIN): l may grow 10 % in a solve without a rebuild
 CELL_QUANTILE = 0.9  # cells are 2 (1 + SKIN) l_q wide, l_q this quantile of the owned l: most
-                     # particles search 3x3 cells, the few large ones at fronts search more rings
+                     # particles search 2-3 cells a side, the few large ones at fronts search wider boxes
 
 
 class DepthSolveError(RuntimeError):

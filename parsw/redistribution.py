@@ -13,9 +13,10 @@ walls' particles):
 3. eta and v by MLS (Shepard where the moment matrix is ill conditioned); h_k = eta_k - b(x_k)
    with b the bed itself (not its well-balancing correction: the summation sees the corrected
    bed again as soon as the depth is solved);
-4. volumes m_k = D^d h_k / S_lattice as at t = 0, then all scaled by V_old / V_new (volume exact
-   to round-off) and the momentum lost, P_old - P_new, given back to the moving water in
-   proportion to |v_k| (momentum kept, still water untouched); l0 = hsml_factor D,
+4. volumes m_k = D^d h_k / S_lattice as at t = 0; the volume difference V_old - V_new given to
+   the moving water in proportion to m_k |v_k| (all scaled by V_old / V_new where nothing moves:
+   volume exact to round-off, still water keeps its depth) and the momentum lost, P_old - P_new,
+   given back to the moving water in proportion to |v_k| (momentum kept, still water untouched); l0 = hsml_factor D,
    the circular shape (elliptic kernels start afresh from the lattice), new global ids.
 
 When: every `redistribution.every` steps, and/or when the disorder of the cloud passes
@@ -28,7 +29,7 @@ import numpy as np
 from parsw.cases import _particles, lattice_axes, wall_gap
 from parsw.kernels.anisotropic import inverse_metric
 from parsw.kernels.mls import mls_points
-from parsw.kernels.neighbours import bin_particles, cell_grid
+from parsw.kernels.neighbours import make_grid
 
 RCOND = 1e-3        # det M / prod diag M below this: Shepard instead of the linear MLS
 
@@ -63,7 +64,7 @@ class Redistribution:
     # ------------------------------------------------------------------ local particle sums
     def _local(self, p):
         """Owned + ghost particles around this strip: (x, y, fields, mass, depth, hsml, minv,
-        aniso, grid, cell, cs, ci) with fields (eta, vx, vy) as an (n, 3) array."""
+        aniso, grid, reach) with fields (eta, vx, vy) as an (n, 3) array."""
         ph = self.physics
         dom = self.domain
         aniso = ph.aniso
@@ -81,14 +82,12 @@ class Redistribution:
         if aniso:
             minv = np.empty((xl.size, 3))
             inverse_metric(rest[0], minv, np.empty(xl.size))
-        cell = max(reach, 1e-300)
-        grid = cell_grid(xl, yl, cell)
-        cs, ci = bin_particles(xl, yl, grid[0], grid[1], cell, grid[2], grid[3])
+        grid = make_grid(xl, yl, max(reach, 1e-300))
         f = np.ascontiguousarray(np.column_stack([el, ul, vl]))
-        return xl, yl, f, ml, hl, ll, minv, aniso, grid, cell, cs, ci, reach
+        return xl, yl, f, ml, hl, ll, minv, aniso, grid, reach
 
     def _mls(self, local, px, py):
-        xl, yl, f, ml, hl, ll, minv, aniso, grid, cell, cs, ci, _ = local
+        xl, yl, f, ml, hl, ll, minv, aniso, grid, _ = local
         out = np.zeros((px.size, 3))
         s = np.zeros(px.size)
         used = np.zeros(px.size, np.int64)
@@ -98,7 +97,7 @@ class Redistribution:
             mls_points(np.ascontiguousarray(px, dtype=float), np.ascontiguousarray(py, dtype=float),
                        xl, yl, f, ml, hl, ll, minv, aniso, KERNEL_IDS[self.case.numerics.kernel],
                        self.case.case.dim, self.case.particles.spacing, RCOND,
-                       grid[0], grid[1], cell, grid[2], grid[3], cs, ci, out, s, used, t)
+                       grid, out, s, used, t)
         return out, s, used, t
 
     def disorder(self, p):
@@ -160,15 +159,23 @@ class Redistribution:
         n_new = int(keep.sum())
         new = _particles(case, px[keep], py[keep], h[keep], np.full(n_new, area),
                          val[keep, 1].copy(), val[keep, 2].copy())
-        # volume exactly, then momentum
-        v_old = dom.sum(float(p.mass.sum()))
-        v_new = dom.sum(float(new.mass.sum()))
+        # volume exactly, then momentum. The volume the remap gained or lost (at fronts and kinks,
+        # where the interpolation smooths) goes to the moving water, dm_k ~ m_k |v_k|, so that
+        # still water keeps its depth exactly; uniformly where nothing moves
+        speed = np.hypot(new.vx, new.vy)
+        loc = np.array([float(p.mass.sum()), float(new.mass.sum()), float((new.mass * speed).sum())])
+        tot = np.empty(3)
+        dom.comm.Allreduce(loc, tot, op=MPI.SUM)
+        v_old, v_new, v_moving = tot
         if v_new <= 0.0:
             raise RuntimeError("redistribution found no wet lattice node")
-        new.mass *= v_old / v_new
+        dv = v_old - v_new
+        if v_moving > 0.0 and dv > -0.5 * v_moving:
+            new.mass *= 1.0 + dv * speed / v_moving
+        else:
+            new.mass *= v_old / v_new
         # momentum: the lost (P_old - P_new) goes to the moving water, dv_k ~ |v_k|, so that
         # still water stays exactly still (uniform where nothing moves)
-        speed = np.hypot(new.vx, new.vy)
         loc = np.array([float((p.mass * p.vx).sum()), float((p.mass * p.vy).sum()),
                         float((new.mass * new.vx).sum()), float((new.mass * new.vy).sum()),
                         float((new.mass * speed).sum())])

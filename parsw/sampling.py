@@ -7,7 +7,7 @@ import numpy as np
 
 from parsw.kernels.anisotropic import inverse_metric
 from parsw.kernels.interpolate import finish_points, point_sums
-from parsw.kernels.neighbours import bin_particles, cell_grid
+from parsw.kernels.neighbours import make_grid
 from parsw.kernels.smoothing import KERNEL_IDS
 
 
@@ -44,12 +44,11 @@ def local_sums(case, parts, px, py, extra=None):
         idx, x, y = _periodic_images(idx, x, y, *case.domain.x, cell)
     if case.case.dim == 2 and case.domain.y_sides == "periodic":
         idx, y, x = _periodic_images(idx, y, x, *case.domain.y, cell)
-    grid = cell_grid(x, y, cell)
-    cs, ci = bin_particles(x, y, grid[0], grid[1], cell, grid[2], grid[3])
+    grid = make_grid(x, y, cell)
     point_sums(np.ascontiguousarray(px, dtype=float), np.ascontiguousarray(py, dtype=float), x, y,
                get("vx")[idx], get("vy")[idx], get("mass")[idx], get("depth")[idx],
                get("hsml")[idx], minv[idx] if aniso else minv, aniso, KERNEL_IDS[case.numerics.kernel], case.case.dim,
-               grid[0], grid[1], cell, grid[2], grid[3], cs, ci, sums, f[idx])
+               grid, sums, f[idx])
     return sums
 
 

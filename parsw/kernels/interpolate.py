@@ -12,42 +12,41 @@ import numpy as np
 
 from parsw.kernels import njit
 from parsw.kernels.anisotropic import metric_distance
-from parsw.kernels.neighbours import cell_of
+from parsw.kernels.neighbours import box_cells
 from parsw.kernels.smoothing import kernel_w
 
 
 @njit
-def point_sums(px, py, x, y, vx, vy, mass, depth, hsml, minv, aniso, kind, dim,
-               x0, y0, cell, nx, ny, cell_start, cell_index, out, extra):
+def point_sums(px, py, x, y, vx, vy, mass, depth, hsml, minv, aniso, kind, dim, grid, out, extra):
     """Adds (H, S, H vx, H vy, sum_j w_j f_j W) at points (px, py) to out (npts, 5), f = extra
     (e.g. the surface elevation: Shepard-interpolated as F / S), from particles binned with
-    cell >= 2 max l a_max (3x3 cells searched). With aniso, W is each particle's elliptic kernel
-    (stretched distance with its M_j^-1, kernels/anisotropic.py)."""
+    cell >= 2 max l a_max (the box of one cell around each point searched). With aniso, W is each
+    particle's elliptic kernel (stretched distance with its M_j^-1, kernels/anisotropic.py)."""
+    x0, y0, cell, nx, ny = grid.x0, grid.y0, grid.cell, grid.nx, grid.ny
+    start, index = grid.start, grid.index
     for p in range(px.shape[0]):
         # points outside the grid by more than one cell see no particle
         if (px[p] < x0 - cell or px[p] > x0 + (nx + 1) * cell
                 or py[p] < y0 - cell or py[p] > y0 + (ny + 1) * cell):
             continue
-        ix, iy = cell_of(px[p], py[p], x0, y0, cell, nx, ny)
-        for cx in range(max(ix - 1, 0), min(ix + 2, nx)):
-            for cy in range(max(iy - 1, 0), min(iy + 2, ny)):
-                c = cx * ny + cy
-                for k in range(cell_start[c], cell_start[c + 1]):
-                    j = cell_index[k]
-                    dx = px[p] - x[j]
-                    dy = py[p] - y[j]
-                    if aniso:
-                        r = metric_distance(dx, dy, minv[j, 0], minv[j, 1], minv[j, 2])
-                    else:
-                        r = np.sqrt(dx * dx + dy * dy)
-                    if r < 2.0 * hsml[j]:
-                        wk = kernel_w(kind, dim, r, hsml[j])
-                        w = mass[j] * wk
-                        out[p, 0] += w
-                        out[p, 1] += mass[j] / depth[j] * wk
-                        out[p, 2] += w * vx[j]
-                        out[p, 3] += w * vy[j]
-                        out[p, 4] += mass[j] / depth[j] * wk * extra[j]
+        cx0, cx1, cy0, cy1 = box_cells(grid, px[p], py[p], cell, cell)
+        for cx in range(cx0, cx1 + 1):
+            for k in range(start[cx * ny + cy0], start[cx * ny + cy1 + 1]):
+                j = index[k]
+                dx = px[p] - x[j]
+                dy = py[p] - y[j]
+                if aniso:
+                    r = metric_distance(dx, dy, minv[j, 0], minv[j, 1], minv[j, 2])
+                else:
+                    r = np.sqrt(dx * dx + dy * dy)
+                if r < 2.0 * hsml[j]:
+                    wk = kernel_w(kind, dim, r, hsml[j])
+                    w = mass[j] * wk
+                    out[p, 0] += w
+                    out[p, 1] += mass[j] / depth[j] * wk
+                    out[p, 2] += w * vx[j]
+                    out[p, 3] += w * vy[j]
+                    out[p, 4] += mass[j] / depth[j] * wk * extra[j]
 
 
 @njit
@@ -60,10 +59,10 @@ def finish_points(sums, out_depth, out_vx, out_vy):
         out_vy[p] = sums[p, 3] / h if h > 0.0 else 0.0
 
 
-def interpolate_points(px, py, x, y, vx, vy, mass, depth, hsml, minv, aniso, kind, dim,
-                       x0, y0, cell, nx, ny, cell_start, cell_index, out_depth, out_vx, out_vy):
+def interpolate_points(px, py, x, y, vx, vy, mass, depth, hsml, minv, aniso, kind, dim, grid,
+                       out_depth, out_vx, out_vy):
     """Depth and velocity at points (px, py) from all the particles given."""
     sums = np.zeros((px.shape[0], 5))
-    point_sums(px, py, x, y, vx, vy, mass, depth, hsml, minv, aniso, kind, dim,
-               x0, y0, cell, nx, ny, cell_start, cell_index, sums, np.zeros(x.shape[0]))
+    point_sums(px, py, x, y, vx, vy, mass, depth, hsml, minv, aniso, kind, dim, grid, sums,
+               np.zeros(x.shape[0]))
     finish_points(sums, out_depth, out_vx, out_vy)

@@ -14,18 +14,20 @@ import numpy as np
 
 from parsw.kernels import njit
 from parsw.kernels.anisotropic import metric_distance
-from parsw.kernels.neighbours import cell_of
+from parsw.kernels.neighbours import box_cells
 from parsw.kernels.smoothing import kernel_w
 
 
 @njit
-def mls_points(px, py, x, y, f, mass, depth, hsml, minv, aniso, kind, dim, scale, rcond,
-               x0, y0, cell, nx, ny, cell_start, cell_index, out, out_s, out_mls, out_t):
+def mls_points(px, py, x, y, f, mass, depth, hsml, minv, aniso, kind, dim, scale, rcond, grid,
+               out, out_s, out_mls, out_t):
     """MLS values out (npts, nf) of the particle fields f (n, nf) at points (px, py); out_s the
     Shepard sums S_k, out_mls 1 where the linear MLS was used, 0 where Shepard (or no particle:
     out = 0, S = 0); out_t (npts, 3) the second moments (M_11, M_12, M_22) of the offsets, the
-    spread of the neighbours around the point. Particles binned with cell >= 2 max l a_max (3x3
-    cells searched)."""
+    spread of the neighbours around the point. Particles binned with cell >= 2 max l a_max (the box
+    of one cell around each point searched)."""
+    x0, y0, cell, nx, ny = grid.x0, grid.y0, grid.cell, grid.nx, grid.ny
+    start, index = grid.start, grid.index
     nf = f.shape[1]
     nb = dim + 1
     m = np.zeros((3, 3))
@@ -41,29 +43,27 @@ def mls_points(px, py, x, y, f, mass, depth, hsml, minv, aniso, kind, dim, scale
         if (px[k] < x0 - cell or px[k] > x0 + (nx + 1) * cell
                 or py[k] < y0 - cell or py[k] > y0 + (ny + 1) * cell):
             continue
-        ix, iy = cell_of(px[k], py[k], x0, y0, cell, nx, ny)
-        for cx in range(max(ix - 1, 0), min(ix + 2, nx)):
-            for cy in range(max(iy - 1, 0), min(iy + 2, ny)):
-                c = cx * ny + cy
-                for s in range(cell_start[c], cell_start[c + 1]):
-                    j = cell_index[s]
-                    dx = x[j] - px[k]
-                    dy = y[j] - py[k]
-                    if aniso:
-                        r = metric_distance(dx, dy, minv[j, 0], minv[j, 1], minv[j, 2])
-                    else:
-                        r = np.sqrt(dx * dx + dy * dy)
-                    if r >= 2.0 * hsml[j]:
-                        continue
-                    wk = mass[j] / depth[j] * kernel_w(kind, dim, r, hsml[j])
-                    pv[0] = 1.0
-                    pv[1] = dx / scale
-                    pv[2] = dy / scale
-                    for a in range(nb):
-                        for c2 in range(nb):
-                            m[a, c2] += wk * pv[a] * pv[c2]
-                        for q in range(nf):
-                            b[a, q] += wk * pv[a] * f[j, q]
+        cx0, cx1, cy0, cy1 = box_cells(grid, px[k], py[k], cell, cell)
+        for cx in range(cx0, cx1 + 1):
+            for s in range(start[cx * ny + cy0], start[cx * ny + cy1 + 1]):
+                j = index[s]
+                dx = x[j] - px[k]
+                dy = y[j] - py[k]
+                if aniso:
+                    r = metric_distance(dx, dy, minv[j, 0], minv[j, 1], minv[j, 2])
+                else:
+                    r = np.sqrt(dx * dx + dy * dy)
+                if r >= 2.0 * hsml[j]:
+                    continue
+                wk = mass[j] / depth[j] * kernel_w(kind, dim, r, hsml[j])
+                pv[0] = 1.0
+                pv[1] = dx / scale
+                pv[2] = dy / scale
+                for a in range(nb):
+                    for c2 in range(nb):
+                        m[a, c2] += wk * pv[a] * pv[c2]
+                    for q in range(nf):
+                        b[a, q] += wk * pv[a] * f[j, q]
         s0 = m[0, 0]
         out_s[k] = s0
         out_t[k, 0] = m[1, 1]

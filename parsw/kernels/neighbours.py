@@ -93,21 +93,6 @@ def bin_particles(x, y, x0, y0, cell, nx, ny):
 
 
 @njit
-def cell_of(xi, yi, x0, y0, cell, nx, ny):
-    """(ix, iy) of the cell holding point (xi, yi), clipped to the grid."""
-    ix = min(max(int((xi - x0) / cell), 0), nx - 1)
-    iy = min(max(int((yi - y0) / cell), 0), ny - 1)
-    return ix, iy
-
-
-@njit
-def rings(radius, cell):
-    """Rings of cells k = ceil(radius / cell) that cover a search radius."""
-    k = int(radius / cell)
-    return k + 1 if k * cell < radius else k
-
-
-@njit
 def count_pairs_brute(x, y, n_owned, radius):
     """Number of ordered pairs (i owned, j any, i != j) closer than radius: O(n^2) reference."""
     total = 0

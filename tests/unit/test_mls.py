@@ -6,7 +6,7 @@ import pytest
 
 from parsw.kernels.anisotropic import inverse_metric
 from parsw.kernels.mls import mls_points
-from parsw.kernels.neighbours import bin_particles, cell_grid
+from parsw.kernels.neighbours import make_grid
 from parsw.kernels.smoothing import KERNEL_IDS, kernel_w
 
 
@@ -19,15 +19,13 @@ def remap(x, y, f, px, py, hsml, dim, metric=None, mass=None, depth=None):
     if aniso:
         inverse_metric(metric, minv, amax)
     cell = 2.0 * float((hsml * amax).max())
-    g = cell_grid(x, y, cell)
-    cs, ci = bin_particles(x, y, g[0], g[1], cell, g[2], g[3])
+    g = make_grid(x, y, cell)
     out = np.zeros((px.size, f.shape[1]))
     s = np.zeros(px.size)
     used = np.zeros(px.size, np.int64)
     t = np.zeros((px.size, 3))
     mls_points(px, py, x, y, np.ascontiguousarray(f), mass, depth, hsml, minv, aniso,
-               KERNEL_IDS["cubic_spline"], dim, 0.1, 1e-3, g[0], g[1], cell, g[2], g[3], cs, ci,
-               out, s, used, t)
+               KERNEL_IDS["cubic_spline"], dim, 0.1, 1e-3, g, out, s, used, t)
     return out, s, used
 
 
