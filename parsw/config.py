@@ -163,6 +163,11 @@ SCHEMA = {
         "alpha": (_nonneg, 1.0, "linear artificial viscosity coefficient (paper: 0.5..2)"),
         "beta": (_nonneg, 0.0, "quadratic artificial viscosity coefficient"),
         "eps": (_positive, 0.01, "regularisation of mu_ij"),
+        "switch": (_choice("off", "compression"), "off", "viscosity switch: off (alpha everywhere), "
+                   "or compression (alpha scaled per particle by its compression rate -div v against "
+                   "the kernel's crossing rate c / l: full at bores and fronts, weak in smooth waves)"),
+        "switch_scale": (_positive, 0.05, "compression switch: s = min(1, l max(-div v, 0) / (c K)), "
+                         "this K"),
     },
     "friction": {
         "manning": (_nonneg, 0.0, "Manning n [s m^-1/3]; 0 turns friction off"),
@@ -445,15 +450,13 @@ def to_toml(case):
 
 
 def _value(text):
-    low = text.strip().lower()
-    if low in ("true", "false"):
-        return low == "true"
-    for conv in (int, float):
-        try:
-            return conv(text)
-        except ValueError:
-            pass
-    return text.strip().strip('"')
+    """A --set value as TOML reads it (numbers, booleans, strings, arrays, inline tables); a bare
+    word that is not TOML is taken as a string."""
+    text = text.strip()
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text.strip('"')
 
 
 def with_overrides(case, overrides):

@@ -102,6 +102,18 @@ class ShallowWater:
             d = max(d, float(y0 - p.y.min()), float(p.y.max() - y1))
         return d
 
+    def switch(self, p):
+        """Per-particle viscosity switch s in [0, 1] (alpha_ij = alpha (s_i + s_j) / 2): 1 without
+        a switch; with [viscosity] switch = "compression", s = min(1, l max(-div v, 0) / (c K))
+        from the compression rate -div v = d ln h / dt of the last evaluation (1 where it is not
+        known: the first evaluation, after a redistribution). A bore or a thinning front
+        (-div v ~ c / l) gets the full alpha, a long wave (-div v l / c ~ l / wavelength) little."""
+        v = self.case.viscosity
+        if v.switch == "off" or self.dlnh is None or self.dlnh.shape[0] != p.n:
+            return np.ones(p.n)
+        c = np.sqrt(self.g * p.depth)
+        return np.minimum(1.0, np.maximum(self.dlnh, 0.0) * p.hsml / (c * v.switch_scale + 1e-300))
+
     def guess(self, p, dt):
         """First depths for the solve: the continuity equation over the dt since the last
         evaluation, h exp(dt d ln h/dt) (the last depths where that rate is not known)."""
@@ -157,13 +169,14 @@ class ShallowWater:
         st = self.stats
         plan, xl, yl, ml, grid = self.solve(p, dt)
         t0 = time.perf_counter()
-        fields = [(p.vx, "vx"), (p.vy, "vy"), (p.depth, "s"), (p.hsml, "s"), (p.alpha, "s")]
+        fields = [(p.vx, "vx"), (p.vy, "vy"), (p.depth, "s"), (p.hsml, "s"), (p.alpha, "s"),
+                  (self.switch(p), "s")]
         bed = self.bed.at(p.x, p.y) if (self.has_bed or self.eta_form) else None
         if self.eta_form:
             fields.append((p.depth + bed[0], "s"))
         if self.aniso:
             fields.append((p.metric(), "m"))
-        vx, vy, hl, ll, al, *rest = plan.gather(*fields)
+        vx, vy, hl, ll, al, sl, *rest = plan.gather(*fields)
         el = rest.pop(0) if self.eta_form else None
         minv_l = self.shape(rest[0])[0] if self.aniso else self._circle(plan.n_local)[0]
         sup = make_support(ll, minv_l, self.aniso)
@@ -183,16 +196,16 @@ class ShallowWater:
         ghost_s = t1 - t0
         renorm_s = t2 - t1
         if self.eta_form:
-            npairs = accel_eta(xl, yl, vx, vy, ml, hl, el, b, sup, grid, num, p.n, ax, ay, rate)
+            npairs = accel_eta(xl, yl, vx, vy, ml, hl, el, b, sl, sup, grid, num, p.n, ax, ay, rate)
         elif self.vila:
             (bl,) = plan.gather((b, "t"))
             t3 = time.perf_counter()
             ghost_s += t3 - t2                 # the ghosts' B is ghost work
             t2 = t3
-            npairs = accel_vila(xl, yl, vx, vy, ml, hl, bl, sup, grid, num, p.n, ax, ay, rate)
+            npairs = accel_vila(xl, yl, vx, vy, ml, hl, bl, sl, sup, grid, num, p.n, ax, ay, rate)
         else:
-            npairs = accel_variational(xl, yl, vx, vy, ml, hl, al, sup, grid, num, p.n, ax, ay,
-                                       rate)
+            npairs = accel_variational(xl, yl, vx, vy, ml, hl, al, sl, sup, grid, num, p.n, ax,
+                                       ay, rate)
         self.dlnh = self.dim * rate / p.alpha
         if self.has_bed:
             self._bed_terms(p, bed, ax, ay)

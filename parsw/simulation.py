@@ -192,6 +192,7 @@ class Simulation:
             p.x = x0 + np.mod(p.x - x0, x1 - x0)
         carried = dom.migrate(self._carry(p, acc), p.x)
         self.state = p = Particles.from_dict(carried)
+        self.physics.dlnh = carried.get("_dlnh")
         self.t += dt
         self.step += 1
         self.particle_steps += self.n_global
@@ -201,29 +202,33 @@ class Simulation:
             self.state = p = self.redistribution(p)
             self.n_global = self.redistribution.last["particles_after"]
             acc = None                          # new particles: evaluate them
+            self.physics.dlnh = None
             carried = self._carry(p, None)
         if dom.size > 1 and (redist or (every and self.step % every == 0)):
             # strips rebalanced with every redistribution, and on their own schedule
             carried = dom.rebalance(carried, p.x)
             self.state = p = Particles.from_dict(carried)
+            self.physics.dlnh = carried.get("_dlnh")
             self.rebalances += 1
         if acc is None:
             self.acc = self.physics.evaluate(p)
         else:
             self.acc = (carried["_ax"], carried["_ay"])
-            self.physics.dlnh = carried["_dlnh"]
             if "_grad" in carried:
                 self.physics.grad = carried["_grad"]
 
     def _carry(self, p, acc):
-        """The particle fields, with the accelerations (and velocity gradient) of an integrator
-        that evaluated the new state, so that they migrate with their particles."""
+        """The particle fields, with the continuity rate of the last evaluation (the next solve's
+        guess, the viscosity switch) and the accelerations (and velocity gradient) of an
+        integrator that evaluated the new state, so that they migrate with their particles."""
         d = p.as_dict()
+        ph = self.physics
+        if ph.dlnh is not None and ph.dlnh.shape[0] == p.n:
+            d["_dlnh"] = ph.dlnh
         if acc is not None:
             d["_ax"], d["_ay"] = acc
-            d["_dlnh"] = self.physics.dlnh
-            if self.physics.grad is not None:
-                d["_grad"] = self.physics.grad
+            if ph.grad is not None:
+                d["_grad"] = ph.grad
         return d
 
     def run(self, t_end=None, max_steps=None, hooks=()):

@@ -12,8 +12,10 @@ Vila (1999) with renormalisation (the paper's eq. 9), with w = m / h
     B_i = [ sum_j w_j grad_i W_ij (x) (x_j - x_i) ]^-1, identity where ill conditioned.
 
 Artificial viscosity, approaching pairs only (v_ij . x_ij < 0):
-    mu_ij = l_ij v_ij.x_ij / (r_ij^2 + eps l_ij^2),  Pi_ij = (-alpha_pi c_ij mu_ij + beta mu_ij^2) / h_ij
-with l_ij, c_ij = sqrt(g h) and h_ij pair means (the paper's constants: alpha_pi in [0.5, 2], eps = 0.01).
+    mu_ij = l_ij v_ij.x_ij / (r_ij^2 + eps l_ij^2),  Pi_ij = (-alpha_ij c_ij mu_ij + beta mu_ij^2) / h_ij
+with l_ij, c_ij = sqrt(g h) and h_ij pair means (the paper's constants: alpha_pi in [0.5, 2], eps = 0.01)
+and alpha_ij = alpha_pi (s_i + s_j) / 2, s the per-particle viscosity switch in [0, 1] (vswitch;
+physics.ShallowWater.switch: 1 everywhere without a switch).
 
 With the elliptic kernel (aniso) grad W(x_ij, l_i) is dW/dr(r'_i, l_i)/r'_i M_i^-1 x_ij with the
 stretched distance r'_i = sqrt(x_ij^T M_i^-1 x_ij) (kernels/anisotropic.py); M = I is the circular
@@ -65,8 +67,8 @@ def _grad_factors(hsml, kind, dim, n):
 
 
 @njit
-def accel_variational(x, y, vx, vy, mass, depth, alpha, sup, grid, num, n_owned, out_ax, out_ay,
-                      out_rate):
+def accel_variational(x, y, vx, vy, mass, depth, alpha, vswitch, sup, grid, num, n_owned, out_ax,
+                      out_ay, out_rate):
     """Variational SWE-SPH acceleration of the owned particles. Returns interacting pairs counted.
     Per-particle factors (h/alpha, sqrt(g h), 1/l, sigma/l^(d+1)) are computed once, not per pair."""
     kind, dim, g = num.kind, num.dim, num.g
@@ -125,7 +127,8 @@ def accel_variational(x, y, vx, vy, mass, depth, alpha, sup, grid, num, n_owned,
                     pij = 0.5 * viscosity_pi(
                         dx, dy, vx[i] - vx[j], vy[i] - vy[j], r2, 0.5 * (li + lj),
                         0.5 * (ci + cel[j]), 0.5 * (depth[i] + depth[j]),
-                        num.visc_alpha, num.visc_beta, num.visc_eps)
+                        num.visc_alpha * 0.5 * (vswitch[i] + vswitch[j]), num.visc_beta,
+                        num.visc_eps)
                     ci_ += pij * gi
                     cj_ += pij * gj
                 fx = ci_ * eix + cj_ * ejx
@@ -234,7 +237,8 @@ def renormalise(x, y, vx, vy, mass, depth, sup, grid, num, n_owned, want_grad, o
 
 
 @njit
-def accel_vila(x, y, vx, vy, mass, depth, bmat, sup, grid, num, n_owned, out_ax, out_ay, out_rate):
+def accel_vila(x, y, vx, vy, mass, depth, bmat, vswitch, sup, grid, num, n_owned, out_ax, out_ay,
+               out_rate):
     """Vila / renormalised SWE-SPH acceleration of the owned particles. Returns interacting pairs.
     Per-particle g h^2 / 2, sqrt(g h), w = m / h, 1/l and sigma/l^(d+1) are computed once."""
     kind, dim, g = num.kind, num.dim, num.g
@@ -291,8 +295,9 @@ def accel_vila(x, y, vx, vy, mass, depth, bmat, sup, grid, num, n_owned, out_ax,
                 if visc:
                     visc_ij = 0.5 * hi * hj * viscosity_pi(
                         dx, dy, vx[i] - vx[j], vy[i] - vy[j], r2, 0.5 * (li + lj),
-                        0.5 * (cel[i] + cel[j]), 0.5 * (hi + hj), num.visc_alpha,
-                        num.visc_beta, num.visc_eps)
+                        0.5 * (cel[i] + cel[j]), 0.5 * (hi + hj),
+                        num.visc_alpha * 0.5 * (vswitch[i] + vswitch[j]), num.visc_beta,
+                        num.visc_eps)
                 si = (press[i] + visc_ij) * gi
                 sj = (press[j] + visc_ij) * gj
                 # F = (P_i + V) B_i grad W(l_i) + (P_j + V) B_j grad W(l_j), grad W = g e
@@ -312,8 +317,8 @@ def accel_vila(x, y, vx, vy, mass, depth, bmat, sup, grid, num, n_owned, out_ax,
 
 
 @njit
-def accel_eta(x, y, vx, vy, mass, depth, eta, bmat, sup, grid, num, n_owned, out_ax, out_ay,
-              out_rate):
+def accel_eta(x, y, vx, vy, mass, depth, eta, bmat, vswitch, sup, grid, num, n_owned, out_ax,
+              out_ay, out_rate):
     """Well-balanced (surface-gradient) acceleration of the owned particles, bed slope included:
 
         Dv_i/Dt = -g sum_j w_j (eta_j - eta_i) B_i grad_i W(x_ij, l_i) - sum_j m_j Pi_ij grad_i W(x_ij, l_i)
@@ -366,7 +371,8 @@ def accel_eta(x, y, vx, vy, mass, depth, eta, bmat, sup, grid, num, n_owned, out
                     lj = hsml[j]
                     pij = viscosity_pi(dx, dy, vx[i] - vx[j], vy[i] - vy[j], dx * dx + dy * dy,
                                        0.5 * (li + lj), 0.5 * (ci + np.sqrt(g * depth[j])),
-                                       0.5 * (depth[i] + depth[j]), num.visc_alpha,
+                                       0.5 * (depth[i] + depth[j]),
+                                       num.visc_alpha * 0.5 * (vswitch[i] + vswitch[j]),
                                        num.visc_beta, num.visc_eps)
                     vxs += mass[j] * pij * gx
                     vys += mass[j] * pij * gy

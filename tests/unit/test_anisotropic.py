@@ -88,12 +88,12 @@ def test_circular_limit_is_the_circular_kernel_exactly():
         sup = support(l, args[0] if args[2] else None)
         num = sph(CUBIC_SPLINE, 2, G, (1.0, 2.0, 0.01))
         ax, ay = np.empty(n), np.empty(n)
-        accel_variational(x, y, vx, vy, mass, d, a, sup, grid, num, n, ax, ay, np.empty(x.size))
+        accel_variational(x, y, vx, vy, mass, d, a, np.ones(x.size), sup, grid, num, n, ax, ay, np.empty(x.size))
         b = np.empty((n, 4))
         gr = np.empty((n, 4))
         renormalise(x, y, vx, vy, mass, d, sup, grid, num, n, True, b, gr)
         bx, by = np.empty(n), np.empty(n)
-        accel_vila(x, y, vx, vy, mass, d, b, sup, grid, num, n, bx, by, np.empty(x.size))
+        accel_vila(x, y, vx, vy, mass, d, b, np.ones(x.size), sup, grid, num, n, bx, by, np.empty(x.size))
         out.append(np.concatenate([d, l, a, ax, ay, b.ravel(), gr.ravel(), bx, by]))
     assert np.array_equal(out[0], out[1])
 
@@ -114,7 +114,7 @@ def test_elliptic_depth_and_force_is_energy_gradient(ratio, angle):
     minv, amax = minv[:n], amax[:n]
     d, l, a = solve(x, y, mass, coef, None, minv, amax, True)
     ax, ay = np.empty(n), np.empty(n)
-    accel_variational(x, y, np.zeros(n), np.zeros(n), mass, d, a, support(l, minv), cells(x, y, 4.0),
+    accel_variational(x, y, np.zeros(n), np.zeros(n), mass, d, a, np.ones(x.size), support(l, minv), cells(x, y, 4.0),
                       sph(CUBIC_SPLINE, 2, G), n, ax, ay, np.empty(x.size))
     eps = 1e-6
     for k in [n // 2 + 3, 5, n - 14]:
@@ -206,9 +206,9 @@ def test_pair_search_over_mixed_ellipses_equals_all_pairs(form):
     for s_ in (sup, wide):
         ax, ay = np.empty(n), np.empty(n)
         if form == "variational":
-            pairs = accel_variational(x, y, vx, vy, mass, d, a, s_, grid, num, n_owned, ax, ay, np.empty(x.size))
+            pairs = accel_variational(x, y, vx, vy, mass, d, a, np.ones(x.size), s_, grid, num, n_owned, ax, ay, np.empty(x.size))
         else:
-            pairs = accel_vila(x, y, vx, vy, mass, d, b, s_, grid, num, n_owned, ax, ay, np.empty(x.size))
+            pairs = accel_vila(x, y, vx, vy, mass, d, b, np.ones(x.size), s_, grid, num, n_owned, ax, ay, np.empty(x.size))
         out.append((pairs, ax[:n_owned], ay[:n_owned]))
     assert out[0][0] == out[1][0] > 5 * n
     scale = np.abs(out[1][1]).max()

@@ -30,11 +30,11 @@ def accel(x, y, mass, coef, dim, kind, form="variational", visc=(0.0, 0.0, 0.01)
     grid = cells(x, y, 4.0)
     sup, num = support(l), sph(kind, dim, G, visc)
     if form == "variational":
-        accel_variational(x, y, vx, vy, mass, d, a, sup, grid, num, n, ax, ay, np.empty(x.size))
+        accel_variational(x, y, vx, vy, mass, d, a, np.ones(x.size), sup, grid, num, n, ax, ay, np.empty(x.size))
     else:
         b = np.empty((n, 4))
         renormalise(x, y, vx, vy, mass, d, sup, grid, num, n, False, b, np.empty((0, 4)))
-        accel_vila(x, y, vx, vy, mass, d, b, sup, grid, num, n, ax, ay, np.empty(x.size))
+        accel_vila(x, y, vx, vy, mass, d, b, np.ones(x.size), sup, grid, num, n, ax, ay, np.empty(x.size))
     return ax, ay, d
 
 
@@ -128,11 +128,11 @@ def test_continuity_rate_predicts_the_next_depth(form):
     ax, ay, rate = np.empty(n), np.empty(n), np.empty(n)
     sup, num, grid = support(l), sph(CUBIC_SPLINE, 2, G), cells(x, y, 4.0)
     if form == "variational":
-        accel_variational(x, y, vx, vy, mass, d, a, sup, grid, num, n, ax, ay, rate)
+        accel_variational(x, y, vx, vy, mass, d, a, np.ones(x.size), sup, grid, num, n, ax, ay, rate)
     else:
         b = np.empty((n, 4))
         renormalise(x, y, vx, vy, mass, d, sup, grid, num, n, False, b, np.empty((0, 4)))
-        accel_vila(x, y, vx, vy, mass, d, b, sup, grid, num, n, ax, ay, rate)
+        accel_vila(x, y, vx, vy, mass, d, b, np.ones(x.size), sup, grid, num, n, ax, ay, rate)
     dlnh = 2 * rate / a
     inner = (x > 5) & (x < 11) & (y > 5) & (y < 11)
     assert np.allclose(dlnh[inner], -np.trace(Gt), rtol=0.15)     # unrenormalised: 12 % scatter
