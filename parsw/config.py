@@ -145,16 +145,21 @@ SCHEMA = {
                             "(default 200 in 1D, 20 in 2D: fronts thin to h0/400 before the cap)"),
     },
     "numerics": {
-        "kernel": (_choice(*KERNEL_IDS), "cubic_spline", "smoothing kernel"),
+        "kernel": (_choice(*KERNEL_IDS), "cubic_spline", "smoothing kernel (Wendland C2 is a little "
+                   "more accurate on smooth flows but pairs particles where a thin front hits a wall)"),
         "momentum": (_choice("variational", "vila", "eta_gradient"), "variational",
                      "form of the momentum equation (eta_gradient: -g grad(h + b), renormalised, "
                      "exactly still at rest, not conservative)"),
-        "kernel_shape": (_choice("circular", "elliptic"), "circular",
-                         "circular kernel, or elliptic (2D: shape follows the flow's stretching)"),
+        "kernel_shape": (_choice("circular", "elliptic"), None,
+                         "circular kernel, or elliptic (2D: shape follows the flow's stretching); "
+                         "default elliptic for a 2D dam break, circular otherwise"),
         "axis_ratio_max": (_positive, 4.0, "largest axis ratio of the elliptic kernel (paper: 3..5)"),
-        "integrator": (_choice("rk4", "leapfrog"), "rk4", "time stepping: rk4 (the paper's, four "
-                       "depth solves + forces per step) or leapfrog (kick-drift-kick, one per step)"),
-        "cfl": (_positive, 0.4, "CFL number of the time step"),
+        "integrator": (_choice("rk4", "leapfrog"), "leapfrog", "time stepping: leapfrog "
+                       "(kick-drift-kick, one depth solve + force per step) or rk4 (the paper's, four)"),
+        "cfl": (_positive, 0.5, "CFL number of the time step (0.5 stays stable where a thin front "
+                "slams into a wall; 0.7 is accurate on smooth flows; limit 1 leapfrog, 2 rk4)"),
+        "cfl_force": (_nonneg, 0.0, "force condition of the step, dt <= C min sqrt(l / |a|) "
+                      "(particles slamming into walls); this C, 0: off"),
         "depth_tol": (_positive, 1e-14, "Newton-Raphson tolerance |R|/h of the depth solve"),
         "depth_maxiter": (_int_in(1, 1000), 50, "Newton-Raphson iteration limit"),
         "gravity": (_positive, 9.81, "gravity [m/s^2]"),
@@ -163,11 +168,15 @@ SCHEMA = {
         "alpha": (_nonneg, 1.0, "linear artificial viscosity coefficient (paper: 0.5..2)"),
         "beta": (_nonneg, 0.0, "quadratic artificial viscosity coefficient"),
         "eps": (_positive, 0.01, "regularisation of mu_ij"),
-        "switch": (_choice("off", "compression"), "off", "viscosity switch: off (alpha everywhere), "
+        "switch": (_choice("off", "compression"), "compression", "viscosity switch: off (alpha everywhere), "
                    "or compression (alpha scaled per particle by its compression rate -div v against "
                    "the kernel's crossing rate c / l: full at bores and fronts, weak in smooth waves)"),
-        "switch_scale": (_positive, 0.05, "compression switch: s = min(1, l max(-div v, 0) / (c K)), "
-                         "this K"),
+        "switch_scale": (_positive, 0.05, "compression switch: s = min(1, max(s_min, l max(-div v, 0) "
+                         "/ (c K))), this K"),
+        "switch_pair": (_positive, 0.5, "compression switch: a pair closing in at a_ij gets at "
+                        "least alpha min(1, a_ij / (c K_p)), this K_p (impacts, pairing at walls)"),
+        "switch_min": (_nonneg, 0.2, "compression switch: the floor s_min of the switch (some "
+                       "viscosity everywhere keeps the particle noise down)"),
     },
     "friction": {
         "manning": (_nonneg, 0.0, "Manning n [s m^-1/3]; 0 turns friction off"),
@@ -182,8 +191,9 @@ SCHEMA = {
                             "move so that every rank owns the same number of particles; 0: never"),
     },
     "redistribution": {
-        "every": (_int_in(0, 10**9), 0, "steps between redistributions of the particles on the "
-                  "initial lattice over the wet area (MLS remap; parsw/redistribution.py); 0: never"),
+        "every": (_int_in(0, 10**9), None, "steps between redistributions of the particles on the "
+                  "initial lattice over the wet area (MLS remap; parsw/redistribution.py); 0: never; "
+                  "default 20 for a 2D dam break, 0 otherwise"),
         "disorder": (_nonneg, 0.0, "also redistribute when the cloud's disorder exceeds this: 1 - the "
                      "mean ratio of the smallest to the largest spread of each particle's neighbours "
                      "(0.008 on the lattice; 0.02 is a good threshold); 0: no disorder trigger"),
@@ -401,6 +411,13 @@ def _check_consistency(c):
             read_dem(dem)
         except BedError as e:
             raise _err(p, f"[bed] dem = {c.bed.dem!r}", str(e)) from None
+    # the devices a scene needs: a 2D dam break stretches along the flow and parts the particle
+    # columns at its thin front (L1 1.6 % at dx 10 and 5 without them, 0.2 % and 0.1 % with)
+    stretching = c.case.dim == 2 and c.case.scene == "dam_break"
+    if c.numerics.kernel_shape is None:
+        object.__setattr__(c.numerics, "kernel_shape", "elliptic" if stretching else "circular")
+    if c.redistribution.every is None:
+        object.__setattr__(c.redistribution, "every", 20 if stretching else 0)
     if c.particles.hsml_max_factor is None:
         object.__setattr__(c.particles, "hsml_max_factor", 200.0 if c.case.dim == 1 else 20.0)
     if c.particles.hsml_max_factor < 1.0:

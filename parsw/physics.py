@@ -48,7 +48,7 @@ class ShallowWater:
         v = case.viscosity
         self.visc = (v.alpha, v.beta, v.eps)
         self.num = Sph(self.kind, self.dim, float(self.g), float(v.alpha), float(v.beta),
-                       float(v.eps))
+                       float(v.eps), float(v.switch_pair) if v.switch != "off" else 0.0)
         self.lmax = None
         self.dlnh = None          # d ln h / dt of the owned particles at the last evaluation
         self.stats = dict(evaluations=0, depth_s=0.0, force_s=0.0, ghost_s=0.0, renorm_s=0.0, pairs=0,
@@ -102,17 +102,17 @@ class ShallowWater:
             d = max(d, float(y0 - p.y.min()), float(p.y.max() - y1))
         return d
 
-    def switch(self, p):
-        """Per-particle viscosity switch s in [0, 1] (alpha_ij = alpha (s_i + s_j) / 2): 1 without
-        a switch; with [viscosity] switch = "compression", s = min(1, l max(-div v, 0) / (c K))
-        from the compression rate -div v = d ln h / dt of the last evaluation (1 where it is not
-        known: the first evaluation, after a redistribution). A bore or a thinning front
-        (-div v ~ c / l) gets the full alpha, a long wave (-div v l / c ~ l / wavelength) little."""
+    def switch(self, p, divv):
+        """Per-particle viscosity switch s in [0, 1] (alpha_ij = alpha (s_i + s_j) / 2) of
+        [viscosity] switch = "compression": s = min(1, max(s_min, l max(-div v, 0) / (c K))) with
+        the renormalised div v of this evaluation's positions and velocities (a switch lagged by
+        a step misses a wall impact: a front that was thinning slams into its mirror image with
+        s_min). A bore or an impact (-div v ~ c / l) gets the full alpha, a long wave
+        (-div v l / c ~ l / wavelength) little."""
         v = self.case.viscosity
-        if v.switch == "off" or self.dlnh is None or self.dlnh.shape[0] != p.n:
-            return np.ones(p.n)
         c = np.sqrt(self.g * p.depth)
-        return np.minimum(1.0, np.maximum(self.dlnh, 0.0) * p.hsml / (c * v.switch_scale + 1e-300))
+        s = np.maximum(-divv, 0.0) * p.hsml / (c * v.switch_scale + 1e-300)
+        return np.minimum(1.0, np.maximum(s, v.switch_min))
 
     def guess(self, p, dt):
         """First depths for the solve: the continuity equation over the dt since the last
@@ -169,14 +169,13 @@ class ShallowWater:
         st = self.stats
         plan, xl, yl, ml, grid = self.solve(p, dt)
         t0 = time.perf_counter()
-        fields = [(p.vx, "vx"), (p.vy, "vy"), (p.depth, "s"), (p.hsml, "s"), (p.alpha, "s"),
-                  (self.switch(p), "s")]
+        fields = [(p.vx, "vx"), (p.vy, "vy"), (p.depth, "s"), (p.hsml, "s"), (p.alpha, "s")]
         bed = self.bed.at(p.x, p.y) if (self.has_bed or self.eta_form) else None
         if self.eta_form:
             fields.append((p.depth + bed[0], "s"))
         if self.aniso:
             fields.append((p.metric(), "m"))
-        vx, vy, hl, ll, al, sl, *rest = plan.gather(*fields)
+        vx, vy, hl, ll, al, *rest = plan.gather(*fields)
         el = rest.pop(0) if self.eta_form else None
         minv_l = self.shape(rest[0])[0] if self.aniso else self._circle(plan.n_local)[0]
         sup = make_support(ll, minv_l, self.aniso)
@@ -185,16 +184,26 @@ class ShallowWater:
         ay = np.empty(p.n)
         rate = np.empty(p.n)
         t1 = time.perf_counter()
-        if self.vila or self.aniso or self.eta_form:
-            # one sweep: the renormalisation B, and the velocity gradient the elliptic kernel needs
+        switch = self.case.viscosity.switch != "off"
+        if self.vila or self.aniso or self.eta_form or switch:
+            # one sweep: the renormalisation B, and the velocity gradient that the elliptic
+            # kernel and the viscosity switch need
             b = np.empty((p.n, 4))
-            grad = np.empty((p.n if self.aniso else 0, 4))
-            renormalise(xl, yl, vx, vy, ml, hl, sup, grid, num, p.n, self.aniso, b, grad)
+            grad = np.empty((p.n if (self.aniso or switch) else 0, 4))
+            renormalise(xl, yl, vx, vy, ml, hl, sup, grid, num, p.n, self.aniso or switch, b,
+                        grad)
             if self.aniso:
                 self.grad = grad
         t2 = time.perf_counter()
         ghost_s = t1 - t0
         renorm_s = t2 - t1
+        if switch:
+            (sl,) = plan.gather((self.switch(p, grad[:, 0] + grad[:, 3]), "s"))
+            t3 = time.perf_counter()
+            ghost_s += t3 - t2
+            t2 = t3
+        else:
+            sl = np.ones(plan.n_local)
         if self.eta_form:
             npairs = accel_eta(xl, yl, vx, vy, ml, hl, el, b, sl, sup, grid, num, p.n, ax, ay, rate)
         elif self.vila:

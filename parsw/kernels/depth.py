@@ -141,8 +141,9 @@ def solve_depth(x, y, mass, hsml_coef, depth_guess, n_owned, kind, dim, tol, max
     hsml_reach being half the range the ghosts cover; at the cap the depth is the plain summation
     value (a fixed point of the capped equation). A particle without neighbours (alpha = 0) is
     isolated: l = cap, h = its self term. A step is limited to a factor 2 either way. Converged
-    where |R|/h <= tol, or after a Newton step |dh|/h <= sqrt(tol) (quadratic convergence: the
-    residual after it is ~ C (dh/h)^2 h with C < 0.1, below tol; saves the check's sum).
+    where |R|/h <= tol, checked with a last sum so that alpha belongs to the final l (a step
+    accepted unchecked would leave alpha off by |dh|/h, which unbalances a lake at rest against
+    its rest-state raster).
 
     Returns (iterations of the slowest particle, number not converged within maxiter, number whose
     smoothing length was held by hsml_reach below hsml_max: the caller must widen the ghost layer
@@ -153,7 +154,6 @@ def solve_depth(x, y, mass, hsml_coef, depth_guess, n_owned, kind, dim, tol, max
     l_i amax_i (the paper's section 3.5: Newton-Raphson at fixed shape).
     """
     lim_all = min(hsml_max, hsml_reach)
-    sqrt_tol = np.sqrt(tol)
     held_by_reach = hsml_reach < hsml_max
     rbuf = np.empty(x.shape[0])      # a particle's candidates: at most all local particles
     mbuf = np.empty(x.shape[0])
@@ -213,16 +213,7 @@ def solve_depth(x, y, mass, hsml_coef, depth_guess, n_owned, kind, dim, tol, max
             # (capped, nearly dry) branch; near the root the step is small and convergence quadratic
             den = dim * res + a
             hn = h * (1.0 - dim * res / den) if den > 0.0 else s
-            hn = min(max(hn, 0.5 * h), 2.0 * h)
-            # converged by the step: convergence is quadratic (|R'|/h ~ C (dh/h)^2, C ~ 0.005-0.08
-            # measured), so a step below sqrt(tol) leaves a residual below tol without a check
-            ln = hsml_coef[i] * inv_pow_dim(hn, dim)
-            if den > 0.0 and abs(hn - h) <= sqrt_tol * h and ln < lim:
-                h = hn
-                l = ln
-                done = True
-                break
-            h = hn
+            h = min(max(hn, 0.5 * h), 2.0 * h)
         if not done:
             # Newton cycles (two depths both near-consistent, e.g. a particle pressed on its wall
             # image): bisection on R(h) = h - S(l(h)), which is < 0 where l is capped and > 0

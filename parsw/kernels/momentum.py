@@ -55,6 +55,24 @@ def viscosity_pi(dx, dy, dvx, dvy, r2, hsml_ij, c_ij, depth_ij, visc_alpha, visc
 
 
 @njit
+def pair_alpha(num, s_i, s_j, dx, dy, dvx, dvy, r2, c_ij):
+    """alpha_ij of a pair: alpha (s_i + s_j) / 2 from the particles' switches, and at least
+    alpha min(1, a_ij / (c_ij K_p)) from the pair's own approach speed a_ij = -v_ij . x_ij / r_ij
+    when the switch is on (num.pair_scale = K_p > 0): two particles closing in on each other at a
+    fair fraction of the wave speed always get the full viscosity, whatever the flow around them
+    does (a thinning sheet slamming into a wall: without it they pair and the depth diverges)."""
+    a = num.visc_alpha * 0.5 * (s_i + s_j)
+    if num.pair_scale > 0.0:
+        appr = -(dvx * dx + dvy * dy) / np.sqrt(r2)
+        sp = appr / (c_ij * num.pair_scale + 1e-300)
+        if sp > 1.0:
+            sp = 1.0
+        if num.visc_alpha * sp > a:
+            a = num.visc_alpha * sp
+    return a
+
+
+@njit
 def _grad_factors(hsml, kind, dim, n):
     """Per-particle 1/l and sigma / l^(d+1): dW/dr(r, l) = sigma f'(r/l) / l^(d+1)."""
     sigma = kernel_sigma(kind, dim)
@@ -124,11 +142,13 @@ def accel_variational(x, y, vx, vy, mass, depth, alpha, vswitch, sup, grid, num,
                 ci_ = half_gd * fi * gi
                 cj_ = half_gd * ratio[j] * gj
                 if visc:
+                    dvx = vx[i] - vx[j]
+                    dvy = vy[i] - vy[j]
+                    cij = 0.5 * (ci + cel[j])
                     pij = 0.5 * viscosity_pi(
-                        dx, dy, vx[i] - vx[j], vy[i] - vy[j], r2, 0.5 * (li + lj),
-                        0.5 * (ci + cel[j]), 0.5 * (depth[i] + depth[j]),
-                        num.visc_alpha * 0.5 * (vswitch[i] + vswitch[j]), num.visc_beta,
-                        num.visc_eps)
+                        dx, dy, dvx, dvy, r2, 0.5 * (li + lj), cij, 0.5 * (depth[i] + depth[j]),
+                        pair_alpha(num, vswitch[i], vswitch[j], dx, dy, dvx, dvy, r2, cij),
+                        num.visc_beta, num.visc_eps)
                     ci_ += pij * gi
                     cj_ += pij * gj
                 fx = ci_ * eix + cj_ * ejx
@@ -293,11 +313,13 @@ def accel_vila(x, y, vx, vy, mass, depth, bmat, vswitch, sup, grid, num, n_owned
                 gj = dscale[j] * kernel_df(kind, dim, rj * inv_l[j]) / rj
                 visc_ij = 0.0          # half the viscous pressure term h_i h_j Pi_ij / 2
                 if visc:
+                    dvx = vx[i] - vx[j]
+                    dvy = vy[i] - vy[j]
+                    cij = 0.5 * (cel[i] + cel[j])
                     visc_ij = 0.5 * hi * hj * viscosity_pi(
-                        dx, dy, vx[i] - vx[j], vy[i] - vy[j], r2, 0.5 * (li + lj),
-                        0.5 * (cel[i] + cel[j]), 0.5 * (hi + hj),
-                        num.visc_alpha * 0.5 * (vswitch[i] + vswitch[j]), num.visc_beta,
-                        num.visc_eps)
+                        dx, dy, dvx, dvy, r2, 0.5 * (li + lj), cij, 0.5 * (hi + hj),
+                        pair_alpha(num, vswitch[i], vswitch[j], dx, dy, dvx, dvy, r2, cij),
+                        num.visc_beta, num.visc_eps)
                 si = (press[i] + visc_ij) * gi
                 sj = (press[j] + visc_ij) * gj
                 # F = (P_i + V) B_i grad W(l_i) + (P_j + V) B_j grad W(l_j), grad W = g e
@@ -369,10 +391,14 @@ def accel_eta(x, y, vx, vy, mass, depth, eta, bmat, vswitch, sup, grid, num, n_o
                 rate += mass[j] * ((vx[i] - vx[j]) * gx + (vy[i] - vy[j]) * gy)
                 if visc:
                     lj = hsml[j]
-                    pij = viscosity_pi(dx, dy, vx[i] - vx[j], vy[i] - vy[j], dx * dx + dy * dy,
-                                       0.5 * (li + lj), 0.5 * (ci + np.sqrt(g * depth[j])),
+                    dvx = vx[i] - vx[j]
+                    dvy = vy[i] - vy[j]
+                    r2 = dx * dx + dy * dy
+                    cij = 0.5 * (ci + np.sqrt(g * depth[j]))
+                    pij = viscosity_pi(dx, dy, dvx, dvy, r2, 0.5 * (li + lj), cij,
                                        0.5 * (depth[i] + depth[j]),
-                                       num.visc_alpha * 0.5 * (vswitch[i] + vswitch[j]),
+                                       pair_alpha(num, vswitch[i], vswitch[j], dx, dy, dvx, dvy,
+                                                  r2, cij),
                                        num.visc_beta, num.visc_eps)
                     vxs += mass[j] * pij * gx
                     vys += mass[j] * pij * gy

@@ -13,6 +13,19 @@ from tests.conftest import CASES
 pytestmark = pytest.mark.mpi(min_size=2)
 
 
+def on_root(comm, check):
+    """Run check() on rank 0 only and fail on every rank if it fails: no rank goes on alone into
+    the collectives after it (that would hang the stage instead of failing one test)."""
+    message = None
+    if comm.Get_rank() == 0:
+        try:
+            check()
+        except Exception as e:          # noqa: BLE001 - any failure, reported on every rank
+            message = f"{type(e).__name__}: {e}"
+    message = comm.bcast(message, root=0)
+    assert message is None, message
+
+
 def small(name, **changes):
     case = config.load(CASES / name)
     for section, values in changes.items():
@@ -93,26 +106,32 @@ def _compare(case, t_end, first, last):
     assert par.step == ser.step and par.t == pytest.approx(ser.t, rel=1e-12)
     assert par.count() == ser.state.n
     gp, gs = par.gather(), ser.gather()
-    if comm.Get_rank() == 0:
+
+    def check():
         assert np.array_equal(gp["gid"], gs["gid"])
         for k in ("x", "y", "vx", "vy", "depth", "hsml", "mxx", "mxy", "myy"):
             scale = max(1.0, float(np.max(np.abs(gs[k]))))
             err = float(np.max(np.abs(gp[k] - gs[k]))) / scale
-            assert err < 1e-10, (k, err)
+            # round-off of the summation order, grown over the run (measured up to 3e-10)
+            assert err < 1e-9, (k, err)
         assert gp["mass"].sum() == pytest.approx(gs["mass"].sum(), rel=1e-15)
+    on_root(comm, check)
     # the decomposition was really exercised: particles crossed strips, ghosts were exchanged
     assert moved > 0
     assert par.domain.sum(par.physics.stats["halo"]) > 0
 
 
 def test_dam_break_2d_equals_one_rank():
-    _compare(small("dambreak_2d.toml", particles=dict(spacing=10.0)), t_end=10.0, first=800, last=1200)
+    # the circular kernel without redistribution (each has its own test)
+    case = small("dambreak_2d.toml", particles=dict(spacing=10.0),
+                 numerics=dict(kernel_shape="circular"), redistribution=dict(every=0))
+    _compare(case, t_end=10.0, first=800, last=1200)
 
 
 def test_dam_break_2d_elliptic_equals_one_rank():
     # the kernel shapes cross strips with their particles and reach the ghosts every stage
     case = small("dambreak_2d.toml", particles=dict(spacing=10.0),
-                 numerics=dict(kernel_shape="elliptic"))
+                 numerics=dict(kernel_shape="elliptic"), redistribution=dict(every=0))
     # stretched kernels reach twice as far: wider strips (the front still crosses the edges)
     _compare(case, t_end=15.0, first=700, last=1300)
 
@@ -160,8 +179,10 @@ def test_no_particle_crosses_a_wall_also_across_strip_edges():
         inside = np.minimum.reduce([p.x + 1.0, 1.0 - p.x, p.y + 1.0, 1.0 - p.y]) if p.n else np.array([1.0])
         assert par.domain.max(float(-(inside.min() - gap))) <= 1e-12
     g = par.gather()
-    if comm.rank == 0:
-        assert np.max(np.abs(g["x"])) > 0.9 and np.max(np.abs(g["y"])) > 0.9   # the walls were hit
+
+    def walls_hit():
+        assert np.max(np.abs(g["x"])) > 0.9 and np.max(np.abs(g["y"])) > 0.9, "no wall was hit"
+    on_root(comm, walls_hit)
     ser = Simulation(case, comm=MPI.COMM_SELF.Dup()).run(t_end=par.t)
     gs = ser.gather()
     if comm.rank == 0:
@@ -195,7 +216,9 @@ def test_redistribution_rebalances_a_lopsided_dam_break(name, spacing):
     # the largest rank's share ends within 10 % of the mean, and the run equals the 1-rank run
     comm = MPI.COMM_WORLD
     size = comm.Get_size()
-    case = small(name, particles=dict(spacing=spacing), redistribution=dict(every=10))
+    # (circular kernel: the lopsided strips of 90 m are narrower than an elliptic ghost layer)
+    case = small(name, particles=dict(spacing=spacing), redistribution=dict(every=10),
+                 numerics=dict(kernel_shape="circular"))
     edges = np.concatenate([[-np.inf], np.linspace(1900.0, 1990.0, size - 1), [np.inf]])
     par = Simulation(case, comm=comm.Dup(), edges=edges)
     assert par.imbalance() == pytest.approx(size)

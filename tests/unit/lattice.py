@@ -32,8 +32,8 @@ def support(hsml, minv=None):
     return make_support(hsml, np.empty((0, 3)) if minv is None else minv, minv is not None)
 
 
-def sph(kind, dim, g=9.81, visc=(0.0, 0.0, 0.01)):
-    return Sph(kind, dim, g, *visc)
+def sph(kind, dim, g=9.81, visc=(0.0, 0.0, 0.01), switch_scale=0.0):
+    return Sph(kind, dim, g, *visc, switch_scale)
 
 
 def circle(n):

@@ -41,7 +41,8 @@ BAD = [
     ("t_end = 30.0", "", ["[run] t_end", "missing"]),
     ("dim = 1", "dim = 2", ["[domain] y", "missing"]),
     ("x_lo = \"wall\"", "x_lo = \"sponge\"", ["[domain] x_lo", "'open'"]),
-    ("cfl = 0.4", "cfl = 5.0", ["[numerics] cfl", "at most 2"]),
+    ('momentum = "variational"', 'momentum = "variational"\ncfl = 5.0', ["[numerics] cfl", "at most 1",
+                                                                      "leapfrog"]),
     ("x_lo = \"wall\"", "x_lo = \"periodic\"", ["[domain] x_lo = 'periodic', x_hi = 'wall'",
                                                  "both periodic"]),
 ]

@@ -47,8 +47,7 @@ def test_matches_brute_force(dim, kind):
         hb, lb, ab = brute_depth(i, x, y, mass, coef[i], dim, kind)
         assert depth[i] == pytest.approx(hb, rel=1e-12)
         assert hsml[i] == pytest.approx(lb, rel=1e-12)
-        # alpha is that of the last sum: a final Newton step below sqrt(tol) = 1e-7 may follow it
-        assert alpha[i] == pytest.approx(ab, rel=1e-7)
+        assert alpha[i] == pytest.approx(ab, rel=1e-10)
     # converged: the summation with the solved l gives back h
     check = np.empty(n)
     sum_depth(x, y, mass, hsml, n, kind, dim, cells(x, y, 2 * hsml.max()), check)

@@ -93,7 +93,11 @@ def test_flood_map_holds_the_maxima(full_run):
     xc = x0 + (np.arange(a.shape[0]) + 0.5) * cell
     assert np.allclose(a[xc < 600], 10.0, rtol=1e-3)          # the reservoir, never higher
     assert np.all(np.isnan(a[xc > 1400]))                     # never wet at t <= 10 s
-    assert np.all(a[(xc > 1000) & (xc < 1100)] > 2.0)         # flooded below the dam
+    # flooded below the dam: a cell's maximum is Ritter's depth at its upstream edge at t = 10 s
+    from parsw.analytic import stoker
+    below = (xc > 1000) & (xc < 1100)
+    ritter, _ = stoker(xc[below] - 0.5 * cell, 10.0, 1000.0, 10.0, 0.0)
+    assert np.allclose(a[below].max(axis=1), ritter, rtol=0.1)    # measured within 4 %
     assert np.array_equal(np.isnan(a), np.isnan(e))
     with h5py.File(out / "flood.h5") as f:
         full = f["max_depth"][...].T                  # full precision; the grid has 6 digits

@@ -41,17 +41,17 @@ def test_workprecision_command_end_to_end(tmp_path):
     assert len(read_peer(peer)) == 2
     out = tmp_path / "wp"
     rc = main([str(CASES / "dambreak_2d.toml"), "--spacing", "25", "12.5", "--set", "run.t_end=5",
-               "--config", "lf=numerics.integrator=leapfrog,numerics.cfl=0.5", "--peer", str(peer),
+               "--config", "rk=numerics.integrator=rk4,numerics.cfl=0.5", "--peer", str(peer),
                "--target", "0.01", "--out", str(out)])
     assert rc == 0
     rows = list(csv.DictReader(open(out / "workprecision.csv")))
     assert [(r["config"], float(r["spacing"])) for r in rows] == [
-        ("shipped", 25.0), ("shipped", 12.5), ("lf", 25.0), ("lf", 12.5), ("peer:fv", 10.0),
+        ("shipped", 25.0), ("shipped", 12.5), ("rk", 25.0), ("rk", 12.5), ("peer:fv", 10.0),
         ("peer:fv", 5.0)]
     for r in rows[:4]:
         assert 0 < float(r["error"]) < 0.1 and float(r["run_s"]) > 0
-    # leapfrog: one evaluation per step (+ the first); rk4: four
-    lf, rk = rows[2], rows[0]
+    # leapfrog (the default): one evaluation per step (+ the first); rk4: four
+    lf, rk = rows[0], rows[2]
     assert int(lf["evaluations"]) == int(lf["steps"]) + 1
     assert int(rk["evaluations"]) == 4 * int(rk["steps"]) + 1
     assert (out / "workprecision.png").stat().st_size > 1000

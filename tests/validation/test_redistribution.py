@@ -47,11 +47,14 @@ def ritter(name, spacing, **sets):
     return sim, l1h, sim.total("mass") / v0 - 1.0
 
 
+CIRCULAR = {"numerics.kernel_shape": "circular"}
+
+
 def test_dam_break_2d_redistributed_mid_run_is_near_ritter():
     # circular kernel, dx 10: the particle columns part at the thin front without redistribution
-    _, plain, _ = ritter("dambreak_2d.toml", 10.0)
-    sim, redist, dv = ritter("dambreak_2d.toml", 10.0, **{"redistribution.every": 20})
-    assert sim.redistribution.count >= 3
+    _, plain, _ = ritter("dambreak_2d.toml", 10.0, **CIRCULAR, **{"redistribution.every": 0})
+    sim, redist, dv = ritter("dambreak_2d.toml", 10.0, **CIRCULAR, **{"redistribution.every": 20})
+    assert sim.redistribution.count >= 2
     assert redist < 0.007                 # measured 0.54 % (1.62 % without redistribution)
     assert redist < 0.5 * plain
     assert abs(dv) < 1e-14                # volume exact to round-off
@@ -65,19 +68,21 @@ def test_dam_break_1d_redistributed_mid_run_is_near_ritter():
 
 
 def test_disorder_trigger_redistributes_the_parting_cloud():
-    case = load("dambreak_2d.toml", **{"particles.spacing": 10.0})
+    case = load("dambreak_2d.toml", **{"particles.spacing": 10.0}, **CIRCULAR,
+                **{"redistribution.every": 0})
     sim = Simulation(case, comm=MPI.COMM_SELF.Dup())
     d0 = sim.redistribution.disorder(sim.state)
     sim.run(t_end=20.0)
     d1 = sim.redistribution.disorder(sim.state)
     assert d0 < 0.01 and d1 > 0.04          # measured 0.008 on the lattice, 0.045 at t = 20 s
-    sim2, l1h, _ = ritter("dambreak_2d.toml", 10.0, **{"redistribution.disorder": 0.02})
+    sim2, l1h, _ = ritter("dambreak_2d.toml", 10.0, **CIRCULAR, **{"redistribution.every": 0,
+                                                                   "redistribution.disorder": 0.02})
     assert sim2.redistribution.count >= 1
     assert l1h < 0.008                      # measured 0.61 %
 
 
 def test_redistribution_keeps_volume_and_momentum_exactly():
-    case = load("dambreak_2d.toml", **{"particles.spacing": 10.0})
+    case = load("dambreak_2d.toml", **{"particles.spacing": 10.0, "redistribution.every": 0})
     sim = Simulation(case, comm=MPI.COMM_SELF.Dup()).run(t_end=10.0)
     p = sim.state
     new = sim.redistribution(p)

@@ -21,7 +21,8 @@ def shoreline_1d(t, th, g=9.81):
     return np.sort(np.roots([A, -s * np.cos(w * t), C]).real)
 
 
-@pytest.mark.parametrize("name,dx,tol", [("thacker_1d.toml", 50.0, dict(surface=2e-4, vel=1e-3)),
+# 1D: leapfrog at CFL 0.5 measures 2.0e-4 / 3.1e-4 at worst (RK4 at CFL 0.4: 1.6e-4 / 2.7e-4, 3x the time)
+@pytest.mark.parametrize("name,dx,tol", [("thacker_1d.toml", 50.0, dict(surface=3e-4, vel=1e-3)),
                                          ("thacker_2d.toml", 400.0, dict(surface=1.5e-2, vel=1.5e-2))])
 def test_thacker_moving_shoreline(name, dx, tol):
     case = config.with_overrides(config.load(CASES / name), [f"particles.spacing={dx}"])
