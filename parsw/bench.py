@@ -44,6 +44,9 @@ spacing = {spacing}
 momentum = "{momentum}"
 integrator = "{integrator}"
 cfl = {cfl}
+kernel_shape = "circular"
+[redistribution]
+every = 0
 [run]
 t_end = 1e9
 """
@@ -60,26 +63,28 @@ def bench_case(n_particles, momentum, integrator="rk4", cfl=0.4):
 
 def developed(case, comm, t_dev, folder="out/bench"):
     """A Simulation of `case` at t = t_dev, restarted from the checkpoint of a run to t_dev
-    (made here the first time, on these ranks; any rank count reads it). Returns (sim, made_s):
-    the seconds it took to make the checkpoint, or 0 when it was there."""
+    (made here the first time with the leapfrog at CFL 0.5, whatever the case's integrator: the
+    state is the flow's, not the stepper's; on these ranks; any rank count reads it). Returns
+    (sim, made_s): the seconds it took to make the checkpoint, or 0 when it was there."""
     from parsw.io.checkpoint import CheckpointError, check_checkpoint, read_checkpoint, write_checkpoint
     from parsw.simulation import Simulation
+    maker = case.replace("numerics", integrator="leapfrog", cfl=0.5)
     path = Path(folder) / (f"developed_{case.domain.y[1]:g}m_{case.numerics.momentum}_"
-                           f"{case.numerics.integrator}_cfl{case.numerics.cfl:g}_t{t_dev:g}.h5")
+                           f"t{t_dev:g}.h5")
     made = 0.0
     ok = False
     if comm.rank == 0 and path.exists():
         try:
-            check_checkpoint(path, case)
+            check_checkpoint(path, maker)
             ok = True
         except CheckpointError:
             ok = False
     if not comm.bcast(ok, root=0):
         t0 = time.perf_counter()
-        sim = Simulation(case, comm=comm.Dup()).run(t_end=t_dev)
+        sim = Simulation(maker, comm=comm.Dup()).run(t_end=t_dev)
         if comm.rank == 0:
             path.parent.mkdir(parents=True, exist_ok=True)
-        write_checkpoint(path, sim, config.to_toml(case), {})
+        write_checkpoint(path, sim, config.to_toml(maker), {})
         made = time.perf_counter() - t0
     return Simulation(case, comm=comm.Dup(), restart=read_checkpoint(path, comm)), made
 

@@ -102,16 +102,16 @@ class ShallowWater:
             d = max(d, float(y0 - p.y.min()), float(p.y.max() - y1))
         return d
 
-    def switch(self, p, divv):
+    def switch(self, p, compression):
         """Per-particle viscosity switch s in [0, 1] (alpha_ij = alpha (s_i + s_j) / 2) of
-        [viscosity] switch = "compression": s = min(1, max(s_min, l max(-div v, 0) / (c K))) with
-        the renormalised div v of this evaluation's positions and velocities (a switch lagged by
-        a step misses a wall impact: a front that was thinning slams into its mirror image with
-        s_min). A bore or an impact (-div v ~ c / l) gets the full alpha, a long wave
-        (-div v l / c ~ l / wavelength) little."""
+        [viscosity] switch = "compression": s = min(1, max(s_min, l max(-div v, 0) / (c K))) from
+        the compression rate -div v (inf where unknown: s = 1). A bore (-div v ~ c / l) gets the
+        full alpha, a long wave (-div v l / c ~ l / wavelength) little; a pair closing in fast
+        gets it whatever its particles' switches say (momentum.pair_alpha: a thinning sheet that
+        slams into a wall)."""
         v = self.case.viscosity
         c = np.sqrt(self.g * p.depth)
-        s = np.maximum(-divv, 0.0) * p.hsml / (c * v.switch_scale + 1e-300)
+        s = np.maximum(compression, 0.0) * p.hsml / (c * v.switch_scale + 1e-300)
         return np.minimum(1.0, np.maximum(s, v.switch_min))
 
     def guess(self, p, dt):
@@ -185,7 +185,8 @@ class ShallowWater:
         rate = np.empty(p.n)
         t1 = time.perf_counter()
         switch = self.case.viscosity.switch != "off"
-        if self.vila or self.aniso or self.eta_form or switch:
+        renorm = self.vila or self.aniso or self.eta_form
+        if renorm:
             # one sweep: the renormalisation B, and the velocity gradient that the elliptic
             # kernel and the viscosity switch need
             b = np.empty((p.n, 4))
@@ -198,7 +199,15 @@ class ShallowWater:
         ghost_s = t1 - t0
         renorm_s = t2 - t1
         if switch:
-            (sl,) = plan.gather((self.switch(p, grad[:, 0] + grad[:, 3]), "s"))
+            # -div v of this evaluation where the renormalisation sweep runs anyway; else the
+            # continuity rate of the last one (no extra sweep; the pair criterion is immediate)
+            if renorm:
+                compression = -(grad[:, 0] + grad[:, 3])
+            elif self.dlnh is not None and self.dlnh.shape[0] == p.n:
+                compression = self.dlnh
+            else:
+                compression = np.full(p.n, np.inf)
+            (sl,) = plan.gather((self.switch(p, compression), "s"))
             t3 = time.perf_counter()
             ghost_s += t3 - t2
             t2 = t3
