@@ -112,8 +112,7 @@ def main(argv=None):
 
 
 def _plot(png, rows, title):
-    from parsw.plot import _pyplot
-    from parsw.io.atomic import atomic_path
+    from parsw.plot import _pyplot, save_png
     plt = _pyplot()
     if plt is None:
         return False
@@ -130,9 +129,7 @@ def _plot(png, rows, title):
                   else "RMS surface error at the gauges [m]")
     ax.set_title(title)
     ax.legend()
-    with atomic_path(png) as tmp:
-        fig.savefig(tmp, format="png", dpi=110)
-    plt.close(fig)
+    save_png(plt, fig, png)
     return True
 
 

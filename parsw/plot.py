@@ -43,6 +43,14 @@ def _pyplot():
     return plt
 
 
+def save_png(plt, fig, png, dpi=110):
+    """Write a figure whole or not at all (a temporary name, then renamed), and close it."""
+    from parsw.io.atomic import atomic_path
+    with atomic_path(png) as tmp:
+        fig.savefig(tmp, format="png", dpi=dpi)
+    plt.close(fig)
+
+
 def _obstacles_in(case_text):
     """The [obstacles] polygons of the case text stored with a snapshot ({} if none)."""
     import tomllib

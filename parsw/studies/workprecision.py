@@ -350,8 +350,7 @@ def main(argv=None):
 
 
 def _plot(png, rows, peer, title, ylabel):
-    from parsw.io.atomic import atomic_path
-    from parsw.plot import _pyplot
+    from parsw.plot import _pyplot, save_png
     plt = _pyplot()
     if plt is None:
         return False
@@ -365,9 +364,7 @@ def _plot(png, rows, peer, title, ylabel):
     ax.set_title(f"{title}: work-precision")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
-    with atomic_path(png) as tmp:
-        fig.savefig(tmp, format="png", dpi=110)
-    plt.close(fig)
+    save_png(plt, fig, png)
     return True
 
 
