@@ -52,7 +52,7 @@ t_end = 1e9
 """
 
 
-def bench_case(n_particles, momentum, integrator="rk4", cfl=0.4):
+def bench_case(n_particles, momentum, integrator="leapfrog", cfl=0.5):
     """A 2D dam break (1000 m reservoir) with about n_particles on a lattice of spacing 1 m
     widened or narrowed across y (periodic), so every size has the same per-particle work."""
     spacing = 1.0

@@ -33,8 +33,9 @@ def _parser():
     bench.add_argument("--particles", type=int, default=100_000, help="about this many particles")
     bench.add_argument("--steps", type=int, default=5, help="steps timed")
     bench.add_argument("--momentum", default="variational", choices=["variational", "vila"])
-    bench.add_argument("--integrator", default="rk4", choices=["rk4", "leapfrog"])
-    bench.add_argument("--cfl", type=float, default=0.4)
+    bench.add_argument("--integrator", default="leapfrog", choices=["rk4", "leapfrog"],
+                       help="the solver's default (leapfrog), or rk4")
+    bench.add_argument("--cfl", type=float, default=0.5)
     bench.add_argument("--develop", type=float, default=10.0,
                        help="simulated seconds of dam break before the timed steps (checkpointed)")
     wp = sub.add_parser("workprecision", add_help=False,
