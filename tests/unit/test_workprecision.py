@@ -60,3 +60,23 @@ def test_workprecision_command_end_to_end(tmp_path):
 def test_workprecision_refuses_a_case_without_an_error_measure(tmp_path, capsys):
     assert main([str(CASES / "lake_bump_1d.toml"), "--spacing", "0.05", "--out", str(tmp_path)]) == 2
     assert "no error measure" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("name,spacing,sets,bound", [
+    # measured: 12.6 mm (dx 0.5), 0.36 % (column at dx 0.05), 7.6 % crest loss (dx 0.5)
+    ("conical_island.toml", 0.5, ["run.t_end=10.5"], 0.02),
+    ("column_2d.toml", 0.05, ["run.t_end=0.3"], 0.01),
+    ("solitary_1d.toml", 0.5, [], 0.15),
+])
+def test_every_error_measure_scores_its_case(tmp_path, name, spacing, sets, bound):
+    out = tmp_path / "wp"
+    args = [str(CASES / name), "--spacing", str(spacing), "--out", str(out)]
+    for s in sets:
+        args += ["--set", s]
+    assert main(args) == 0
+    (row,) = list(csv.DictReader(open(out / "workprecision.csv")))
+    assert 0.0 < float(row["error"]) < bound
+    if name == "conical_island.toml":
+        assert 0.0 <= float(row["peak_error"]) < 1.0 and float(row["arrival_error_s"]) < 1.0
+    if name == "solitary_1d.toml":
+        assert abs(float(row["celerity_error"])) < 0.01
