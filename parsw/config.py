@@ -158,8 +158,6 @@ SCHEMA = {
                        "(kick-drift-kick, one depth solve + force per step) or rk4 (the paper's, four)"),
         "cfl": (_positive, 0.5, "CFL number of the time step (0.5 stays stable where a thin front "
                 "slams into a wall; 0.7 is accurate on smooth flows; limit 1 leapfrog, 2 rk4)"),
-        "cfl_force": (_nonneg, 0.0, "force condition of the step, dt <= C min sqrt(l / |a|) "
-                      "(particles slamming into walls); this C, 0: off"),
         "depth_tol": (_positive, 1e-14, "Newton-Raphson tolerance |R|/h of the depth solve"),
         "depth_maxiter": (_int_in(1, 1000), 50, "Newton-Raphson iteration limit"),
         "gravity": (_positive, 9.81, "gravity [m/s^2]"),

@@ -6,7 +6,7 @@ import numpy as np
 from parsw.cases import global_particles, rest_level, wall_gap
 from parsw.integrator import INTEGRATORS
 from parsw.kernels.anisotropic import evolve_metric
-from parsw.kernels.cfl import min_cfl_time, min_force_time
+from parsw.kernels.cfl import min_cfl_time
 from parsw.kernels.friction import apply_manning
 from parsw.parallel.domain import Domain
 from parsw.parallel.strips import balanced_edges, owner_of
@@ -158,17 +158,14 @@ class Simulation:
         return float(np.max(np.abs(self.physics.bed.correction.z)))
 
     def time_step(self):
-        """Global step: the least of CFL min_i l_i / (c_i + |v_i|) and the force condition
-        C_f min_i sqrt(l_i / |a_i|) ([numerics] cfl_force; 0 turns it off)."""
+        """Global CFL step: CFL min_i l_i / (c_i + |v_i|)."""
         p = self.state
         hsml = p.hsml
         if self.physics.aniso:               # the smallest semi-axis l / a_max (det A = 1)
             hsml = p.hsml / self.physics.shape(p.metric())[1]
         nm = self.case.numerics
-        local = nm.cfl * min_cfl_time(p.vx, p.vy, p.depth, hsml, p.n, nm.gravity)
-        if nm.cfl_force > 0.0 and self.acc is not None:
-            local = min(local, nm.cfl_force * min_force_time(self.acc[0], self.acc[1], hsml, p.n))
-        return self.domain.min(local)
+        local = min_cfl_time(p.vx, p.vy, p.depth, hsml, p.n, nm.gravity)
+        return nm.cfl * self.domain.min(local)
 
     def advance(self, dt):
         """One step of length dt (the case's integrator), then the kernel shapes, friction, walls,
