@@ -66,12 +66,10 @@ def leapfrog_step(p, rhs, dt, acc):
 class Integrator:
     name: str
     step: Callable
-    evaluations: int        # rhs evaluations per step
-    carries_acc: bool       # step() returns the new state's accelerations
     cfl_max: float          # largest CFL number accepted in a case (stability, measured)
 
 
 INTEGRATORS = {
-    "rk4": Integrator("rk4", rk4_step, 4, False, 2.0),
-    "leapfrog": Integrator("leapfrog", leapfrog_step, 1, True, 1.0),
+    "rk4": Integrator("rk4", rk4_step, 2.0),
+    "leapfrog": Integrator("leapfrog", leapfrog_step, 1.0),
 }

@@ -46,7 +46,6 @@ class ShallowWater:
         self.aniso = case.numerics.kernel_shape == "elliptic"
         self.grad = None          # velocity gradient of the owned particles (elliptic kernel)
         v = case.viscosity
-        self.visc = (v.alpha, v.beta, v.eps)
         self.num = Sph(self.kind, self.dim, float(self.g), float(v.alpha), float(v.beta),
                        float(v.eps), float(v.switch_pair) if v.switch != "off" else 0.0)
         self.lmax = None

@@ -38,59 +38,6 @@ def _sums(kind, dim, rbuf, mbuf, ncand, hsml):
 
 
 @njit
-def _collect_sum(i, x, y, mass, radius, minv, aniso, grid, rbuf, mbuf, kind, dim, l):
-    """_collect, and in the same pass the sums of _sums at smoothing length l (the first
-    Newton-Raphson residual costs no second pass over the candidates). Returns (count, S, alpha)."""
-    xi = x[i]
-    yi = y[i]
-    r2max = radius * radius
-    ny, start, index = grid.ny, grid.start, grid.index
-    inv = 1.0 / l
-    s = 0.0
-    a = 0.0
-    n = 0
-    if aniso:
-        ixx, ixy, iyy = minv[i, 0], minv[i, 1], minv[i, 2]
-        cx0, cx1, cy0, cy1 = box_cells(grid, xi, yi, radius * np.sqrt(iyy), radius * np.sqrt(ixx))
-        for cx in range(cx0, cx1 + 1):
-            for kk in range(start[cx * ny + cy0], start[cx * ny + cy1 + 1]):
-                j = index[kk]
-                dx = xi - x[j]
-                dy = yi - y[j]
-                r2 = dx * dx * ixx + 2.0 * dx * dy * ixy + dy * dy * iyy
-                if r2 < r2max:
-                    r = np.sqrt(r2)
-                    rbuf[n] = r
-                    mbuf[n] = mass[j]
-                    n += 1
-                    q = r * inv
-                    if q < 2.0:
-                        f, df = kernel_f_df(kind, dim, q)
-                        s += mass[j] * f
-                        a -= mass[j] * q * df
-    else:
-        cx0, cx1, cy0, cy1 = box_cells(grid, xi, yi, radius, radius)
-        for cx in range(cx0, cx1 + 1):
-            for kk in range(start[cx * ny + cy0], start[cx * ny + cy1 + 1]):
-                j = index[kk]
-                dx = xi - x[j]
-                dy = yi - y[j]
-                r2 = dx * dx + dy * dy
-                if r2 < r2max:
-                    r = np.sqrt(r2)
-                    rbuf[n] = r
-                    mbuf[n] = mass[j]
-                    n += 1
-                    q = r * inv
-                    if q < 2.0:
-                        f, df = kernel_f_df(kind, dim, q)
-                        s += mass[j] * f
-                        a -= mass[j] * q * df
-    scale = kernel_sigma(kind, dim) * (inv if dim == 1 else inv * inv)
-    return n, s * scale, a * scale
-
-
-@njit
 def _collect(i, x, y, mass, radius, minv, aniso, grid, rbuf, mbuf):
     """Distances r_ij < radius and volumes m_j of the candidates of particle i (self included)
     into rbuf, mbuf (as long as the local arrays: never too small); with aniso, r_ij is the
@@ -171,9 +118,7 @@ def solve_depth(x, y, mass, hsml_coef, depth_guess, n_owned, kind, dim, tol, max
             h = s
         l = min(hsml_coef[i] * inv_pow_dim(h, dim), lim)
         reach = min(2.0 * grow * l, 2.0 * lim)
-        # the candidates, and the first residual's sums in the same pass
-        ncand, s1, a1 = _collect_sum(i, x, y, mass, reach, minv, aniso, grid, rbuf, mbuf, kind,
-                                     dim, l)
+        ncand = _collect(i, x, y, mass, reach, minv, aniso, grid, rbuf, mbuf)
         a = 0.0
         done = False
         it = 0
@@ -186,10 +131,7 @@ def solve_depth(x, y, mass, hsml_coef, depth_guess, n_owned, kind, dim, tol, max
             if 2.0 * l > reach:      # the support outgrew the candidates: collect again
                 reach = min(2.0 * grow * l, 2.0 * lim)
                 ncand = _collect(i, x, y, mass, reach, minv, aniso, grid, rbuf, mbuf)
-            if it == 1:
-                s, a = s1, a1
-            else:
-                s, a = _sums(kind, dim, rbuf, mbuf, ncand, l)
+            s, a = _sums(kind, dim, rbuf, mbuf, ncand, l)
             if capped:
                 if hsml_coef[i] * inv_pow_dim(s, dim) >= lim:   # still at the cap: fixed point h = S(cap)
                     h = s
