@@ -183,7 +183,7 @@ def _particles(case, x, y, depth0, area, vx, vy):
     hsml0 = case.particles.hsml_factor * (dx if dim == 1 else np.sqrt(dx * dy))
     n = x.size
     norm = lattice_sum(KERNEL_IDS[case.numerics.kernel], dim, hsml0, dx, dy)
-    return Particles(x=x, y=y, vx=vx, vy=vy, mass=area * depth0 / norm,
+    return Particles(x=x, y=y, vx=vx, vy=vy, volume=area * depth0 / norm,
                      hsml_coef=hsml0 * depth0 ** (1.0 / dim), depth=depth0.copy(),
                      hsml=np.full(n, hsml0), alpha=dim * depth0, mxx=np.ones(n), mxy=np.zeros(n),
                      myy=np.ones(n), gid=np.arange(n, dtype=np.int64))

@@ -168,14 +168,14 @@ def run_case(case_path, out=None, comm=None, restart_path=None, quiet=False, ove
         output.restore(restart)
         if comm.Get_rank() == 0:
             print(f"restarted from {restart_path} at t = {sim.t:g} s, step {sim.step}", flush=True)
-    volume0 = sim.total("mass")
+    volume0 = sim.total("volume")
     t1 = time.perf_counter()
     sim.run(hooks=[output])
     t2 = time.perf_counter()
     if progress is not None:
         progress.close(sim)
     written = output.finish(sim)
-    volume1 = sim.total("mass")
+    volume1 = sim.total("volume")
     n = sim.count()
     parts = sim.gather()
     if comm.Get_rank() == 0:

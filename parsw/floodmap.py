@@ -32,7 +32,7 @@ class FloodMap:
 
     def update(self, p, bed=None):
         eta = p.depth if bed is None else p.depth + bed
-        spacing = np.sqrt(p.mass / p.depth) if self.dim == 2 else p.mass / p.depth
+        spacing = np.sqrt(p.volume / p.depth) if self.dim == 2 else p.volume / p.depth
         raster_max(p.x, p.y, p.depth, eta, 0.5 * spacing, p.n, self.x0, self.y0, self.cell,
                    self.nx, self.ny, self.max_depth, self.max_eta)
 

@@ -11,7 +11,8 @@ FIELDS = {
     "y": (np.float64, "m", "position across (0 in 1D)"),
     "vx": (np.float64, "m/s", "depth-averaged velocity, x"),
     "vy": (np.float64, "m/s", "depth-averaged velocity, y"),
-    "mass": (np.float64, "m^(d+1)", "water volume of the column m = w h (constant)"),
+    "volume": (np.float64, "m^(d+1)", "water volume of the column m = w h, constant (the paper's "
+               "particle mass over the density; `mass` in files before 2026-12)"),
     "hsml_coef": (np.float64, "m^((d+1)/d)", "C = l0 h0^(1/d), so that l = C h^(-1/d)"),
     "depth": (np.float64, "m", "water depth h by summation"),
     "hsml": (np.float64, "m", "smoothing length l"),
@@ -55,7 +56,3 @@ class Particles:
 
     def set_metric(self, m):
         self.mxx, self.mxy, self.myy = (np.ascontiguousarray(m[:, k]) for k in range(3))
-
-    def volume(self):
-        """Local water volume sum m_i."""
-        return float(self.mass.sum())

@@ -137,7 +137,7 @@ class ShallowWater:
         while True:
             t0 = time.perf_counter()
             reach = min(self.lmax * (1.0 + SKIN), self.cap)
-            plan, xl, yl, ml, cl = dom.ghost_plan(p.x, p.y, 2.0 * reach, drift, (p.mass, "s"),
+            plan, xl, yl, ml, cl = dom.ghost_plan(p.x, p.y, 2.0 * reach, drift, (p.volume, "s"),
                                                  (p.hsml_coef, "s"))
             grid = make_grid(xl, yl, cell)
             t1 = time.perf_counter()

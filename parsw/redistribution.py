@@ -63,7 +63,7 @@ class Redistribution:
 
     # ------------------------------------------------------------------ local particle sums
     def _local(self, p):
-        """Owned + ghost particles around this strip: (x, y, fields, mass, depth, hsml, minv,
+        """Owned + ghost particles around this strip: (x, y, fields, volume, depth, hsml, minv,
         aniso, grid, reach) with fields (eta, vx, vy) as an (n, 3) array."""
         ph = self.physics
         dom = self.domain
@@ -73,7 +73,7 @@ class Redistribution:
         reach = 2.0 * lmax * 1.001
         drift = dom.max(ph._drift(p))
         eta = p.depth + ph.bed_at(p.x, p.y)
-        fields = [(p.mass, "s"), (p.depth, "s"), (p.hsml, "s"), (eta, "s"), (p.vx, "vx"),
+        fields = [(p.volume, "s"), (p.depth, "s"), (p.hsml, "s"), (eta, "s"), (p.vx, "vx"),
                   (p.vy, "vy")]
         if aniso:
             fields.append((p.metric(), "m"))
@@ -163,7 +163,7 @@ class Redistribution:
         # where the interpolation smooths) goes to the moving water, dm_k ~ m_k |v_k|, so that
         # still water keeps its depth exactly; uniformly where nothing moves
         speed = np.hypot(new.vx, new.vy)
-        loc = np.array([float(p.mass.sum()), float(new.mass.sum()), float((new.mass * speed).sum())])
+        loc = np.array([float(p.volume.sum()), float(new.volume.sum()), float((new.volume * speed).sum())])
         tot = np.empty(3)
         dom.comm.Allreduce(loc, tot, op=MPI.SUM)
         v_old, v_new, v_moving = tot
@@ -171,14 +171,14 @@ class Redistribution:
             raise RuntimeError("redistribution found no wet lattice node")
         dv = v_old - v_new
         if v_moving > 0.0 and dv > -0.5 * v_moving:
-            new.mass *= 1.0 + dv * speed / v_moving
+            new.volume *= 1.0 + dv * speed / v_moving
         else:
-            new.mass *= v_old / v_new
+            new.volume *= v_old / v_new
         # momentum: the lost (P_old - P_new) goes to the moving water, dv_k ~ |v_k|, so that
         # still water stays exactly still (uniform where nothing moves)
-        loc = np.array([float((p.mass * p.vx).sum()), float((p.mass * p.vy).sum()),
-                        float((new.mass * new.vx).sum()), float((new.mass * new.vy).sum()),
-                        float((new.mass * speed).sum())])
+        loc = np.array([float((p.volume * p.vx).sum()), float((p.volume * p.vy).sum()),
+                        float((new.volume * new.vx).sum()), float((new.volume * new.vy).sum()),
+                        float((new.volume * speed).sum())])
         tot = np.empty(5)
         dom.comm.Allreduce(loc, tot, op=MPI.SUM)
         dp = tot[0:2] - tot[2:4]
@@ -191,7 +191,7 @@ class Redistribution:
         self.count += 1
         self.last = dict(particles_before=dom.sum(p.n), particles_after=dom.sum(n_new),
                          shepard_nodes=dom.sum(int((keep & (used == 0)).sum())),
-                         volume_change=dom.sum(float(new.mass.sum())) - v_old)
+                         volume_change=dom.sum(float(new.volume.sum())) - v_old)
         return new
 
 

@@ -46,7 +46,7 @@ def local_sums(case, parts, px, py, extra=None):
         idx, y, x = _periodic_images(idx, y, x, *case.domain.y, cell)
     grid = make_grid(x, y, cell)
     point_sums(np.ascontiguousarray(px, dtype=float), np.ascontiguousarray(py, dtype=float), x, y,
-               get("vx")[idx], get("vy")[idx], get("mass")[idx], get("depth")[idx],
+               get("vx")[idx], get("vy")[idx], get("volume")[idx], get("depth")[idx],
                get("hsml")[idx], minv[idx] if aniso else minv, aniso, KERNEL_IDS[case.numerics.kernel], case.case.dim,
                grid, sums, f[idx])
     return sums

@@ -254,7 +254,7 @@ class Simulation:
         return self
 
     def total(self, name):
-        """Global sum of a field (e.g. 'mass' gives the water volume)."""
+        """Global sum of a field (e.g. 'volume' gives the water volume)."""
         return self.domain.sum(float(getattr(self.state, name).sum()))
 
     def imbalance(self):

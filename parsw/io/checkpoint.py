@@ -80,19 +80,19 @@ def check_checkpoint(path, case):
             if attrs.get("format") != FORMAT:
                 raise CheckpointError(f"{path}: not a parsw checkpoint (format attribute "
                                       f"{attrs.get('format')!r}, expected {FORMAT!r})")
-            missing = [k for k in FIELDS if f"fields/{k}" not in f]
+            missing = [k for k in FIELDS if _dataset(f, k) not in f]
             missing += [k for k in ("stage/ax", "stage/ay", "ranks/counts", "ranks/edges") if k not in f]
             if case.numerics.kernel_shape == "elliptic" and "stage/grad" not in f:
                 missing.append("stage/grad")
             if missing:
                 raise CheckpointError(f"{path}: incompatible checkpoint: missing {', '.join(missing)}")
             n = int(f["ranks/counts"][...].sum())
-            bad = [k for k in FIELDS if f[f"fields/{k}"].shape[0] != n]
+            bad = [k for k in FIELDS if f[_dataset(f, k)].shape[0] != n]
             if bad:
                 raise CheckpointError(f"{path}: corrupt checkpoint: fields {', '.join(bad)} do not "
                                       f"hold the {n} particles of /ranks/counts")
             for k in FIELDS:          # read everything once: a damaged file fails here
-                f[f"fields/{k}"][...]
+                f[_dataset(f, k)][...]
     except CheckpointError:
         raise
     except Exception as e:              # noqa: BLE001 - h5py raises OSError, KeyError, ...
@@ -101,6 +101,18 @@ def check_checkpoint(path, case):
     if diff:
         raise CheckpointError(f"{path}: made for another case: " + "; ".join(diff))
     return attrs
+
+
+# fields renamed since older checkpoints were written: new name -> old name
+RENAMED = {"volume": "mass"}
+
+
+def _dataset(f, name):
+    """The dataset of field `name` in checkpoint f (its old name in files written before a rename)."""
+    key = f"fields/{name}"
+    if key not in f and name in RENAMED and f"fields/{RENAMED[name]}" in f:
+        return f"fields/{RENAMED[name]}"
+    return key
 
 
 def read_checkpoint(path, comm):
@@ -116,7 +128,7 @@ def read_checkpoint(path, comm):
             sl = slice(lo, lo + int(counts[rank]))
         else:
             sl = slice(None)
-        fields = {k: f[f"fields/{k}"][sl] for k in FIELDS}
+        fields = {k: f[_dataset(f, k)][sl] for k in FIELDS}
         ax, ay = f["stage/ax"][sl], f["stage/ay"][sl]
         grad = f["stage/grad"][sl] if "stage/grad" in f else None
         dlnh = f["stage/dlnh"][sl] if "stage/dlnh" in f else None

@@ -33,7 +33,7 @@ def particle_blocks(p, rank, bed=None):
         "particles/xyz": np.column_stack([p.x, p.y, eta]),
         "particles/velocity": np.column_stack([p.vx, p.vy, np.zeros(n)]),
         "particles/depth": p.depth, "particles/eta": eta, "particles/vx": p.vx,
-        "particles/vy": p.vy, "particles/hsml": p.hsml, "particles/volume": p.mass,
+        "particles/vy": p.vy, "particles/hsml": p.hsml, "particles/volume": p.volume,
         "particles/rank": np.full(n, rank, dtype=np.int32), "particles/gid": p.gid,
     }
 

@@ -38,7 +38,7 @@ def _sums(kind, dim, rbuf, mbuf, ncand, hsml):
 
 
 @njit
-def _collect(i, x, y, mass, radius, minv, aniso, grid, rbuf, mbuf):
+def _collect(i, x, y, vol, radius, minv, aniso, grid, rbuf, mbuf):
     """Distances r_ij < radius and volumes m_j of the candidates of particle i (self included)
     into rbuf, mbuf (as long as the local arrays: never too small); with aniso, r_ij is the
     stretched distance sqrt(x^T M_i^-1 x) (kernels/anisotropic.py), searched over the box of
@@ -62,7 +62,7 @@ def _collect(i, x, y, mass, radius, minv, aniso, grid, rbuf, mbuf):
                 r2 = dx * dx * ixx + 2.0 * dx * dy * ixy + dy * dy * iyy
                 if r2 < r2max:
                     rbuf[n] = np.sqrt(r2)
-                    mbuf[n] = mass[j]
+                    mbuf[n] = vol[j]
                     n += 1
         return n
     cx0, cx1, cy0, cy1 = box_cells(grid, xi, yi, radius, radius)
@@ -74,13 +74,13 @@ def _collect(i, x, y, mass, radius, minv, aniso, grid, rbuf, mbuf):
             r2 = dx * dx + dy * dy
             if r2 < r2max:
                 rbuf[n] = np.sqrt(r2)
-                mbuf[n] = mass[j]
+                mbuf[n] = vol[j]
                 n += 1
     return n
 
 
 @njit
-def solve_depth(x, y, mass, hsml_coef, depth_guess, n_owned, kind, dim, tol, maxiter, hsml_max,
+def solve_depth(x, y, vol, hsml_coef, depth_guess, n_owned, kind, dim, tol, maxiter, hsml_max,
                 hsml_reach, minv, amax, aniso, grid, out_depth, out_hsml, out_alpha):
     """Newton-Raphson depth solve for the owned particles 0..n_owned-1.
 
@@ -113,12 +113,12 @@ def solve_depth(x, y, mass, hsml_coef, depth_guess, n_owned, kind, dim, tol, max
         lim = lim_all / amax[i]
         h = depth_guess[i]
         if not h > 0.0:
-            ncand = _collect(i, x, y, mass, 2.0 * lim, minv, aniso, grid, rbuf, mbuf)
+            ncand = _collect(i, x, y, vol, 2.0 * lim, minv, aniso, grid, rbuf, mbuf)
             s, a = _sums(kind, dim, rbuf, mbuf, ncand, lim)
             h = s
         l = min(hsml_coef[i] * inv_pow_dim(h, dim), lim)
         reach = min(2.0 * grow * l, 2.0 * lim)
-        ncand = _collect(i, x, y, mass, reach, minv, aniso, grid, rbuf, mbuf)
+        ncand = _collect(i, x, y, vol, reach, minv, aniso, grid, rbuf, mbuf)
         a = 0.0
         done = False
         it = 0
@@ -130,7 +130,7 @@ def solve_depth(x, y, mass, hsml_coef, depth_guess, n_owned, kind, dim, tol, max
                 l = lim
             if 2.0 * l > reach:      # the support outgrew the candidates: collect again
                 reach = min(2.0 * grow * l, 2.0 * lim)
-                ncand = _collect(i, x, y, mass, reach, minv, aniso, grid, rbuf, mbuf)
+                ncand = _collect(i, x, y, vol, reach, minv, aniso, grid, rbuf, mbuf)
             s, a = _sums(kind, dim, rbuf, mbuf, ncand, l)
             if capped:
                 if hsml_coef[i] * inv_pow_dim(s, dim) >= lim:   # still at the cap: fixed point h = S(cap)
@@ -160,7 +160,7 @@ def solve_depth(x, y, mass, hsml_coef, depth_guess, n_owned, kind, dim, tol, max
             # Newton cycles (two depths both near-consistent, e.g. a particle pressed on its wall
             # image): bisection on R(h) = h - S(l(h)), which is < 0 where l is capped and > 0
             # for large h (self term ~ h m sigma / C^d < h)
-            ncand = _collect(i, x, y, mass, 2.0 * lim, minv, aniso, grid, rbuf, mbuf)
+            ncand = _collect(i, x, y, vol, 2.0 * lim, minv, aniso, grid, rbuf, mbuf)
             s_cap, a = _sums(kind, dim, rbuf, mbuf, ncand, lim)
             lo = 0.5 * min(s_cap, (hsml_coef[i] / lim) ** dim)
             hi = max(h, s_cap)
@@ -196,7 +196,7 @@ def solve_depth(x, y, mass, hsml_coef, depth_guess, n_owned, kind, dim, tol, max
 
 
 @njit
-def sum_depth(x, y, mass, hsml, n_owned, kind, dim, grid, out_depth):
+def sum_depth(x, y, vol, hsml, n_owned, kind, dim, grid, out_depth):
     """Plain summation h_i = sum_j m_j W(r_ij, l_i) at fixed l over the box of 2 l (the depth
     sweep of the benchmark, the C reference's loop). Returns the number of candidates examined."""
     cand = 0
@@ -216,6 +216,6 @@ def sum_depth(x, y, mass, hsml, n_owned, kind, dim, grid, out_depth):
                 r2 = dx * dx + dy * dy
                 cand += 1
                 if r2 < lim2:
-                    s += mass[j] * kernel_f(kind, dim, np.sqrt(r2) * inv)
+                    s += vol[j] * kernel_f(kind, dim, np.sqrt(r2) * inv)
         out_depth[i] = s * sigma * inv ** dim
     return cand

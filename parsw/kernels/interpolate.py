@@ -17,7 +17,7 @@ from parsw.kernels.smoothing import kernel_w
 
 
 @njit
-def point_sums(px, py, x, y, vx, vy, mass, depth, hsml, minv, aniso, kind, dim, grid, out, extra):
+def point_sums(px, py, x, y, vx, vy, vol, depth, hsml, minv, aniso, kind, dim, grid, out, extra):
     """Adds (H, S, H vx, H vy, sum_j w_j f_j W) at points (px, py) to out (npts, 5), f = extra
     (e.g. the surface elevation: Shepard-interpolated as F / S), from particles binned with
     cell >= 2 max l a_max (the box of one cell around each point searched). With aniso, W is each
@@ -41,12 +41,12 @@ def point_sums(px, py, x, y, vx, vy, mass, depth, hsml, minv, aniso, kind, dim, 
                     r = np.sqrt(dx * dx + dy * dy)
                 if r < 2.0 * hsml[j]:
                     wk = kernel_w(kind, dim, r, hsml[j])
-                    w = mass[j] * wk
+                    w = vol[j] * wk
                     out[p, 0] += w
-                    out[p, 1] += mass[j] / depth[j] * wk
+                    out[p, 1] += vol[j] / depth[j] * wk
                     out[p, 2] += w * vx[j]
                     out[p, 3] += w * vy[j]
-                    out[p, 4] += mass[j] / depth[j] * wk * extra[j]
+                    out[p, 4] += vol[j] / depth[j] * wk * extra[j]
 
 
 @njit
@@ -59,10 +59,10 @@ def finish_points(sums, out_depth, out_vx, out_vy):
         out_vy[p] = sums[p, 3] / h if h > 0.0 else 0.0
 
 
-def interpolate_points(px, py, x, y, vx, vy, mass, depth, hsml, minv, aniso, kind, dim, grid,
+def interpolate_points(px, py, x, y, vx, vy, vol, depth, hsml, minv, aniso, kind, dim, grid,
                        out_depth, out_vx, out_vy):
     """Depth and velocity at points (px, py) from all the particles given."""
     sums = np.zeros((px.shape[0], 5))
-    point_sums(px, py, x, y, vx, vy, mass, depth, hsml, minv, aniso, kind, dim, grid, sums,
+    point_sums(px, py, x, y, vx, vy, vol, depth, hsml, minv, aniso, kind, dim, grid, sums,
                np.zeros(x.shape[0]))
     finish_points(sums, out_depth, out_vx, out_vy)

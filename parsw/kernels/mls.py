@@ -19,7 +19,7 @@ from parsw.kernels.smoothing import kernel_w
 
 
 @njit
-def mls_points(px, py, x, y, f, mass, depth, hsml, minv, aniso, kind, dim, scale, rcond, grid,
+def mls_points(px, py, x, y, f, vol, depth, hsml, minv, aniso, kind, dim, scale, rcond, grid,
                out, out_s, out_mls, out_t):
     """MLS values out (npts, nf) of the particle fields f (n, nf) at points (px, py); out_s the
     Shepard sums S_k, out_mls 1 where the linear MLS was used, 0 where Shepard (or no particle:
@@ -55,7 +55,7 @@ def mls_points(px, py, x, y, f, mass, depth, hsml, minv, aniso, kind, dim, scale
                     r = np.sqrt(dx * dx + dy * dy)
                 if r >= 2.0 * hsml[j]:
                     continue
-                wk = mass[j] / depth[j] * kernel_w(kind, dim, r, hsml[j])
+                wk = vol[j] / depth[j] * kernel_w(kind, dim, r, hsml[j])
                 pv[0] = 1.0
                 pv[1] = dx / scale
                 pv[2] = dy / scale

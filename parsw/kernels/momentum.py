@@ -85,7 +85,7 @@ def _grad_factors(hsml, kind, dim, n):
 
 
 @njit
-def accel_variational(x, y, vx, vy, mass, depth, alpha, vswitch, sup, grid, num, n_owned, out_ax,
+def accel_variational(x, y, vx, vy, vol, depth, alpha, vswitch, sup, grid, num, n_owned, out_ax,
                       out_ay, out_rate):
     """Variational SWE-SPH acceleration of the owned particles. Returns interacting pairs counted.
     Per-particle factors (h/alpha, sqrt(g h), 1/l, sigma/l^(d+1)) are computed once, not per pair."""
@@ -156,13 +156,13 @@ def accel_variational(x, y, vx, vy, mass, depth, alpha, vswitch, sup, grid, num,
                 dvx = vx[i] - vx[j]
                 dvy = vy[i] - vy[j]
                 if i < n_owned:
-                    out_ax[i] -= mass[j] * fx
-                    out_ay[i] -= mass[j] * fy
-                    out_rate[i] += mass[j] * gi * (dvx * eix + dvy * eiy)
+                    out_ax[i] -= vol[j] * fx
+                    out_ay[i] -= vol[j] * fy
+                    out_rate[i] += vol[j] * gi * (dvx * eix + dvy * eiy)
                 if j < n_owned:
-                    out_ax[j] += mass[i] * fx
-                    out_ay[j] += mass[i] * fy
-                    out_rate[j] += mass[i] * gj * (dvx * ejx + dvy * ejy)
+                    out_ax[j] += vol[i] * fx
+                    out_ay[j] += vol[i] * fy
+                    out_rate[j] += vol[i] * gj * (dvx * ejx + dvy * ejy)
     return npairs
 
 
@@ -191,7 +191,7 @@ def _invert(axx, axy, ayx, ayy, dim, out_b, i):
 
 
 @njit
-def renormalise(x, y, vx, vy, mass, depth, sup, grid, num, n_owned, want_grad, out_b, out_g):
+def renormalise(x, y, vx, vy, vol, depth, sup, grid, num, n_owned, want_grad, out_b, out_g):
     """One gather sweep over each owned particle's support for both
 
         B_i = [sum_j w_j grad_i W(x_ij, l_i) (x) (x_j - x_i)]^-1   (row-major bxx, bxy, byx, byy)
@@ -232,7 +232,7 @@ def renormalise(x, y, vx, vy, mass, depth, sup, grid, num, n_owned, want_grad, o
                 r, ex, ey = stretch(dx, dy, minv, i, aniso)
                 if r >= 2.0 * li or r == 0.0:
                     continue
-                gw = dscale[i] * kernel_df(kind, dim, r * inv_l[i]) / r * mass[j] / depth[j]
+                gw = dscale[i] * kernel_df(kind, dim, r * inv_l[i]) / r * vol[j] / depth[j]
                 gx = gw * ex
                 gy = gw * ey
                 # (x_j - x_i) = -(dx, dy)
@@ -257,7 +257,7 @@ def renormalise(x, y, vx, vy, mass, depth, sup, grid, num, n_owned, want_grad, o
 
 
 @njit
-def accel_vila(x, y, vx, vy, mass, depth, bmat, vswitch, sup, grid, num, n_owned, out_ax, out_ay,
+def accel_vila(x, y, vx, vy, vol, depth, bmat, vswitch, sup, grid, num, n_owned, out_ax, out_ay,
                out_rate):
     """Vila / renormalised SWE-SPH acceleration of the owned particles. Returns interacting pairs.
     Per-particle g h^2 / 2, sqrt(g h), w = m / h, 1/l and sigma/l^(d+1) are computed once."""
@@ -276,7 +276,7 @@ def accel_vila(x, y, vx, vy, mass, depth, bmat, vswitch, sup, grid, num, n_owned
     for i in range(n):
         press[i] = 0.5 * g * depth[i] * depth[i]
         cel[i] = np.sqrt(g * depth[i])
-        w[i] = mass[i] / depth[i]
+        w[i] = vol[i] / depth[i]
     ny, start, index = grid.ny, grid.start, grid.index
     bx, by, minv, aniso = sup.bx, sup.by, sup.minv, sup.aniso
     for i in range(n):
@@ -330,16 +330,16 @@ def accel_vila(x, y, vx, vy, mass, depth, bmat, vswitch, sup, grid, num, n_owned
                 if i < n_owned:
                     out_ax[i] -= w[j] * fx / hi
                     out_ay[i] -= w[j] * fy / hi
-                    out_rate[i] += mass[j] * gi * (dvx * eix + dvy * eiy)
+                    out_rate[i] += vol[j] * gi * (dvx * eix + dvy * eiy)
                 if j < n_owned:
                     out_ax[j] += w[i] * fx / hj
                     out_ay[j] += w[i] * fy / hj
-                    out_rate[j] += mass[i] * gj * (dvx * ejx + dvy * ejy)
+                    out_rate[j] += vol[i] * gj * (dvx * ejx + dvy * ejy)
     return npairs
 
 
 @njit
-def accel_eta(x, y, vx, vy, mass, depth, eta, bmat, vswitch, sup, grid, num, n_owned, out_ax,
+def accel_eta(x, y, vx, vy, vol, depth, eta, bmat, vswitch, sup, grid, num, n_owned, out_ax,
               out_ay, out_rate):
     """Well-balanced (surface-gradient) acceleration of the owned particles, bed slope included:
 
@@ -385,10 +385,10 @@ def accel_eta(x, y, vx, vy, mass, depth, eta, bmat, vswitch, sup, grid, num, n_o
                 gw = dscale[i] * kernel_df(kind, dim, r * inv_l[i]) / r
                 gx = gw * ex
                 gy = gw * ey
-                de = (eta[j] - eta[i]) * mass[j] / depth[j]
+                de = (eta[j] - eta[i]) * vol[j] / depth[j]
                 sx += de * gx
                 sy += de * gy
-                rate += mass[j] * ((vx[i] - vx[j]) * gx + (vy[i] - vy[j]) * gy)
+                rate += vol[j] * ((vx[i] - vx[j]) * gx + (vy[i] - vy[j]) * gy)
                 if visc:
                     lj = hsml[j]
                     dvx = vx[i] - vx[j]
@@ -400,8 +400,8 @@ def accel_eta(x, y, vx, vy, mass, depth, eta, bmat, vswitch, sup, grid, num, n_o
                                        pair_alpha(num, vswitch[i], vswitch[j], dx, dy, dvx, dvy,
                                                   r2, cij),
                                        num.visc_beta, num.visc_eps)
-                    vxs += mass[j] * pij * gx
-                    vys += mass[j] * pij * gy
+                    vxs += vol[j] * pij * gx
+                    vys += vol[j] * pij * gy
         out_ax[i] = -g * (bmat[i, 0] * sx + bmat[i, 1] * sy) - vxs
         out_ay[i] = -g * (bmat[i, 2] * sx + bmat[i, 3] * sy) - vys
         out_rate[i] = rate

@@ -114,7 +114,7 @@ def _compare(case, t_end, first, last):
             err = float(np.max(np.abs(gp[k] - gs[k]))) / scale
             # round-off of the summation order, grown over the run (measured up to 3e-10)
             assert err < 1e-9, (k, err)
-        assert gp["mass"].sum() == pytest.approx(gs["mass"].sum(), rel=1e-15)
+        assert gp["volume"].sum() == pytest.approx(gs["volume"].sum(), rel=1e-15)
     on_root(comm, check)
     # the decomposition was really exercised: particles crossed strips, ghosts were exchanged
     assert moved > 0
@@ -229,7 +229,7 @@ def test_redistribution_rebalances_a_lopsided_dam_break(name, spacing):
     gp, gs = par.gather(), ser.gather()
     if comm.rank == 0:
         assert par.step == ser.step and np.array_equal(gp["gid"], gs["gid"])
-        for k in ("x", "y", "vx", "vy", "depth", "mass"):
+        for k in ("x", "y", "vx", "vy", "depth", "volume"):
             assert np.max(np.abs(gp[k] - gs[k])) < 1e-10 * max(1.0, np.max(np.abs(gs[k]))), k
 
 
@@ -276,11 +276,11 @@ def test_periodic_x_ring_equals_one_rank(dim, spacing):
     comm = MPI.COMM_WORLD
     case = _periodic_solitary(dim, spacing)
     par = Simulation(case, comm=comm.Dup(), edges=_edges(comm.Get_size(), 20.0, 60.0))
-    v0 = par.total("mass")
+    v0 = par.total("volume")
     par.run()
     ser = Simulation(case, comm=MPI.COMM_SELF.Dup()).run()
     gp, gs = par.gather(), ser.gather()
-    assert abs(par.total("mass") / v0 - 1.0) < 1e-14
+    assert abs(par.total("volume") / v0 - 1.0) < 1e-14
     if comm.rank == 0:
         assert par.step == ser.step and np.array_equal(gp["gid"], gs["gid"])
         crest = gp["x"][np.argmax(gp["depth"])]

@@ -65,17 +65,17 @@ def test_normalised_and_gradient_by_quadrature(kind, ratio, angle):
     assert mom == pytest.approx(-np.eye(2), abs=2e-3)
 
 
-def solve(x, y, mass, coef, m, minv, amax, aniso):
+def solve(x, y, vol, coef, m, minv, amax, aniso):
     n = x.size
     d, l, a = np.full(n, 1.0), np.empty(n), np.empty(n)
-    _, nfail, _, _ = solve_depth(x, y, mass, coef, d.copy(), n, CUBIC_SPLINE, 2, 1e-15, 100, 50.0, 50.0,
+    _, nfail, _, _ = solve_depth(x, y, vol, coef, d.copy(), n, CUBIC_SPLINE, 2, 1e-15, 100, 50.0, 50.0,
                               minv, amax, aniso, cells(x, y, 4.0), d, l, a)
     assert nfail == 0
     return d, l, a
 
 
 def test_circular_limit_is_the_circular_kernel_exactly():
-    x, y, mass, h0 = jittered(2, n_side=10, depth=lambda x, y: 1.0 + 0.1 * x)
+    x, y, vol, h0 = jittered(2, n_side=10, depth=lambda x, y: 1.0 + 0.1 * x)
     n = x.size
     coef = 1.3 * h0 ** 0.5
     _, minv, amax = shape(n, 1.0, 0.0)
@@ -83,17 +83,17 @@ def test_circular_limit_is_the_circular_kernel_exactly():
     vx, vy = rng.normal(size=n), rng.normal(size=n)
     out = []
     for args in ((minv, amax, True), circle(n)):
-        d, l, a = solve(x, y, mass, coef, None, *args)
+        d, l, a = solve(x, y, vol, coef, None, *args)
         grid = cells(x, y, 4.0)
         sup = support(l, args[0] if args[2] else None)
         num = sph(CUBIC_SPLINE, 2, G, (1.0, 2.0, 0.01))
         ax, ay = np.empty(n), np.empty(n)
-        accel_variational(x, y, vx, vy, mass, d, a, np.ones(x.size), sup, grid, num, n, ax, ay, np.empty(x.size))
+        accel_variational(x, y, vx, vy, vol, d, a, np.ones(x.size), sup, grid, num, n, ax, ay, np.empty(x.size))
         b = np.empty((n, 4))
         gr = np.empty((n, 4))
-        renormalise(x, y, vx, vy, mass, d, sup, grid, num, n, True, b, gr)
+        renormalise(x, y, vx, vy, vol, d, sup, grid, num, n, True, b, gr)
         bx, by = np.empty(n), np.empty(n)
-        accel_vila(x, y, vx, vy, mass, d, b, np.ones(x.size), sup, grid, num, n, bx, by, np.empty(x.size))
+        accel_vila(x, y, vx, vy, vol, d, b, np.ones(x.size), sup, grid, num, n, bx, by, np.empty(x.size))
         out.append(np.concatenate([d, l, a, ax, ay, b.ravel(), gr.ravel(), bx, by]))
     assert np.array_equal(out[0], out[1])
 
@@ -102,19 +102,19 @@ def test_circular_limit_is_the_circular_kernel_exactly():
 def test_elliptic_depth_and_force_is_energy_gradient(ratio, angle):
     # lattice depth with the stretched kernel matches the circular one (both normalised), and the
     # variational force at fixed shape is -grad E / m by finite differences
-    x, y, mass, h0 = jittered(2, n_side=14, jitter=0.0, depth=lambda x, y: 1.0 + 0.05 * x)
+    x, y, vol, h0 = jittered(2, n_side=14, jitter=0.0, depth=lambda x, y: 1.0 + 0.05 * x)
     n = x.size
     _, minv, amax = shape(n, ratio, angle)
-    d, _, _ = solve(x, y, mass, 1.3 * h0 ** 0.5, None, minv, amax, True)
+    d, _, _ = solve(x, y, vol, 1.3 * h0 ** 0.5, None, minv, amax, True)
     inner = (x > 5) & (x < 9) & (y > 5) & (y < 9)
     assert np.allclose(d[inner], h0[inner], rtol=0.01)
-    x, y, mass, h0 = jittered(2, n_side=12, depth=lambda x, y: 1.0 + 0.05 * x - 0.03 * y)
+    x, y, vol, h0 = jittered(2, n_side=12, depth=lambda x, y: 1.0 + 0.05 * x - 0.03 * y)
     n = x.size
     coef = 1.3 * h0 ** 0.5
     minv, amax = minv[:n], amax[:n]
-    d, l, a = solve(x, y, mass, coef, None, minv, amax, True)
+    d, l, a = solve(x, y, vol, coef, None, minv, amax, True)
     ax, ay = np.empty(n), np.empty(n)
-    accel_variational(x, y, np.zeros(n), np.zeros(n), mass, d, a, np.ones(x.size), support(l, minv), cells(x, y, 4.0),
+    accel_variational(x, y, np.zeros(n), np.zeros(n), vol, d, a, np.ones(x.size), support(l, minv), cells(x, y, 4.0),
                       sph(CUBIC_SPLINE, 2, G), n, ax, ay, np.empty(x.size))
     eps = 1e-6
     for k in [n // 2 + 3, 5, n - 14]:
@@ -123,26 +123,26 @@ def test_elliptic_depth_and_force_is_energy_gradient(ratio, angle):
             for s in (+1, -1):
                 xx, yy = x.copy(), y.copy()
                 (xx if axis == 0 else yy)[k] += s * eps
-                dd, _, _ = solve(xx, yy, mass, coef, None, minv, amax, True)
-                e.append(0.5 * G * np.sum(mass * dd))
-            fd = -(e[0] - e[1]) / (2 * eps) / mass[k]
+                dd, _, _ = solve(xx, yy, vol, coef, None, minv, amax, True)
+                e.append(0.5 * G * np.sum(vol * dd))
+            fd = -(e[0] - e[1]) / (2 * eps) / vol[k]
             assert acc[k] == pytest.approx(fd, rel=1e-5, abs=1e-6 * G)
-    assert abs(np.sum(mass * ax)) < 1e-12 * np.sum(mass * np.abs(ax))
+    assert abs(np.sum(vol * ax)) < 1e-12 * np.sum(vol * np.abs(ax))
 
 
 def test_velocity_gradient_exact_for_linear_flow():
-    x, y, mass, h0 = jittered(2, n_side=12, jitter=0.2, seed=3)
+    x, y, vol, h0 = jittered(2, n_side=12, jitter=0.2, seed=3)
     n = x.size
     coef = 1.3 * h0 ** 0.5
     _, minv, amax = shape(n, 3.0, 0.5)
-    d, l, a = solve(x, y, mass, coef, None, minv, amax, True)
+    d, l, a = solve(x, y, vol, coef, None, minv, amax, True)
     grid = cells(x, y, 4.0)
     b = np.empty((n, 4))
     Gt = np.array([[0.3, -1.1], [0.7, 0.2]])
     vx = Gt[0, 0] * x + Gt[0, 1] * y
     vy = Gt[1, 0] * x + Gt[1, 1] * y
     out = np.empty((n, 4))
-    renormalise(x, y, vx, vy, mass, d, support(l, minv), grid, sph(CUBIC_SPLINE, 2), n, True, b, out)
+    renormalise(x, y, vx, vy, vol, d, support(l, minv), grid, sph(CUBIC_SPLINE, 2), n, True, b, out)
     assert np.allclose(out, Gt.ravel(), rtol=1e-10, atol=1e-10)
 
 
@@ -181,7 +181,7 @@ def test_pair_search_over_mixed_ellipses_equals_all_pairs(form):
     # every particle with its own shape (ratio up to 4, any angle) and size, a third of them
     # ghosts: the box search with its pair rule finds exactly the interacting pairs that a search
     # over all pairs (boxes without bound) finds, so the forces agree to round-off
-    x, y, mass, h0 = jittered(2, n_side=16, jitter=0.3, seed=7)
+    x, y, vol, h0 = jittered(2, n_side=16, jitter=0.3, seed=7)
     n = x.size
     rng = np.random.default_rng(5)
     ratio = rng.uniform(1.0, 4.0, n)
@@ -201,14 +201,14 @@ def test_pair_search_over_mixed_ellipses_equals_all_pairs(form):
     sup = support(l, minv)
     wide = sup._replace(bx=np.full(n, 1e9), by=np.full(n, 1e9))
     b = np.empty((n, 4))
-    renormalise(x, y, vx, vy, mass, d, sup, grid, num, n, False, b, np.empty((0, 4)))
+    renormalise(x, y, vx, vy, vol, d, sup, grid, num, n, False, b, np.empty((0, 4)))
     out = []
     for s_ in (sup, wide):
         ax, ay = np.empty(n), np.empty(n)
         if form == "variational":
-            pairs = accel_variational(x, y, vx, vy, mass, d, a, np.ones(x.size), s_, grid, num, n_owned, ax, ay, np.empty(x.size))
+            pairs = accel_variational(x, y, vx, vy, vol, d, a, np.ones(x.size), s_, grid, num, n_owned, ax, ay, np.empty(x.size))
         else:
-            pairs = accel_vila(x, y, vx, vy, mass, d, b, np.ones(x.size), s_, grid, num, n_owned, ax, ay, np.empty(x.size))
+            pairs = accel_vila(x, y, vx, vy, vol, d, b, np.ones(x.size), s_, grid, num, n_owned, ax, ay, np.empty(x.size))
         out.append((pairs, ax[:n_owned], ay[:n_owned]))
     assert out[0][0] == out[1][0] > 5 * n
     scale = np.abs(out[1][1]).max()

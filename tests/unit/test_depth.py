@@ -8,13 +8,13 @@ from parsw.kernels.smoothing import CUBIC_SPLINE, WENDLAND_C2, kernel_dwdr, kern
 from .lattice import cells, circle, jittered
 
 
-def brute_depth(i, x, y, mass, coef, dim, kind):
+def brute_depth(i, x, y, vol, coef, dim, kind):
     """h_i with h = sum_j m_j W(r_ij, C h^(-1/d)) by bisection on the scalar equation."""
     r = np.hypot(x[i] - x, y[i] - y)
 
     def resid(h):
         l = coef * h ** (-1.0 / dim)
-        return h - sum(m * kernel_w(kind, dim, rr, l) for m, rr in zip(mass, r))
+        return h - sum(m * kernel_w(kind, dim, rr, l) for m, rr in zip(vol, r))
 
     lo, hi = 1e-3, 50.0
     for _ in range(200):
@@ -25,47 +25,47 @@ def brute_depth(i, x, y, mass, coef, dim, kind):
             lo = mid
     h = 0.5 * (lo + hi)
     l = coef * h ** (-1.0 / dim)
-    alpha = -sum(m * rr * kernel_dwdr(kind, dim, rr, l) for m, rr in zip(mass, r))
+    alpha = -sum(m * rr * kernel_dwdr(kind, dim, rr, l) for m, rr in zip(vol, r))
     return h, l, alpha
 
 
 @pytest.mark.parametrize("dim", [1, 2])
 @pytest.mark.parametrize("kind", [CUBIC_SPLINE, WENDLAND_C2])
 def test_matches_brute_force(dim, kind):
-    x, y, mass, h0 = jittered(dim, depth=lambda x, y: 1.0 + 0.05 * x + 0.02 * y)
+    x, y, vol, h0 = jittered(dim, depth=lambda x, y: 1.0 + 0.05 * x + 0.02 * y)
     l0 = 1.3
     coef = l0 * h0 ** (1.0 / dim)
     n = x.size
     depth, hsml, alpha = np.empty(n), np.empty(n), np.empty(n)
     guess = 0.5 * h0
-    worst, nfail, nheld, _ = solve_depth(x, y, mass, coef, guess, n, kind, dim, 1e-14, 50, 100.0, 100.0,
+    worst, nfail, nheld, _ = solve_depth(x, y, vol, coef, guess, n, kind, dim, 1e-14, 50, 100.0, 100.0,
                                       *circle(n),
                                       cells(x, y, 2.0), depth, hsml, alpha)
     assert nfail == 0 and nheld == 0
     assert worst <= 12
     for i in [0, n // 3, n // 2, n - 5]:
-        hb, lb, ab = brute_depth(i, x, y, mass, coef[i], dim, kind)
+        hb, lb, ab = brute_depth(i, x, y, vol, coef[i], dim, kind)
         assert depth[i] == pytest.approx(hb, rel=1e-12)
         assert hsml[i] == pytest.approx(lb, rel=1e-12)
         assert alpha[i] == pytest.approx(ab, rel=1e-10)
     # converged: the summation with the solved l gives back h
     check = np.empty(n)
-    sum_depth(x, y, mass, hsml, n, kind, dim, cells(x, y, 2 * hsml.max()), check)
+    sum_depth(x, y, vol, hsml, n, kind, dim, cells(x, y, 2 * hsml.max()), check)
     assert np.max(np.abs(check / depth - 1)) < 1e-13
 
 
 def test_quadratic_convergence():
     # residuals fall quadratically from h = h_true / 2 (physics.md: 5e-1, 2e-2, 2e-6, 2e-14)
-    x, y, mass, h0 = jittered(2, seed=5)
+    x, y, vol, h0 = jittered(2, seed=5)
     coef = 1.3 * h0 ** 0.5
     n = x.size
     i = n // 2 + 7
     res = []
     for maxiter in range(1, 7):
         d, l, a = np.empty(n), np.empty(n), np.empty(n)
-        solve_depth(x, y, mass, coef, 0.5 * h0, n, CUBIC_SPLINE, 2, 1e-300, maxiter, 100.0, 100.0, *circle(n),
+        solve_depth(x, y, vol, coef, 0.5 * h0, n, CUBIC_SPLINE, 2, 1e-300, maxiter, 100.0, 100.0, *circle(n),
                     cells(x, y, 2.0), d, l, a)
-        hb = brute_depth(i, x, y, mass, coef[i], 2, CUBIC_SPLINE)[0]
+        hb = brute_depth(i, x, y, vol, coef[i], 2, CUBIC_SPLINE)[0]
         res.append(abs(d[i] - hb) / hb)
     # each error at most ~ C * previous^2 until round-off
     for e0, e1 in zip(res, res[1:]):
@@ -78,10 +78,10 @@ def test_isolated_particle_and_cap():
     # two far-apart particles: each is isolated, h is its self term at the cap, no NaN
     x = np.array([0.0, 100.0])
     y = np.zeros(2)
-    mass = np.array([2.0, 2.0])
+    vol = np.array([2.0, 2.0])
     coef = np.array([1.3, 1.3])
     d, l, a = np.empty(2), np.empty(2), np.empty(2)
-    worst, nfail, nheld, _ = solve_depth(x, y, mass, coef, np.array([1.0, 1.0]), 2, CUBIC_SPLINE, 1,
+    worst, nfail, nheld, _ = solve_depth(x, y, vol, coef, np.array([1.0, 1.0]), 2, CUBIC_SPLINE, 1,
                                       1e-14, 50, 5.0, 5.0, *circle(2), cells(x, y, 10.0), d, l, a)
     assert nfail == 0
     assert np.all(l == 5.0)
@@ -92,16 +92,16 @@ def test_isolated_particle_and_cap():
 def test_wide_supports_grow_the_candidate_buffers():
     # l0 = 5 dx on a 30 x 30 lattice: ~300 candidates within 2 l, beyond the first buffer
     # (256): the buffers grow and the solve still matches brute force
-    x, y, mass, h0 = jittered(2, n_side=30, depth=lambda x, y: 1.0 + 0.01 * x)
+    x, y, vol, h0 = jittered(2, n_side=30, depth=lambda x, y: 1.0 + 0.01 * x)
     coef = 5.0 * h0 ** 0.5
     n = x.size
     depth, hsml, alpha = np.empty(n), np.empty(n), np.empty(n)
-    worst, nfail, nheld, _ = solve_depth(x, y, mass, coef, h0.copy(), n, CUBIC_SPLINE, 2, 1e-14, 50,
+    worst, nfail, nheld, _ = solve_depth(x, y, vol, coef, h0.copy(), n, CUBIC_SPLINE, 2, 1e-14, 50,
                                       100.0, 100.0, *circle(n), cells(x, y, 2.2 * 5.0 * 1.1),
                                       depth, hsml, alpha)
     assert nfail == 0 and nheld == 0
     i = n // 2 + 15                      # the middle of the lattice
     assert np.sum(np.hypot(x[i] - x, y[i] - y) < 2.04 * hsml[i]) > 256
-    hb, lb, ab = brute_depth(i, x, y, mass, coef[i], 2, CUBIC_SPLINE)
+    hb, lb, ab = brute_depth(i, x, y, vol, coef[i], 2, CUBIC_SPLINE)
     assert depth[i] == pytest.approx(hb, rel=1e-12)
     assert alpha[i] == pytest.approx(ab, rel=1e-10)

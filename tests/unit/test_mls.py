@@ -10,9 +10,9 @@ from parsw.kernels.neighbours import make_grid
 from parsw.kernels.smoothing import KERNEL_IDS, kernel_w
 
 
-def remap(x, y, f, px, py, hsml, dim, metric=None, mass=None, depth=None):
+def remap(x, y, f, px, py, hsml, dim, metric=None, vol=None, depth=None):
     n = x.size
-    mass = np.full(n, 0.01) if mass is None else mass
+    vol = np.full(n, 0.01) if vol is None else vol
     depth = np.full(n, 1.0) if depth is None else depth
     aniso = metric is not None
     minv, amax = np.empty((n, 3)), np.ones(n)
@@ -24,7 +24,7 @@ def remap(x, y, f, px, py, hsml, dim, metric=None, mass=None, depth=None):
     s = np.zeros(px.size)
     used = np.zeros(px.size, np.int64)
     t = np.zeros((px.size, 3))
-    mls_points(px, py, x, y, np.ascontiguousarray(f), mass, depth, hsml, minv, aniso,
+    mls_points(px, py, x, y, np.ascontiguousarray(f), vol, depth, hsml, minv, aniso,
                KERNEL_IDS["cubic_spline"], dim, 0.1, 1e-3, g, out, s, used, t)
     return out, s, used
 
@@ -47,7 +47,7 @@ def test_linear_fields_are_reproduced_exactly_in_2d(stretched):
     px = rng.uniform(0.5, 1.5, 50)
     py = rng.uniform(0.5, 1.5, 50)
     out, s, used = remap(x, y, f, px, py, np.full(x.size, 0.13), 2, metric,
-                         mass=rng.uniform(0.005, 0.02, x.size), depth=rng.uniform(0.5, 2.0, x.size))
+                         vol=rng.uniform(0.005, 0.02, x.size), depth=rng.uniform(0.5, 2.0, x.size))
     assert used.all()
     exact = np.column_stack([2.0 + 0.3 * px - 0.7 * py, -1.0 + 4.0 * py, np.full(px.size, 5.0)])
     assert np.max(np.abs(out - exact)) < 1e-12
@@ -59,14 +59,14 @@ def test_shepard_sum_matches_brute_force_and_linear_1d():
     x = np.sort(rng.uniform(0.0, 10.0, 60))
     y = np.zeros_like(x)
     hsml = rng.uniform(0.3, 0.6, x.size)
-    mass = rng.uniform(0.1, 0.2, x.size)
+    vol = rng.uniform(0.1, 0.2, x.size)
     depth = rng.uniform(0.5, 1.5, x.size)
     f = np.column_stack([1.0 - 0.25 * x])
     px = np.linspace(2.0, 8.0, 25)
-    out, s, used = remap(x, y, f, px, np.zeros_like(px), hsml, 1, mass=mass, depth=depth)
+    out, s, used = remap(x, y, f, px, np.zeros_like(px), hsml, 1, vol=vol, depth=depth)
     assert used.all()
     assert np.max(np.abs(out[:, 0] - (1.0 - 0.25 * px))) < 1e-12
-    brute = [sum(mass[j] / depth[j] * kernel_w(0, 1, abs(p - x[j]), hsml[j]) for j in range(x.size))
+    brute = [sum(vol[j] / depth[j] * kernel_w(0, 1, abs(p - x[j]), hsml[j]) for j in range(x.size))
              for p in px]
     assert np.max(np.abs(s - np.array(brute))) < 1e-13
 

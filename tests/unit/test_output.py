@@ -52,7 +52,7 @@ def test_snapshots_open_in_an_independent_xdmf_reader(full_run):
     assert np.array_equal(m.points[order, 1], final["y"])
     assert np.array_equal(m.point_data["depth"][order], final["depth"])
     assert np.array_equal(m.point_data["velocity"][order, 0], final["vx"])
-    assert np.array_equal(m.point_data["volume"][order], final["mass"])
+    assert np.array_equal(m.point_data["volume"][order], final["volume"])
     assert np.array_equal(m.point_data["hsml"][order], final["hsml"])
     assert set(np.unique(m.point_data["rank"])) == {0}
     for k in ("depth", "eta", "velocity", "rank", "gid"):
@@ -137,6 +137,19 @@ def test_restart_continues_bit_for_bit(full_run, tmp_path):
     assert np.array_equal(np.loadtxt(out / "gauges.csv", delimiter=",", skiprows=1),
                           np.loadtxt(res / "gauges.csv", delimiter=",", skiprows=1))
     assert (out / "flood_max_depth.asc").read_text() == (res / "flood_max_depth.asc").read_text()
+
+
+def test_restart_reads_checkpoints_written_before_the_volume_rename(full_run, tmp_path):
+    # the particle field `volume` was called `mass` in older files: they restart the same
+    import shutil
+    case, out = full_run
+    old = tmp_path / "old.h5"
+    shutil.copy(sorted((out / "checkpoints").glob("ckpt_*.h5"))[0], old)
+    with h5py.File(old, "r+") as f:
+        f.move("fields/volume", "fields/mass")
+    res = tmp_path / "restarted"
+    assert run_case(case, res, restart_path=old, quiet=True) == 0
+    _finals_equal(out / "final.h5", res / "final.h5")
 
 
 def test_restart_continues_bit_for_bit_through_redistributions(tmp_path):

@@ -16,7 +16,7 @@ def test_cylindrical_dam_break_axisymmetric_and_matches_radial_reference():
     dx = 0.025
     case = config.with_overrides(config.load(CASES / "column_2d.toml"), [f"particles.spacing={dx}"])
     sim = Simulation(case, comm=MPI.COMM_SELF)
-    v0 = sim.total("mass")
+    v0 = sim.total("volume")
     sim.run(t_end=0.3)
     g = sim.gather()
     r = np.hypot(g["x"], g["y"])
@@ -36,4 +36,4 @@ def test_cylindrical_dam_break_axisymmetric_and_matches_radial_reference():
     assert fronts.max() - fronts.min() < 4 * dx
     ref_front = rr[np.flatnonzero(hr > 1e-3).max()]
     assert 0.8 * ref_front < fronts.mean() < ref_front        # thin front water lags, as in 1D
-    assert sim.total("mass") == pytest.approx(v0, rel=1e-14)
+    assert sim.total("volume") == pytest.approx(v0, rel=1e-14)

@@ -19,11 +19,11 @@ def run(name, spacing, **changes):
     for section, values in changes.items():
         case = case.replace(section, **values)
     sim = Simulation(case, comm=MPI.COMM_SELF.Dup())
-    v0 = sim.total("mass")
+    v0 = sim.total("volume")
     sim.run()
     parts = sim.gather()
     l1h, l1u, prof = dam_break_l1(case, parts, sim.t)
-    return dict(l1h=l1h, l1u=l1u, prof=prof, parts=parts, dv=sim.total("mass") / v0 - 1, sim=sim)
+    return dict(l1h=l1h, l1u=l1u, prof=prof, parts=parts, dv=sim.total("volume") / v0 - 1, sim=sim)
 
 
 def order(e_coarse, e_fine):

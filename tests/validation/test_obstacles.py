@@ -40,14 +40,14 @@ def run_building(*sets):
                                  ["particles.spacing=0.1", *sets])
     sim = Simulation(case, comm=MPI.COMM_SELF.Dup())
     ob = Obstacles(dict(case.obstacles))
-    v0 = sim.total("mass")
+    v0 = sim.total("volume")
     closest = np.inf
     while sim.t < 2.5:
         sim.advance(sim.time_step())
         p = sim.state
         _, dist, _ = ob.nearest_edge(p.x, p.y)
         closest = min(closest, float(np.min(np.where(ob.inside(p.x, p.y), -1.0, dist))))
-    return case, sim, closest, sim.total("mass") / v0 - 1.0
+    return case, sim, closest, sim.total("volume") / v0 - 1.0
 
 
 @pytest.fixture(scope="module")

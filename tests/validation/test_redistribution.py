@@ -24,7 +24,7 @@ def load(name, **sets):
 def test_still_lake_stays_still_through_redistribution(name, sets):
     case = load(name, **sets, **{"redistribution.every": 10})
     sim = Simulation(case, comm=MPI.COMM_SELF.Dup())
-    v0, n0 = sim.total("mass"), sim.count()
+    v0, n0 = sim.total("volume"), sim.count()
     vmax = 0.0
     for _ in range(1000):
         sim.advance(sim.time_step())
@@ -35,16 +35,16 @@ def test_still_lake_stays_still_through_redistribution(name, sets):
     assert sim.count() == n0                          # the same wet nodes, shoreline included
     assert vmax < 1e-10                               # measured ~3e-14 m/s
     assert np.max(np.abs(eta - case.lake.eta)) < 1e-11
-    assert abs(sim.total("mass") / v0 - 1.0) < 1e-14
+    assert abs(sim.total("volume") / v0 - 1.0) < 1e-14
 
 
 def ritter(name, spacing, **sets):
     case = load(name, **{"particles.spacing": spacing}, **sets)
     sim = Simulation(case, comm=MPI.COMM_SELF.Dup())
-    v0 = sim.total("mass")
+    v0 = sim.total("volume")
     sim.run()
     l1h, _, _ = dam_break_l1(case, sim.gather(), sim.t)
-    return sim, l1h, sim.total("mass") / v0 - 1.0
+    return sim, l1h, sim.total("volume") / v0 - 1.0
 
 
 CIRCULAR = {"numerics.kernel_shape": "circular"}
@@ -87,8 +87,8 @@ def test_redistribution_keeps_volume_and_momentum_exactly():
     p = sim.state
     new = sim.redistribution(p)
     assert new.n > p.n                       # the spread water gets more lattice nodes
-    assert abs(new.mass.sum() / p.mass.sum() - 1.0) < 1e-14
+    assert abs(new.volume.sum() / p.volume.sum() - 1.0) < 1e-14
     for a, b in ((new.vx, p.vx), (new.vy, p.vy)):
-        assert abs((new.mass * a).sum() - (p.mass * b).sum()) < 1e-12 * (p.mass * np.abs(p.vx)).sum()
+        assert abs((new.volume * a).sum() - (p.volume * b).sum()) < 1e-12 * (p.volume * np.abs(p.vx)).sum()
     assert np.array_equal(new.gid, np.arange(new.n))
     assert np.all(new.mxx == 1.0) and np.all(new.mxy == 0.0)

@@ -59,7 +59,7 @@ def test_periodic_channel_carries_the_wave_over_the_seam():
         return config.from_dict(raw, "periodic.toml")
     per, long = make(80.0, True), make(160.0, False)
     a = Simulation(per, comm=MPI.COMM_SELF.Dup())
-    v0 = a.total("mass")
+    v0 = a.total("volume")
     a.run()
     b = Simulation(long, comm=MPI.COMM_SELF.Dup()).run()
     xs = np.linspace(85.0, 110.0, 200)                    # around the crest (at 92.3 m)
@@ -68,4 +68,4 @@ def test_periodic_channel_carries_the_wave_over_the_seam():
     assert xs[np.argmax(ha)] == xs[np.argmax(hb)] and xs[np.argmax(ha)] > 90.0
     assert np.max(np.abs(ha - hb)) < 1e-3                 # measured 3.8e-4 m
     assert a.state.x.min() >= 0.0 and a.state.x.max() < 80.0
-    assert abs(a.total("mass") / v0 - 1.0) < 1e-14
+    assert abs(a.total("volume") / v0 - 1.0) < 1e-14

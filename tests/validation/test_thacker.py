@@ -29,7 +29,7 @@ def test_thacker_moving_shoreline(name, dx, tol):
     th = case.thacker
     T = thacker_period(th.radius, th.depth)
     sim = Simulation(case, comm=MPI.COMM_SELF)
-    volume = sim.total("mass")
+    volume = sim.total("volume")
     w = 2 * np.pi / T
     for frac in (0.25, 0.5, 0.75, 1.0):
         sim.run(t_end=frac * T)
@@ -45,4 +45,4 @@ def test_thacker_moving_shoreline(name, dx, tol):
             cx, cy = th.amplitude * np.cos(w * sim.t), -th.amplitude * np.sin(w * sim.t)
             r = np.hypot(g["x"] - cx, g["y"] - cy)
             assert abs(r.max() - th.radius) < dx, (frac, r.max())
-    assert sim.total("mass") == pytest.approx(volume, rel=1e-14)
+    assert sim.total("volume") == pytest.approx(volume, rel=1e-14)
