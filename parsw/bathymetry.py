@@ -268,7 +268,8 @@ def bed_of(case):
     b = case.bed
     dim = case.case.dim
     shapes = [check_shape(k, s, dim) for k, s in enumerate(b.shapes or [])]
-    shapes += list(scene_shapes(case))
+    from parsw.scenes import scene_of
+    shapes += list(scene_of(case).bed_shapes(case))   # beds a scene sets itself (Thacker)
     raster = None
     if b.dem:
         p = Path(b.dem)
@@ -276,11 +277,3 @@ def bed_of(case):
             p = Path(case.path).parent / p
         raster = read_dem(p)
     return Bed(dim, shapes, raster)
-
-
-def scene_shapes(case):
-    """Beds that belong to a scene (Thacker's paraboloid)."""
-    if case.case.scene == "thacker":
-        t = case.thacker
-        c = np.array(list(t.center) + [0.0] * (2 - len(t.center)))
-        yield dict(type="paraboloid", center=c, radius=t.radius, depth=t.depth)

@@ -152,7 +152,6 @@ def run_case(case_path, out=None, comm=None, restart_path=None, quiet=False, ove
     from parsw.output import Output
     from parsw.plot import plot_dam_break, plot_snapshot
     from parsw.progress import Progress
-    from parsw.report import scene_errors
     from parsw.simulation import Simulation
 
     case_text = config.to_toml(case)       # the effective case: file, defaults and --set
@@ -181,7 +180,8 @@ def run_case(case_path, out=None, comm=None, restart_path=None, quiet=False, ove
     if comm.Get_rank() == 0:
         state = out / "final.h5"
         write_state(state, parts, sim.t, sim.step, case_text)
-        errors, prof = scene_errors(case, parts, sim.t, bed)
+        from parsw.scenes import scene_of
+        errors, prof = scene_of(case).errors(case, parts, sim.t, bed)
         png = out / "depth.png"
         if prof is not None:
             write_profile_csv(out / "profile.csv", prof)

@@ -8,221 +8,136 @@ import math
 import tomllib
 from pathlib import Path
 
+from parsw.checks import (REQUIRED, boolean, choice, finite, int_in, nonneg, pair, point, polygon,
+                          positive, string, table_list)
+from parsw.forms import FORMS
 from parsw.kernels.smoothing import KERNEL_IDS
+from parsw.scenes import SCENES
 
 
 class CaseError(ValueError):
     """A case file is wrong; the message names the file, the key and what was expected."""
 
 
-REQUIRED = object()
-
-
-def _num(v):
-    return isinstance(v, (int, float)) and not isinstance(v, bool)
-
-
-def _positive(v):
-    return _num(v) and v > 0 and math.isfinite(v)
-
-
-def _nonneg(v):
-    return _num(v) and v >= 0 and math.isfinite(v)
-
-
-def _finite(v):
-    return _num(v) and math.isfinite(v)
-
-
-def _pair(v):
-    return (isinstance(v, list) and len(v) == 2 and all(_finite(t) for t in v))
-
-
-def _bool(v):
-    return isinstance(v, bool)
-
-
-def _point(v):
-    if _finite(v):
-        return True
-    return isinstance(v, list) and 1 <= len(v) <= 2 and all(_finite(t) for t in v)
-
-
-def _table_list(v):
-    return isinstance(v, list) and all(isinstance(t, dict) for t in v)
-
-
-def _choice(*options):
-    def check(v):
-        return isinstance(v, str) and v in options
-    check.expected = " or ".join(repr(o) for o in options)
-    return check
-
-
-def _polygon(v):
-    return (isinstance(v, list) and len(v) >= 3
-            and all(isinstance(p, list) and len(p) == 2 and all(_finite(t) for t in p) for p in v))
-
-
-_polygon.expected = "a list of at least 3 [x, y] vertices"
-
-
-def _str(v):
-    return isinstance(v, str) and v != ""
-
-
-def _int_in(lo, hi):
-    def check(v):
-        return isinstance(v, int) and not isinstance(v, bool) and lo <= v <= hi
-    check.expected = f"an integer from {lo} to {hi}"
-    return check
-
-
-_positive.expected = "a positive number"
-_nonneg.expected = "a number >= 0"
-_finite.expected = "a finite number"
-_bool.expected = "true or false"
-_table_list.expected = "a list of tables [{type = ...}, ...]"
-_point.expected = "a position [x, y] (2D) or x (1D)"
-_pair.expected = "a list of two numbers [lo, hi]"
-_str.expected = "a non-empty string"
 
 # section -> key -> (check, default, meaning)
 SCHEMA = {
     "case": {
-        "name": (_str, None, "name of the run (default: the file name)"),
-        "dim": (_int_in(1, 2), REQUIRED, "planform dimensions: 1 (channel) or 2 (planform)"),
-        "scene": (_choice("dam_break", "lake", "thacker", "solitary", "column"), REQUIRED,
-                  "initial condition; its own section ([dam_break], [lake], ...) sets it up"),
+        "name": (string, None, "name of the run (default: the file name)"),
+        "dim": (int_in(1, 2), REQUIRED, "planform dimensions: 1 (channel) or 2 (planform)"),
+        "scene": (choice(*SCENES), REQUIRED, "initial condition (parsw/scenes/); its own section "
+                  "([dam_break], [lake], ...) sets it up"),
     },
     "domain": {
-        "x": (_pair, REQUIRED, "channel extent along x [m]"),
-        "y": (_pair, None, "extent along y [m] (2D only)"),
-        "x_lo": (_choice("wall", "open", "periodic"), "wall", "low x end: reflecting wall, open (water "
+        "x": (pair, REQUIRED, "channel extent along x [m]"),
+        "y": (pair, None, "extent along y [m] (2D only)"),
+        "x_lo": (choice("wall", "open", "periodic"), "wall", "low x end: reflecting wall, open (water "
                  "runs on past it), or periodic (with x_hi periodic: water leaving at x_hi enters here)"),
-        "x_hi": (_choice("wall", "open", "periodic"), "wall", "high x end: reflecting wall, open (water "
+        "x_hi": (choice("wall", "open", "periodic"), "wall", "high x end: reflecting wall, open (water "
                  "runs on past it), or periodic (with x_lo)"),
-        "y_sides": (_choice("periodic", "wall"), "periodic", "boundary on both y sides (2D)"),
-    },
-    "dam_break": {
-        "dam_x": (_finite, REQUIRED, "position of the dam [m]"),
-        "depth_upstream": (_positive, REQUIRED, "depth behind the dam (x < dam_x) [m]"),
-        "depth_downstream": (_nonneg, 0.0, "depth in front of the dam [m]; 0 is a dry bed"),
-    },
-    "lake": {
-        "eta": (_finite, REQUIRED, "still-water surface elevation [m]; water wherever eta > bed"),
-    },
-    "thacker": {
-        "center": (_point, REQUIRED, "centre of the paraboloid basin b = depth r^2 / radius^2 [m]"),
-        "radius": (_positive, REQUIRED, "R: radius where the bed reaches the rest level [m]"),
-        "depth": (_positive, REQUIRED, "z0: depth at the centre at rest [m]"),
-        "amplitude": (_positive, REQUIRED, "zeta: the shoreline's swing [m] (Thacker's planar surface)"),
-    },
-    "solitary": {
-        "depth": (_positive, REQUIRED, "still-water level h0 above the bed's zero [m]"),
-        "height": (_positive, REQUIRED, "wave height H [m]"),
-        "x0": (_finite, REQUIRED, "crest position at t = 0 [m] (the wave travels towards +x)"),
-    },
-    "column": {
-        "center": (_point, REQUIRED, "centre of the water column [m] (cylindrical dam break)"),
-        "radius": (_positive, REQUIRED, "radius of the column [m]"),
-        "depth": (_positive, REQUIRED, "depth of the column [m] (the bed around it is dry)"),
+        "y_sides": (choice("periodic", "wall"), "periodic", "boundary on both y sides (2D)"),
     },
     "bed": {
-        "shapes": (_table_list, None, "analytic bed shapes, summed: [{type = \"cone\", ...}, ...] "
+        "shapes": (table_list, None, "analytic bed shapes, summed: [{type = \"cone\", ...}, ...] "
                    "(plane, ramp, cone, paraboloid, bump; see parsw/bathymetry.py)"),
-        "dem": (_str, None, "DEM raster: ESRI ASCII grid (.asc), or GeoTIFF with rasterio; "
+        "dem": (string, None, "DEM raster: ESRI ASCII grid (.asc), or GeoTIFF with rasterio; "
                 "relative to the case file"),
-        "well_balanced": (_bool, True, "still water stays still to round-off over the bed: the "
+        "well_balanced": (boolean, True, "still water stays still to round-off over the bed: the "
                           "rest state's residual is removed (false: the plain scheme)"),
-        "terrain_following": (_bool, False, "the steep-bed acceleration (physics.md 3) with the bed "
+        "terrain_following": (boolean, False, "the steep-bed acceleration (physics.md 3) with the bed "
                               "curvature"),
     },
     "particles": {
-        "spacing": (_positive, REQUIRED, "initial lattice spacing dx [m]"),
-        "hsml_factor": (_positive, 1.3, "initial smoothing length l0 / dx"),
-        "hsml_max_factor": (_positive, None, "cap of the smoothing length in units of the largest l0 "
+        "spacing": (positive, REQUIRED, "initial lattice spacing dx [m]"),
+        "hsml_factor": (positive, 1.3, "initial smoothing length l0 / dx"),
+        "hsml_max_factor": (positive, None, "cap of the smoothing length in units of the largest l0 "
                             "(default 200 in 1D, 20 in 2D: fronts thin to h0/400 before the cap)"),
+        "wet_depth": (positive, 1e-3, "wet threshold [m]: lattice nodes shallower than this get no "
+                      "particle, at set-up and at every redistribution"),
     },
     "numerics": {
-        "kernel": (_choice(*KERNEL_IDS), "cubic_spline", "smoothing kernel (Wendland C2 is a little "
+        "kernel": (choice(*KERNEL_IDS), "cubic_spline", "smoothing kernel (Wendland C2 is a little "
                    "more accurate on smooth flows but pairs particles where a thin front hits a wall)"),
-        "momentum": (_choice("variational", "vila", "eta_gradient"), "variational",
-                     "form of the momentum equation (eta_gradient: -g grad(h + b), renormalised, "
-                     "exactly still at rest, not conservative)"),
-        "kernel_shape": (_choice("circular", "elliptic"), None,
+        "momentum": (choice(*FORMS), "variational", "form of the momentum equation (parsw/forms.py): "
+                     + "; ".join(f"{f.name}: {f.meaning}" for f in FORMS.values())),
+        "kernel_shape": (choice("circular", "elliptic"), None,
                          "circular kernel, or elliptic (2D: shape follows the flow's stretching); "
                          "default elliptic for a 2D dam break, circular otherwise"),
-        "axis_ratio_max": (_positive, 4.0, "largest axis ratio of the elliptic kernel (paper: 3..5)"),
-        "integrator": (_choice("rk4", "leapfrog"), "leapfrog", "time stepping: leapfrog "
+        "axis_ratio_max": (positive, 4.0, "largest axis ratio of the elliptic kernel (paper: 3..5)"),
+        "integrator": (choice("rk4", "leapfrog"), "leapfrog", "time stepping: leapfrog "
                        "(kick-drift-kick, one depth solve + force per step) or rk4 (the paper's, four)"),
-        "cfl": (_positive, 0.5, "CFL number of the time step (0.5 stays stable where a thin front "
+        "cfl": (positive, 0.5, "CFL number of the time step (0.5 stays stable where a thin front "
                 "slams into a wall; 0.7 is accurate on smooth flows; limit 1 leapfrog, 2 rk4)"),
-        "depth_tol": (_positive, 1e-14, "Newton-Raphson tolerance |R|/h of the depth solve"),
-        "depth_maxiter": (_int_in(1, 1000), 50, "Newton-Raphson iteration limit"),
-        "gravity": (_positive, 9.81, "gravity [m/s^2]"),
+        "depth_tol": (positive, 1e-14, "Newton-Raphson tolerance |R|/h of the depth solve"),
+        "depth_maxiter": (int_in(1, 1000), 50, "Newton-Raphson iteration limit"),
+        "gravity": (positive, 9.81, "gravity [m/s^2]"),
     },
     "viscosity": {
-        "alpha": (_nonneg, 1.0, "linear artificial viscosity coefficient (paper: 0.5..2)"),
-        "beta": (_nonneg, 0.0, "quadratic artificial viscosity coefficient"),
-        "eps": (_positive, 0.01, "regularisation of mu_ij"),
-        "switch": (_choice("off", "compression"), "compression", "viscosity switch: off (alpha everywhere), "
+        "alpha": (nonneg, 1.0, "linear artificial viscosity coefficient (paper: 0.5..2)"),
+        "beta": (nonneg, 0.0, "quadratic artificial viscosity coefficient"),
+        "eps": (positive, 0.01, "regularisation of mu_ij"),
+        "switch": (choice("off", "compression"), "compression", "viscosity switch: off (alpha everywhere), "
                    "or compression (alpha scaled per particle by its compression rate -div v against "
                    "the kernel's crossing rate c / l: full at bores and fronts, weak in smooth waves)"),
-        "switch_scale": (_positive, 0.05, "compression switch: s = min(1, max(s_min, l max(-div v, 0) "
+        "switch_scale": (positive, 0.05, "compression switch: s = min(1, max(s_min, l max(-div v, 0) "
                          "/ (c K))), this K"),
-        "switch_pair": (_positive, 0.5, "compression switch: a pair closing in at a_ij gets at "
+        "switch_pair": (positive, 0.5, "compression switch: a pair closing in at a_ij gets at "
                         "least alpha min(1, a_ij / (c K_p)), this K_p (impacts, pairing at walls)"),
-        "switch_min": (_nonneg, 0.2, "compression switch: the floor s_min of the switch (some "
+        "switch_min": (nonneg, 0.2, "compression switch: the floor s_min of the switch (some "
                        "viscosity everywhere keeps the particle noise down)"),
     },
     "friction": {
-        "manning": (_nonneg, 0.0, "Manning n [s m^-1/3]; 0 turns friction off"),
-        "dry_depth": (_positive, 1e-3, "dry threshold: friction depth floor [m]"),
+        "manning": (nonneg, 0.0, "Manning n [s m^-1/3]; 0 turns friction off"),
+        "depth_floor": (positive, 1e-3, "depth floor of the friction term [m]: h in "
+                        "g n^2 |v| v / h^(4/3) is at least this (thin sheets are not frozen)"),
+        "dry_depth": (positive, None, "shorthand: sets both [particles] wet_depth and [friction] "
+                      "depth_floor (where they are not set themselves) [m]"),
     },
     "run": {
-        "t_end": (_positive, REQUIRED, "simulated time [s]"),
-        "max_steps": (_int_in(1, 10**12), 10**9, "step limit"),
+        "t_end": (positive, REQUIRED, "simulated time [s]"),
+        "max_steps": (int_in(1, 10**12), 10**9, "step limit"),
     },
     "parallel": {
-        "rebalance_every": (_int_in(0, 10**9), 0, "steps between strip rebalancing: the strip edges "
+        "rebalance_every": (int_in(0, 10**9), 0, "steps between strip rebalancing: the strip edges "
                             "move so that every rank owns the same number of particles; 0: never"),
     },
     "redistribution": {
-        "every": (_int_in(0, 10**9), None, "steps between redistributions of the particles on the "
+        "every": (int_in(0, 10**9), None, "steps between redistributions of the particles on the "
                   "initial lattice over the wet area (MLS remap; parsw/redistribution.py); 0: never; "
                   "default 20 for a 2D dam break, 0 otherwise"),
-        "disorder": (_nonneg, 0.0, "also redistribute when the cloud's disorder exceeds this: 1 - the "
+        "disorder": (nonneg, 0.0, "also redistribute when the cloud's disorder exceeds this: 1 - the "
                      "mean ratio of the smallest to the largest spread of each particle's neighbours "
                      "(0.008 on the lattice; 0.02 is a good threshold); 0: no disorder trigger"),
-        "check_every": (_int_in(1, 10**9), 10, "steps between disorder checks"),
-        "shepard_min": (_positive, 0.5, "front detection: a lattice node is wet where the Shepard "
+        "check_every": (int_in(1, 10**9), 10, "steps between disorder checks"),
+        "shepard_min": (positive, 0.5, "front detection: a lattice node is wet where the Shepard "
                         "sum of the particles there is at least this"),
     },
     "measured": {
-        "gauges": (_str, None, "measured gauge record (columns Time G1 G2 ..., as the NTHMP files) "
+        "gauges": (string, None, "measured gauge record (columns Time G1 G2 ..., as the NTHMP files) "
                    "relative to the case file: what parsw workprecision scores the gauges against"),
-        "shift": (_finite, 0.0, "lab time = model time + shift [s]"),
+        "shift": (finite, 0.0, "lab time = model time + shift [s]"),
     },
     "output": {
-        "snapshot_every": (_nonneg, 0.0, "simulated time between particle snapshots (HDF5 + XDMF) "
+        "snapshot_every": (nonneg, 0.0, "simulated time between particle snapshots (HDF5 + XDMF) "
                            "[s]; 0: only the final state"),
-        "checkpoint_every": (_nonneg, 0.0, "simulated time between checkpoints [s]; 0: none"),
-        "checkpoint_keep": (_int_in(1, 1000), 2, "how many of the latest checkpoints are kept"),
-        "gauge_every": (_nonneg, 0.0, "simulated time between gauge samples [s]; 0: every step"),
-        "flood_map": (_bool, True, "accumulate the maximum depth and surface elevation on a raster"),
-        "flood_cell": (_nonneg, 0.0, "flood-map raster cell [m]; 0: twice the particle spacing"),
-        "progress_every": (_positive, 5.0, "wall seconds between progress reports"),
+        "checkpoint_every": (nonneg, 0.0, "simulated time between checkpoints [s]; 0: none"),
+        "checkpoint_keep": (int_in(1, 1000), 2, "how many of the latest checkpoints are kept"),
+        "gauge_every": (nonneg, 0.0, "simulated time between gauge samples [s]; 0: every step"),
+        "flood_map": (boolean, True, "accumulate the maximum depth and surface elevation on a raster"),
+        "flood_cell": (nonneg, 0.0, "flood-map raster cell [m]; 0: twice the particle spacing"),
+        "progress_every": (positive, 5.0, "wall seconds between progress reports"),
     },
 }
 
-# sections that set up one scene each: only the case's own scene's section is read
-SCENE_SECTIONS = ("dam_break", "lake", "thacker", "solitary", "column")
+# sections that set up one scene each (parsw/scenes/): only the case's own scene's section is read
+SCENE_SECTIONS = tuple(SCENES)
+SCHEMA = dict(list(SCHEMA.items())[:2] + [(name, sc.section) for name, sc in SCENES.items()]
+              + list(SCHEMA.items())[2:])
 
 # sections whose keys are names chosen by the user: section -> (check, meaning)
 FREE_SECTIONS = {
-    "gauges": (_point, "gauge position [x, y] in 2D, [x] or x in 1D [m]"),
-    "obstacles": (_polygon, "solid polygon [[x, y], [x, y], [x, y], ...] (at least 3 vertices, "
+    "gauges": (point, "gauge position [x, y] in 2D, [x] or x in 1D [m]"),
+    "obstacles": (polygon, "solid polygon [[x, y], [x, y], [x, y], ...] (at least 3 vertices, "
                   "2D only) [m]: a building or wall inside the domain"),
 }
 
@@ -235,29 +150,9 @@ def _section_class(name, keys):
 SECTIONS = {name: _section_class(name, keys) for name, keys in SCHEMA.items()}
 
 
-@dataclasses.dataclass(frozen=True)
-class Case:
-    """A validated case: one frozen section object per table of the file."""
-    path: str
-    case: object
-    domain: object
-    dam_break: object
-    lake: object
-    thacker: object
-    solitary: object
-    column: object
-    bed: object
-    particles: object
-    numerics: object
-    viscosity: object
-    friction: object
-    run: object
-    parallel: object
-    redistribution: object
-    measured: object
-    output: object
-    gauges: dict        # name -> (x, y)
-    obstacles: dict = dataclasses.field(default_factory=dict)   # name -> ((x, y), ...)
+class _CaseMethods:
+    """A validated case: one frozen section object per table of the file (the scene sections of
+    the other scenes are None), gauges {name: (x, y)} and obstacles {name: ((x, y), ...)}."""
 
     def replace(self, section, **values):
         """A copy with some keys of one section changed (checked like the file)."""
@@ -271,6 +166,13 @@ class Case:
         raw["gauges"] = {k: list(v) for k, v in self.gauges.items()}
         raw["obstacles"] = {k: [list(p) for p in v] for k, v in self.obstacles.items()}
         return raw
+
+
+Case = dataclasses.make_dataclass(
+    "Case", [("path", str)] + [(name, object) for name in SCHEMA]
+    + [("gauges", dict), ("obstacles", dict, dataclasses.field(default_factory=dict))],
+    bases=(_CaseMethods,), frozen=True)
+Case.__doc__ = _CaseMethods.__doc__
 
 
 def _err(path, where, msg):
@@ -308,14 +210,15 @@ def from_dict(raw, path="<case>"):
                 if not check(v):
                     raise _err(path, f"[{section}] {key} = {v!r}",
                                f"expected {check.expected} ({meaning})")
-                sec[key] = float(v) if check in (_positive, _nonneg, _finite) else \
-                    [float(t) for t in v] if check is _pair else \
-                    ([float(v)] if _finite(v) else [float(t) for t in v]) if check is _point else v
+                sec[key] = float(v) if check in (positive, nonneg, finite) else \
+                    [float(t) for t in v] if check is pair else \
+                    ([float(v)] if finite(v) else [float(t) for t in v]) if check is point else v
             elif default is REQUIRED:
                 raise _err(path, f"[{section}] {key}", f"missing; expected {check.expected} ({meaning})")
             else:
                 sec[key] = default
         values[section] = SECTIONS[section](**sec)
+    _resolve_defaults(values, raw)
     values["gauges"] = _gauges(raw.get("gauges", {}), path, values["case"].dim)
     values["obstacles"] = _obstacles(raw.get("obstacles", {}), path, values["case"].dim)
     if values["case"].name is None:
@@ -323,6 +226,41 @@ def from_dict(raw, path="<case>"):
     case = Case(path=str(path), **values)
     _check_consistency(case)
     return case
+
+
+def _set(values, section, **keys):
+    values[section] = dataclasses.replace(values[section], **keys)
+
+
+def _resolve_defaults(values, raw):
+    """Keys whose default depends on others: the shorthand friction.dry_depth, the scene's own
+    defaults (scenes/<scene>.defaults), the dimension's."""
+    fr = values["friction"]
+    if fr.dry_depth is not None:
+        # the shorthand sets both thresholds where the file did not set them itself
+        if raw.get("particles", {}).get("wet_depth") is None:
+            _set(values, "particles", wet_depth=fr.dry_depth)
+        if raw.get("friction", {}).get("depth_floor") is None:
+            _set(values, "friction", depth_floor=fr.dry_depth)
+    scene = SCENES[values["case"].scene]
+    proto = _Proto(values)
+    for key, value in scene.defaults(proto).items():
+        section, name = key.split(".")
+        if getattr(values[section], name) is None:
+            _set(values, section, **{name: value})
+    fallback = {"numerics.kernel_shape": "circular", "redistribution.every": 0,
+                "particles.hsml_max_factor": 200.0 if values["case"].dim == 1 else 20.0}
+    for key, value in fallback.items():
+        section, name = key.split(".")
+        if getattr(values[section], name) is None:
+            _set(values, section, **{name: value})
+
+
+class _Proto:
+    """The sections read so far, as attributes (what a scene's defaults() reads)."""
+
+    def __init__(self, values):
+        self.__dict__.update(values)
 
 
 def _gauges(table, path, dim):
@@ -333,7 +271,7 @@ def _gauges(table, path, dim):
     for name, v in table.items():
         if not check(v) or (dim == 2 and not (isinstance(v, list) and len(v) == 2)):
             raise _err(path, f"[gauges] {name} = {v!r}", f"expected {check.expected} ({meaning})")
-        v = [float(v)] if _finite(v) else [float(t) for t in v]
+        v = [float(v)] if finite(v) else [float(t) for t in v]
         out[name] = (v[0], v[1] if len(v) == 2 else 0.0)
     return out
 
@@ -384,19 +322,7 @@ def _check_consistency(c):
                        f"expected at most half the domain width {y1 - y0} m")
     elif c.domain.y is not None:
         raise _err(p, "[domain] y", "a 1D case has no y extent; remove the key or set dim = 2")
-    d = c.dam_break
-    if d is not None and not x0 < d.dam_x <= x1:
-        raise _err(p, f"[dam_break] dam_x = {d.dam_x}", f"expected a position inside ({x0}, {x1}]")
-    if d is not None and d.dam_x - x0 < 2 * dx:
-        raise _err(p, f"[particles] spacing = {dx}",
-                   f"expected at most half the reservoir length {d.dam_x - x0} m (no water otherwise)")
-    for sec in ("thacker", "column"):
-        t = getattr(c, sec)
-        if t is not None:
-            if len(t.center) != c.case.dim:
-                raise _err(p, f"[{sec}] center = {t.center!r}", f"expected {'x' if c.case.dim == 1 else '[x, y]'} for a {c.case.dim}D case")
-    if c.case.scene == "thacker" and (c.bed.shapes or c.bed.dem):
-        raise _err(p, "[bed]", "the thacker scene sets its own paraboloid bed; remove [bed] shapes/dem")
+    SCENES[c.case.scene].check(c, lambda where, msg: _err(p, where, msg))
     from parsw.bathymetry import BedError, check_shape, read_dem
     for k, shape in enumerate(c.bed.shapes or []):
         try:
@@ -409,15 +335,6 @@ def _check_consistency(c):
             read_dem(dem)
         except BedError as e:
             raise _err(p, f"[bed] dem = {c.bed.dem!r}", str(e)) from None
-    # the devices a scene needs: a 2D dam break stretches along the flow and parts the particle
-    # columns at its thin front (L1 1.6 % at dx 10 and 5 without them, 0.2 % and 0.1 % with)
-    stretching = c.case.dim == 2 and c.case.scene == "dam_break"
-    if c.numerics.kernel_shape is None:
-        object.__setattr__(c.numerics, "kernel_shape", "elliptic" if stretching else "circular")
-    if c.redistribution.every is None:
-        object.__setattr__(c.redistribution, "every", 20 if stretching else 0)
-    if c.particles.hsml_max_factor is None:
-        object.__setattr__(c.particles, "hsml_max_factor", 200.0 if c.case.dim == 1 else 20.0)
     if c.particles.hsml_max_factor < 1.0:
         raise _err(p, f"[particles] hsml_max_factor = {c.particles.hsml_max_factor}", "expected >= 1")
     if c.numerics.kernel_shape == "elliptic" and c.case.dim != 2:

@@ -13,7 +13,7 @@ import time
 def main(argv=None):
     from mpi4py import MPI
     from parsw import config
-    from parsw.report import dam_break_l1
+    from parsw.scenes.dam_break import l1 as dam_break_l1
     from parsw.simulation import Simulation
     ap = argparse.ArgumentParser(prog="python -m parsw.convergence")
     ap.add_argument("case")

@@ -44,7 +44,7 @@ def main(argv=None):
     from mpi4py import MPI
     from parsw import config
     from parsw.gauges import Gauges
-    from parsw.report import dam_break_l1
+    from parsw.scenes import scene_of
     from parsw.simulation import Simulation
     ap = argparse.ArgumentParser(prog="python -m parsw.devices")
     ap.add_argument("case")
@@ -57,7 +57,6 @@ def main(argv=None):
     args = ap.parse_args(argv)
     comm = MPI.COMM_WORLD
     base = config.with_overrides(config.load(args.case), args.set + ["output.snapshot_every=0"])
-    scene_dam = base.case.scene == "dam_break" and not (base.bed.shapes or base.bed.dem)
     rows = []
     say = print if comm.rank == 0 else (lambda *a, **k: None)
     say(f"{base.case.name}: {base.numerics.momentum} momentum, dx = {base.particles.spacing} m, "
@@ -83,8 +82,9 @@ def main(argv=None):
                    wall_per_step_s=wall / max(sim.step, 1),
                    particle_steps_per_s=sim.particle_steps / max(wall, 1e-300))
         if comm.rank == 0:
-            if scene_dam:
-                row["l1_depth_over_h0"] = dam_break_l1(case, parts, sim.t)[0]
+            exact, _ = scene_of(case).errors(case, parts, sim.t, sim.physics.bed_at)
+            if "l1_depth_over_h0" in exact:
+                row["l1_depth_over_h0"] = exact["l1_depth_over_h0"]
             if gauges and args.measured:
                 t, vals = gauges.arrays()
                 level = case.solitary.depth if case.solitary is not None else 0.0

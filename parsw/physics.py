@@ -1,20 +1,24 @@
 """Right-hand side of the SWE-SPH equations for the terms a case enables.
 
-`ShallowWater.evaluate(p)` is one RK stage's work: ghosts for the current positions, the
-Newton-Raphson depth solve, ghosts of the new depths, then the accelerations. The kernels do the
-arithmetic; this class only wires them to the Domain."""
+`ShallowWater.evaluate(p)` is one evaluation (a leapfrog step, an RK stage): ghosts for the
+current positions, the Newton-Raphson depth solve, ghosts of the new depths, then the
+accelerations by the case's momentum form (parsw/forms.py) and the bed terms;
+`ShallowWater.post_step` is what the physics does after a step (kernel shapes, friction). The
+kernels do the arithmetic; this class only wires them to the Domain."""
 import time
 
 import numpy as np
 
-from parsw.cases import hsml_cap
-from parsw.kernels.anisotropic import inverse_metric
-from parsw.kernels.depth import solve_depth
 from parsw.bathymetry import bed_of
-from parsw.kernels.momentum import accel_eta, accel_variational, accel_vila, renormalise
+from parsw.forms import FORMS, Local
+from parsw.kernels.anisotropic import evolve_metric, inverse_metric
+from parsw.kernels.depth import solve_depth
+from parsw.kernels.friction import apply_manning
+from parsw.kernels.momentum import renormalise
 from parsw.kernels.neighbours import make_grid
 from parsw.kernels.records import Sph, make_support
 from parsw.kernels.smoothing import KERNEL_IDS
+from parsw.lattice import hsml_cap
 
 SKIN = 0.1          # ghosts reach 2 l_max (1 + SKIN): l may grow 10 % in a solve without a rebuild
 CELL_QUANTILE = 0.9  # cells are 2 (1 + SKIN) l_q wide, l_q this quantile of the owned l: most
@@ -37,10 +41,9 @@ class ShallowWater:
         self.tol = case.numerics.depth_tol
         self.maxiter = case.numerics.depth_maxiter
         self.cap = hsml_cap(case)
-        self.vila = case.numerics.momentum == "vila"
+        self.form = FORMS[case.numerics.momentum]
         self.bed = bed_of(case)
         self.has_bed = not self.bed.flat          # a flat bed costs nothing: no bed term at all
-        self.eta_form = case.numerics.momentum == "eta_gradient"
         self.residual = None       # rest-state acceleration rasters (Simulation.balance_forces)
         self.terrain = self.has_bed and case.bed.terrain_following
         self.aniso = case.numerics.kernel_shape == "elliptic"
@@ -52,24 +55,6 @@ class ShallowWater:
         self.dlnh = None          # d ln h / dt of the owned particles at the last evaluation
         self.stats = dict(evaluations=0, depth_s=0.0, force_s=0.0, ghost_s=0.0, renorm_s=0.0, pairs=0,
                           ghosts=0, rebuilds=0, nr_iter_max=0, nr_iterations=0, solves=0)
-
-    def _bed_terms(self, p, bed, ax, ay):
-        """Add the bed to the accelerations in place. On entry ax, ay are the internal forces -t
-        (plain forms) or -g grad eta (eta form, bed included). Terrain-following (physics.md 3):
-        a = -[(g + v.K v - t.grad b) / (1 + |grad b|^2)] grad b - t."""
-        g = self.g
-        _, bx, by, bxx, bxy, byy = bed
-        if self.terrain:
-            if self.eta_form:             # internal part: -g grad eta + g grad b = -g grad h
-                ax += g * bx
-                ay += g * by
-            vkv = p.vx * (bxx * p.vx + bxy * p.vy) + p.vy * (bxy * p.vx + byy * p.vy)
-            s = (g + vkv + ax * bx + ay * by) / (1.0 + bx * bx + by * by)
-            ax -= s * bx
-            ay -= s * by
-        elif not self.eta_form:
-            ax -= g * bx
-            ay -= g * by
 
     def bed_at(self, x, y):
         """Bed elevation at points (zeros on a flat bed)."""
@@ -85,18 +70,18 @@ class ShallowWater:
         return minv, amax
 
     @staticmethod
-    def _circle(n):
+    def circle(n):
         """The circular kernel: M^-1 is never read, a_max = 1."""
         return np.empty((0, 3)), np.ones(n)
 
-    def _drift(self, p):
+    def drift(self, p):
         """How far owned particles are outside this strip (and the y range): ghost width margin."""
         if p.n == 0:
             return 0.0
         e = self.domain.edges
         r = self.domain.rank
         d = max(0.0, float(e[r] - p.x.min()), float(p.x.max() - e[r + 1]))
-        if self.domain.y_kind is not None:
+        if self.domain.boundaries.y_lo is not None:
             y0, y1 = self.domain.y_range
             d = max(d, float(y0 - p.y.min()), float(p.y.max() - y1))
         return d
@@ -128,12 +113,12 @@ class ShallowWater:
         guess = self.guess(p, dt)
         st = self.stats
         st["evaluations"] += 1
-        minv, amax = self.shape(p.metric()) if self.aniso else self._circle(p.n)
+        minv, amax = self.shape(p.metric()) if self.aniso else self.circle(p.n)
         # the largest semi-axis here, from the last solve (or carried by migrated particles)
         self.lmax = float((p.hsml * amax).max()) if p.n else 0.0
         lq = dom.max(np.quantile(p.hsml * amax, CELL_QUANTILE) if p.n else 0.0)
         cell = 2.0 * (1.0 + SKIN) * lq
-        drift = dom.max(self._drift(p))
+        drift = dom.max(self.drift(p))
         while True:
             t0 = time.perf_counter()
             reach = min(self.lmax * (1.0 + SKIN), self.cap)
@@ -168,15 +153,16 @@ class ShallowWater:
         st = self.stats
         plan, xl, yl, ml, grid = self.solve(p, dt)
         t0 = time.perf_counter()
+        form = self.form
         fields = [(p.vx, "vx"), (p.vy, "vy"), (p.depth, "s"), (p.hsml, "s"), (p.alpha, "s")]
-        bed = self.bed.at(p.x, p.y) if (self.has_bed or self.eta_form) else None
-        if self.eta_form:
+        bed = self.bed.at(p.x, p.y) if (self.has_bed or form.surface) else None
+        if form.surface:
             fields.append((p.depth + bed[0], "s"))
         if self.aniso:
             fields.append((p.metric(), "m"))
         vx, vy, hl, ll, al, *rest = plan.gather(*fields)
-        el = rest.pop(0) if self.eta_form else None
-        minv_l = self.shape(rest[0])[0] if self.aniso else self._circle(plan.n_local)[0]
+        el = rest.pop(0) if form.surface else None
+        minv_l = self.shape(rest[0])[0] if self.aniso else self.circle(plan.n_local)[0]
         sup = make_support(ll, minv_l, self.aniso)
         num = self.num
         ax = np.empty(p.n)
@@ -184,7 +170,8 @@ class ShallowWater:
         rate = np.empty(p.n)
         t1 = time.perf_counter()
         switch = self.case.viscosity.switch != "off"
-        renorm = self.vila or self.aniso or self.eta_form
+        renorm = form.renormalised or self.aniso
+        b = None
         if renorm:
             # one sweep: the renormalisation B, and the velocity gradient that the elliptic
             # kernel and the viscosity switch need
@@ -212,20 +199,17 @@ class ShallowWater:
             t2 = t3
         else:
             sl = np.ones(plan.n_local)
-        if self.eta_form:
-            npairs = accel_eta(xl, yl, vx, vy, ml, hl, el, b, sl, sup, grid, num, p.n, ax, ay, rate)
-        elif self.vila:
+        bl = None
+        if form.ghost_b:
             (bl,) = plan.gather((b, "t"))
             t3 = time.perf_counter()
             ghost_s += t3 - t2                 # the ghosts' B is ghost work
             t2 = t3
-            npairs = accel_vila(xl, yl, vx, vy, ml, hl, bl, sl, sup, grid, num, p.n, ax, ay, rate)
-        else:
-            npairs = accel_variational(xl, yl, vx, vy, ml, hl, al, sl, sup, grid, num, p.n, ax,
-                                       ay, rate)
+        loc = Local(xl, yl, vx, vy, ml, hl, al, el, bl)
+        npairs = form.sweep(loc, b, sl, sup, grid, num, p.n, ax, ay, rate)
         self.dlnh = self.dim * rate / p.alpha
         if self.has_bed:
-            self._bed_terms(p, bed, ax, ay)
+            form.bed_terms(p, bed, ax, ay, self.g, self.terrain)
         if self.residual is not None:      # well-balancing: minus the rest state's residual
             ax -= self.residual[0].value(p.x, p.y)
             ay -= self.residual[1].value(p.x, p.y)
@@ -236,3 +220,16 @@ class ShallowWater:
         st["ghosts"] = plan.n_local - plan.n_owned
         st["halo"] = plan.n_halo
         return ax, ay
+
+    def post_step(self, p, dt, grad):
+        """What the physics does to the owned particles after the integrator's step of dt: the
+        elliptic kernel's shape follows the stretching over the step, dM/dt = G M + M G^T (grad:
+        the velocity gradient at the start of the step), and Manning friction acts (implicit over
+        dt, kernels/friction.py)."""
+        if self.aniso:
+            m = p.metric()
+            evolve_metric(m, grad, p.n, dt, self.case.numerics.axis_ratio_max)
+            p.set_metric(m)
+        fr = self.case.friction
+        if fr.manning > 0.0:
+            apply_manning(p.vx, p.vy, p.depth, p.n, dt, self.g, fr.manning, fr.depth_floor)

@@ -8,7 +8,7 @@ walls' particles):
 1. the lattice is the case's initial one (same origin and spacing, so still water is remapped
    onto the nodes it started on), over the wet particles' bounding box grown by their reach;
 2. front detection: a node is kept where the Shepard sum S_k = sum_j w_j W_kj >= shepard_min
-   (0.5: inside the wet area or on its edge) and the remapped depth exceeds friction.dry_depth,
+   (0.5: inside the wet area or on its edge) and the remapped depth exceeds particles.wet_depth,
    outside the obstacles and at least the wall gap (a quarter spacing) away from them;
 3. eta and v by MLS (Shepard where the moment matrix is ill conditioned); h_k = eta_k - b(x_k)
    with b the bed itself (not its well-balancing correction: the summation sees the corrected
@@ -26,7 +26,7 @@ clump and part), checked every `redistribution.check_every` steps. After a redis
 strips are rebalanced (Domain.rebalance) so every rank owns the same number of new particles."""
 import numpy as np
 
-from parsw.cases import _particles, lattice_axes, wall_gap
+from parsw.lattice import axes, make_particles, wall_gap
 from parsw.kernels.anisotropic import inverse_metric
 from parsw.kernels.mls import mls_points
 from parsw.kernels.neighbours import make_grid
@@ -68,10 +68,10 @@ class Redistribution:
         ph = self.physics
         dom = self.domain
         aniso = ph.aniso
-        minv, amax = ph.shape(p.metric()) if aniso else ph._circle(p.n)
+        minv, amax = ph.shape(p.metric()) if aniso else ph.circle(p.n)
         lmax = dom.max(float((p.hsml * amax).max()) if p.n else 0.0)
         reach = 2.0 * lmax * 1.001
-        drift = dom.max(ph._drift(p))
+        drift = dom.max(ph.drift(p))
         eta = p.depth + ph.bed_at(p.x, p.y)
         fields = [(p.volume, "s"), (p.depth, "s"), (p.hsml, "s"), (eta, "s"), (p.vx, "vx"),
                   (p.vy, "vy")]
@@ -127,7 +127,7 @@ class Redistribution:
     def nodes(self, p, reach):
         """This strip's lattice nodes inside the wet particles' bounding box grown by `reach`."""
         dom = self.domain
-        xs, ys, dx, dy = lattice_axes(self.case)
+        xs, ys, dx, dy = axes(self.case)
         big = np.inf
         lo_x = dom.min(p.x.min() if p.n else big) - reach
         hi_x = dom.max(p.x.max() if p.n else -big) + reach
@@ -151,13 +151,13 @@ class Redistribution:
         bed = self.physics.bed
         b = bed.at(px, py, corrected=False)[0] if self.physics.has_bed else np.zeros(px.size)
         h = val[:, 0] - b
-        keep = (s >= self.shepard_min) & (h > case.friction.dry_depth)
+        keep = (s >= self.shepard_min) & (h > case.particles.wet_depth)
         if dom.obstacles:
             # no node inside an obstacle or closer to it than the wall gap (lattice nodes can lie
             # anywhere near a slanted edge)
             keep &= dom.obstacles.clear(px, py, wall_gap(case))
         n_new = int(keep.sum())
-        new = _particles(case, px[keep], py[keep], h[keep], np.full(n_new, area),
+        new = make_particles(case, px[keep], py[keep], h[keep], np.full(n_new, area),
                          val[keep, 1].copy(), val[keep, 2].copy())
         # volume exactly, then momentum. The volume the remap gained or lost (at fronts and kinks,
         # where the interpolation smooths) goes to the moving water, dm_k ~ m_k |v_k|, so that

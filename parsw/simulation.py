@@ -3,17 +3,16 @@ import time
 
 import numpy as np
 
-from parsw.cases import global_particles, rest_level, wall_gap
+from parsw.boundaries import boundaries_of
 from parsw.integrator import INTEGRATORS
-from parsw.kernels.anisotropic import evolve_metric
 from parsw.kernels.cfl import min_cfl_time
-from parsw.kernels.friction import apply_manning
+from parsw.lattice import axes
 from parsw.parallel.domain import Domain
 from parsw.parallel.strips import balanced_edges, owner_of
 from parsw.particles import FIELDS, Particles
-from parsw.obstacles import obstacles_of
 from parsw.physics import ShallowWater
 from parsw.redistribution import Redistribution
+from parsw.scenes import initial_particles, rest_level, rest_particles
 
 
 def make_domain(case, x_all, comm=None, edges=None):
@@ -23,43 +22,7 @@ def make_domain(case, x_all, comm=None, edges=None):
     comm = MPI.COMM_WORLD.Dup() if comm is None else comm
     if edges is None:
         edges = balanced_edges(x_all, comm.Get_size())
-    d = case.domain
-    walls = (d.x[0] if d.x_lo == "wall" else None, d.x[1] if d.x_hi == "wall" else None)
-    y_kind = d.y_sides if case.case.dim == 2 else None
-    y_range = tuple(d.y) if case.case.dim == 2 else (0.0, 0.0)
-    x_period = tuple(d.x) if d.x_lo == "periodic" else None
-    return Domain(edges, walls, y_kind, y_range, comm, obstacles_of(case), x_period)
-
-
-def reflect_walls(p, dom, gap):
-    """No particle leaves through a wall or presses on its own mirror image (whose depth would
-    diverge as h ~ (C / d)^d at distance d): one that ended a step closer than `gap` (a quarter
-    of the initial spacing; lattice particles start half a spacing off the wall) is reflected
-    about the line `gap` inside the wall, with its normal velocity reversed. The same at the
-    edges of interior obstacles (and for any particle found inside one)."""
-    lo, hi = dom.walls_x
-    if lo is not None:
-        out = p.x < lo + gap
-        if out.any():
-            p.x = np.where(out, 2.0 * (lo + gap) - p.x, p.x)
-            p.vx = np.where(out, np.abs(p.vx), p.vx)
-    if hi is not None:
-        out = p.x > hi - gap
-        if out.any():
-            p.x = np.where(out, 2.0 * (hi - gap) - p.x, p.x)
-            p.vx = np.where(out, -np.abs(p.vx), p.vx)
-    if dom.y_kind == "wall":
-        y0, y1 = dom.y_range
-        out = p.y < y0 + gap
-        if out.any():
-            p.y = np.where(out, 2.0 * (y0 + gap) - p.y, p.y)
-            p.vy = np.where(out, np.abs(p.vy), p.vy)
-        out = p.y > y1 - gap
-        if out.any():
-            p.y = np.where(out, 2.0 * (y1 - gap) - p.y, p.y)
-            p.vy = np.where(out, -np.abs(p.vy), p.vy)
-    if dom.obstacles:
-        dom.obstacles.push_out(p.x, p.y, p.vx, p.vy, gap)
+    return Domain(edges, boundaries_of(case), comm, case.parallel.rebalance_every)
 
 
 class Simulation:
@@ -73,7 +36,7 @@ class Simulation:
         self.wall = 0.0
         self.rebalances = 0
         if restart is None:
-            allp = global_particles(case)
+            allp = initial_particles(case)
             self.t, self.step = 0.0, 0
         else:
             allp = Particles(**restart["fields"])
@@ -90,7 +53,7 @@ class Simulation:
             # the bed as the particles see it at rest (eta = level exactly at every particle:
             # exact balance for the eta-gradient form, exact surface readings for all forms) ...
             self.beta_max = self.balance_bed(level)
-            if not self.physics.eta_form:
+            if self.physics.form.residual_balance:
                 # ... and the conservative forms' residual at rest removed
                 self.residual_max = self.balance_forces(level)
         if restart is not None and restart["edges"] is not None:
@@ -113,12 +76,11 @@ class Simulation:
         assembled over all ranks (0 at nodes dry at rest)."""
         from mpi4py import MPI
         from parsw.bathymetry import Raster
-        from parsw.cases import lattice_axes, rest_particles
         rest = rest_particles(self.case, level)
         mine = owner_of(rest.x, self.domain.edges) == self.domain.rank
         p = rest.subset(np.flatnonzero(mine))
         vals = values_of(p)
-        xs, ys, dx, dy = lattice_axes(self.case)
+        xs, ys, dx, dy = axes(self.case)
         out = []
         for v in vals:
             grid = np.zeros((xs.size, ys.size))
@@ -168,55 +130,41 @@ class Simulation:
         return nm.cfl * self.domain.min(local)
 
     def advance(self, dt):
-        """One step of length dt (the case's integrator), then the kernel shapes, friction, walls,
-        periodic wrap, migration, redistribution and rebalancing; ends with the accelerations of
-        the new state (evaluated here, or carried from the integrator's last evaluation)."""
+        """One step of length dt: the integrator's step, the physics' post-step (kernel shapes,
+        friction), the boundaries (walls, obstacles, periodic wrap), migration, redistribution
+        and rebalancing when due; ends with the accelerations of the new state (evaluated here,
+        or carried from the integrator's last evaluation)."""
         p = self.state
-        grad = self.physics.grad              # velocity gradient at the start of the step
-        acc = self.integrator.step(p, self.physics.evaluate, dt, self.acc)
-        if self.physics.aniso:
-            # the kernel shape follows the stretching: dM/dt = G M + M G^T over the step
-            m = p.metric()
-            evolve_metric(m, grad, p.n, dt, self.case.numerics.axis_ratio_max)
-            p.set_metric(m)
-        fr = self.case.friction
-        if fr.manning > 0.0:
-            apply_manning(p.vx, p.vy, p.depth, p.n, dt, self.case.numerics.gravity, fr.manning,
-                          fr.dry_depth)
-        dom = self.domain
-        reflect_walls(p, dom, wall_gap(self.case))
-        if dom.y_kind == "periodic":
-            y0, y1 = dom.y_range
-            p.y = y0 + np.mod(p.y - y0, y1 - y0)
-        if dom.x_period is not None:
-            x0, x1 = dom.x_period
-            p.x = x0 + np.mod(p.x - x0, x1 - x0)
+        ph, dom = self.physics, self.domain
+        grad = ph.grad                        # velocity gradient at the start of the step
+        acc = self.integrator.step(p, ph.evaluate, dt, self.acc)
+        ph.post_step(p, dt, grad)
+        dom.boundaries.confine(p)
         carried = dom.migrate(self._carry(p, acc), p.x)
-        self.state = p = Particles.from_dict(carried)
-        self.physics.dlnh = carried.get("_dlnh")
+        p = Particles.from_dict(carried)
+        ph.dlnh = carried.get("_dlnh")
         self.t += dt
         self.step += 1
         self.particle_steps += self.n_global
-        every = self.case.parallel.rebalance_every
         redist = self.redistribution.enabled and self.redistribution.due(self.step, p)
         if redist:
-            self.state = p = self.redistribution(p)
+            p = self.redistribution(p)
             self.n_global = self.redistribution.last["particles_after"]
             acc = None                          # new particles: evaluate them
-            self.physics.dlnh = None
+            ph.dlnh = None
             carried = self._carry(p, None)
-        if dom.size > 1 and (redist or (every and self.step % every == 0)):
-            # strips rebalanced with every redistribution, and on their own schedule
+        if dom.rebalance_due(self.step, redist):
             carried = dom.rebalance(carried, p.x)
-            self.state = p = Particles.from_dict(carried)
-            self.physics.dlnh = carried.get("_dlnh")
+            p = Particles.from_dict(carried)
+            ph.dlnh = carried.get("_dlnh")
             self.rebalances += 1
+        self.state = p
         if acc is None:
-            self.acc = self.physics.evaluate(p)
+            self.acc = ph.evaluate(p)
         else:
             self.acc = (carried["_ax"], carried["_ay"])
             if "_grad" in carried:
-                self.physics.grad = carried["_grad"]
+                ph.grad = carried["_grad"]
 
     def _carry(self, p, acc):
         """The particle fields, with the continuity rate of the last evaluation (the next solve's

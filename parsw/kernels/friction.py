@@ -9,12 +9,12 @@ from parsw.kernels import njit
 
 
 @njit
-def apply_manning(vx, vy, depth, n_owned, dt, g, manning, dry_depth):
+def apply_manning(vx, vy, depth, n_owned, dt, g, manning, depth_floor):
     """Semi-implicit Manning friction in place on the owned particles."""
     k = dt * g * manning * manning
     for i in range(n_owned):
         speed = np.sqrt(vx[i] * vx[i] + vy[i] * vy[i])
-        hd = max(depth[i], dry_depth)
+        hd = max(depth[i], depth_floor)
         f = 1.0 / (1.0 + k * speed / hd ** (4.0 / 3.0))
         vx[i] *= f
         vy[i] *= f

@@ -18,29 +18,31 @@ class DecompositionError(RuntimeError):
 class Domain:
     """Strips along x over `comm` (None: a duplicate of COMM_WORLD, so tags stay private).
 
-    walls_x: (x_lo or None, x_hi or None) positions of reflecting walls.
-    y_kind: None (1D), "periodic" or "wall", on [y_lo, y_hi].
-    obstacles: interior polygons whose edges mirror the particles in front of them.
-    x_period: (x_lo, x_hi) when the x ends are periodic: the strips form a ring (the last strip's
-    right neighbour is strip 0), ghosts across the seam are shifted by the period; one rank
-    makes shifted images of its own particles instead."""
+    boundaries: the sides and obstacles (parsw.boundaries.Boundaries; None: open x ends, 1D),
+    which contribute their images to the ghosts. With periodic x ends the strips form a ring (the
+    last strip's right neighbour is strip 0), ghosts across the seam are shifted by the period;
+    one rank makes shifted images of its own particles instead.
+    rebalance_every: steps between rebalancings on their own schedule (0: only with
+    redistributions; `rebalance_due`)."""
 
-    def __init__(self, edges, walls_x=(None, None), y_kind=None, y_range=(0.0, 0.0), comm=None,
-                 obstacles=None, x_period=None):
+    def __init__(self, edges, boundaries=None, comm=None, rebalance_every=0):
         self.comm = MPI.COMM_WORLD.Dup() if comm is None else comm
         self.rank = self.comm.Get_rank()
         self.size = self.comm.Get_size()
         self.edges = np.asarray(edges, dtype=np.float64)
         if self.edges.size != self.size + 1:
             raise DecompositionError(f"{self.edges.size} strip edges for {self.size} ranks")
-        self.walls_x = walls_x
-        self.y_kind = y_kind
-        self.y_range = y_range
-        self.obstacles = obstacles      # parsw.obstacles.Obstacles or None
-        self.x_period = x_period
+        if boundaries is None:
+            from parsw.boundaries import Boundaries, Open
+            boundaries = Boundaries(Open(0, 0, -np.inf), Open(0, 1, np.inf))
+        self.boundaries = boundaries
+        self.obstacles = boundaries.obstacles     # parsw.obstacles.Obstacles or None
+        self.x_period = boundaries.x_period
+        self.y_range = boundaries.y_range
+        self.rebalance_every = rebalance_every
         self.left = self.rank - 1 if self.rank > 0 else None
         self.right = self.rank + 1 if self.rank < self.size - 1 else None
-        self.ring = x_period is not None and self.size > 1
+        self.ring = self.x_period is not None and self.size > 1
         if self.ring:
             self.left = (self.rank - 1) % self.size
             self.right = (self.rank + 1) % self.size
@@ -117,25 +119,7 @@ class Domain:
             if self.rank == self.size - 1:
                 plan.shift_right = period
         xl, yl = plan.gather((x, "px"), (y, "py"))
-        groups = []
-        if self.x_period is not None and self.size == 1:
-            x0, x1 = self.x_period
-            period = x1 - x0
-            groups.append((0, "periodic", period, lambda a, b: np.flatnonzero(a < x0 + width)))
-            groups.append((0, "periodic", -period, lambda a, b: np.flatnonzero(a >= x1 - width)))
-        lo, hi = self.walls_x
-        if lo is not None and self.rank == 0:
-            groups.append((0, "wall", lo, lambda a, b: np.flatnonzero(a < lo + width)))
-        if hi is not None and self.rank == self.size - 1:
-            groups.append((0, "wall", hi, lambda a, b: np.flatnonzero(a > hi - width)))
-        y0, y1 = self.y_range
-        if self.y_kind == "periodic":
-            period = y1 - y0
-            groups.append((1, "periodic", period, lambda a, b: np.flatnonzero(b < y0 + width)))
-            groups.append((1, "periodic", -period, lambda a, b: np.flatnonzero(b >= y1 - width)))
-        elif self.y_kind == "wall":
-            groups.append((1, "wall", y0, lambda a, b: np.flatnonzero(b < y0 + width)))
-            groups.append((1, "wall", y1, lambda a, b: np.flatnonzero(b > y1 - width)))
+        groups = self.boundaries.image_groups(self.rank, self.size, width)
         # both sides of an axis select from the same particles (those before that axis' images):
         # an image made across one side must not be imaged back across the other
         base_axis, base = None, None
@@ -177,6 +161,12 @@ class Domain:
         return int(got[0]), int(got[1])
 
     # ----------------------------------------------------------------- migration
+    def rebalance_due(self, step, redistributed):
+        """Whether the strips are rebalanced after this step: with every redistribution (the
+        particles are new), and every `rebalance_every` steps; never on one rank."""
+        every = self.rebalance_every
+        return self.size > 1 and (redistributed or bool(every and step % every == 0))
+
     def rebalance(self, fields, x):
         """Move the strip edges so that every rank owns the same number of particles (the
         quantiles of all x) and send every particle to its new owner, however far. Collective;
@@ -217,7 +207,7 @@ class Domain:
         plan = GhostPlan(self.comm, np.flatnonzero(go_left), np.flatnonzero(go_right), n,
                          *self._swap_counts(int(go_left.sum()), int(go_right.sum())),
                          self.left, self.right)
-        recv = plan._exchange(cols) if (self.left is not None or self.right is not None) \
+        recv = plan.exchange(cols) if (self.left is not None or self.right is not None) \
             else np.empty((0, cols.shape[1]))
         merged = np.concatenate([cols[keep], recv])
         out = {}

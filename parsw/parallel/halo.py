@@ -22,17 +22,6 @@ from parsw.obstacles import mirror
 _NORMAL = {0: ("px", "vx"), 1: ("py", "vy")}
 
 
-class Boundary:
-    """One side of the domain acting on ghosts: a wall at `x_or_y = at`, or a periodic pair with
-    period `length` (both sides in one object)."""
-
-    def __init__(self, axis, kind, lo, hi):
-        self.axis = axis
-        self.kind = kind          # "wall_lo", "wall_hi" or "periodic"
-        self.lo = lo
-        self.hi = hi
-
-
 class GhostPlan:
     """Which owned particles go to which neighbour strip, and which local particles are imaged by
     which boundary. Built by Domain.ghost_plan; `gather` fills owned + ghost arrays."""
@@ -62,7 +51,7 @@ class GhostPlan:
     def n_local(self):
         return self.n_owned + self.n_halo + self.n_images
 
-    def _exchange(self, cols):
+    def exchange(self, cols):
         """Send rows of the owned (n_owned, k) matrix to the neighbours; return the received rows
         (from the left first, then from the right)."""
         k = cols.shape[1]
@@ -96,7 +85,7 @@ class GhostPlan:
         for (a, _), w in zip(fields, widths):
             cols[:, c:c + w] = a[:self.n_owned].reshape(self.n_owned, w)
             c += w
-        recv = self._exchange(cols) if (self.left is not None or self.right is not None) \
+        recv = self.exchange(cols) if (self.left is not None or self.right is not None) \
             else np.empty((0, cols.shape[1]))
         full = np.empty((self.n_local, cols.shape[1]))
         full[:self.n_owned] = cols

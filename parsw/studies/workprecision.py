@@ -63,18 +63,13 @@ def _split_sets(text):
 
 
 def error_kind(case):
-    """Which error measure fits the case (see the module docstring), or None."""
-    flat = not (case.bed.shapes or case.bed.dem)
-    scene = case.case.scene
-    if scene == "dam_break" and flat:
-        return "ritter_l1"
-    if scene == "column" and flat:
-        return "radial"
-    if case.measured.gauges and all(g in case.gauges for g in GAUGES):
-        return "gauges"
-    if scene == "solitary" and flat and case.case.dim == 1:
-        return "solitary"
-    return None
+    """Which error measure fits the case (see the module docstring), or None: the scene's own
+    (scenes/<scene>.error_measure), else the gauges against a measured record."""
+    from parsw.scenes import scene_of
+    kind = scene_of(case).error_measure(case)
+    if kind is None and case.measured.gauges and all(g in case.gauges for g in GAUGES):
+        kind = "gauges"
+    return kind
 
 
 ERROR_LABEL = {
@@ -161,7 +156,7 @@ class Tracker:
         if sim.domain.rank != 0:
             return None
         if self.kind == "ritter_l1":
-            from parsw.report import dam_break_l1
+            from parsw.scenes.dam_break import l1 as dam_break_l1
             l1h, l1u, _ = dam_break_l1(case, parts, sim.t)
             return dict(error=l1h, l1_velocity_over_c0=l1u)
         if self.kind == "radial":

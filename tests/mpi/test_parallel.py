@@ -5,7 +5,7 @@ import pytest
 from mpi4py import MPI
 
 from parsw import config
-from parsw.cases import global_particles
+from parsw.scenes import initial_particles
 from parsw.simulation import Simulation, make_domain
 from parsw.parallel.strips import owner_of
 from tests.conftest import CASES
@@ -36,7 +36,7 @@ def small(name, **changes):
 def test_every_ghost_is_right():
     comm = MPI.COMM_WORLD
     case = small("dambreak_2d.toml", particles=dict(spacing=10.0))
-    allp = global_particles(case)
+    allp = initial_particles(case)
     dom = make_domain(case, allp.x, comm.Dup())
     mine = owner_of(allp.x, dom.edges) == dom.rank
     x, y, gid = allp.x[mine], allp.y[mine], allp.gid[mine]
@@ -75,7 +75,7 @@ def test_every_ghost_is_right():
 def test_migration_keeps_each_particle_once():
     comm = MPI.COMM_WORLD
     case = small("dambreak_2d.toml", particles=dict(spacing=10.0))
-    allp = global_particles(case)
+    allp = initial_particles(case)
     dom = make_domain(case, allp.x, comm.Dup())
     mine = np.flatnonzero(owner_of(allp.x, dom.edges) == dom.rank)
     fields = {k: v[mine].copy() for k, v in allp.as_dict().items()}

@@ -96,9 +96,9 @@ def test_case_checks_name_the_obstacle():
 
 
 def test_no_lattice_particle_inside_a_building():
-    from parsw.cases import global_particles
+    from parsw.scenes import initial_particles
     case = config.load(CASES / "building_2d.toml").replace("dam_break", dam_x=12.0)
-    p = global_particles(case)
+    p = initial_particles(case)
     ob = Obstacles(dict(case.obstacles))
     assert p.n > 0 and not ob.inside(p.x, p.y).any()
     assert p.n < (12.0 / 0.05) * (3.6 / 0.05)          # the building's nodes are dry

@@ -26,6 +26,7 @@ def run_lake(name, steps, **sets):
     return sim, vmax, float(np.max(np.abs(eta - case.lake.eta)))
 
 
+@pytest.mark.slow      # 4-6 s each (10,000 steps): skipped by the quick run, -m "not slow"
 @pytest.mark.parametrize("name,sets", [
     ("lake_bump_1d.toml", {"particles.spacing": 0.02}),
     ("lake_bump_2d.toml", {"particles.spacing": 0.1}),
@@ -39,7 +40,7 @@ def test_still_water_stays_still_for_10000_steps(name, sets):
     assert vmax < BOUND_V, vmax
     assert deta < BOUND_ETA, deta
     assert sim.beta_max < 0.1 * sim.case.lake.eta    # bed correction: small, O(dx^2) but at shores
-    if not sim.physics.eta_form:                     # residual force of the conservative form
+    if sim.physics.form.residual_balance:                   # residual force of the conservative form
         assert sim.residual_max < 0.5 * sim.case.numerics.gravity
 
 

@@ -7,7 +7,7 @@ import pytest
 from mpi4py import MPI
 
 from parsw import config
-from parsw.report import dam_break_l1
+from parsw.scenes.dam_break import l1 as dam_break_l1
 from parsw.simulation import Simulation
 from tests.conftest import CASES
 

@@ -7,7 +7,7 @@ from mpi4py import MPI
 
 from parsw import config
 from parsw.analytic import thacker_period
-from parsw.report import thacker_errors
+from parsw.scenes import SCENES
 from parsw.simulation import Simulation
 from tests.conftest import CASES
 
@@ -34,7 +34,7 @@ def test_thacker_moving_shoreline(name, dx, tol):
     for frac in (0.25, 0.5, 0.75, 1.0):
         sim.run(t_end=frac * T)
         g = sim.gather()
-        e = thacker_errors(case, g, sim.t, sim.physics.bed_at(g["x"], g["y"]))
+        e = SCENES["thacker"].errors(case, g, sim.t, sim.physics.bed_at)[0]
         assert e["mean_surface_error_over_z0"] < tol["surface"], (frac, e)
         assert e["mean_velocity_error"] < tol["vel"], (frac, e)
         if case.case.dim == 1:

@@ -1,0 +1,75 @@
+"""Checks of case-file values: each is a predicate with an `expected` text for the error message
+(config.py builds the messages; scenes declare their sections with these)."""
+import math
+
+REQUIRED = object()
+
+
+def number(v):
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def positive(v):
+    return number(v) and v > 0 and math.isfinite(v)
+
+
+def nonneg(v):
+    return number(v) and v >= 0 and math.isfinite(v)
+
+
+def finite(v):
+    return number(v) and math.isfinite(v)
+
+
+def pair(v):
+    return (isinstance(v, list) and len(v) == 2 and all(finite(t) for t in v))
+
+
+def boolean(v):
+    return isinstance(v, bool)
+
+
+def point(v):
+    if finite(v):
+        return True
+    return isinstance(v, list) and 1 <= len(v) <= 2 and all(finite(t) for t in v)
+
+
+def table_list(v):
+    return isinstance(v, list) and all(isinstance(t, dict) for t in v)
+
+
+def choice(*options):
+    def check(v):
+        return isinstance(v, str) and v in options
+    check.expected = " or ".join(repr(o) for o in options)
+    return check
+
+
+def polygon(v):
+    return (isinstance(v, list) and len(v) >= 3
+            and all(isinstance(p, list) and len(p) == 2 and all(finite(t) for t in p) for p in v))
+
+
+polygon.expected = "a list of at least 3 [x, y] vertices"
+
+
+def string(v):
+    return isinstance(v, str) and v != ""
+
+
+def int_in(lo, hi):
+    def check(v):
+        return isinstance(v, int) and not isinstance(v, bool) and lo <= v <= hi
+    check.expected = f"an integer from {lo} to {hi}"
+    return check
+
+
+positive.expected = "a positive number"
+nonneg.expected = "a number >= 0"
+finite.expected = "a finite number"
+boolean.expected = "true or false"
+table_list.expected = "a list of tables [{type = ...}, ...]"
+point.expected = "a position [x, y] (2D) or x (1D)"
+pair.expected = "a list of two numbers [lo, hi]"
+string.expected = "a non-empty string"

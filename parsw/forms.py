@@ -1,0 +1,88 @@
+"""Momentum forms: the ways parsw writes the internal force of the shallow-water momentum equation
+(physics.md 3), one entry each in FORMS, chosen by `[numerics] momentum`. Adding a form is adding
+one entry here (and its kernel in kernels/momentum.py if it needs a new pair sweep); physics.py
+dispatches through the entry and config.py offers its name.
+
+An entry says:
+    sweep          the pair sweep: sweep(loc, b, sl, sup, grid, num, n_owned, ax, ay, rate) -> pairs,
+                   where loc holds the local (owned + ghost) arrays (Local), b the owned
+                   particles' renormalisation matrices (None unless `renormalised`), sl the local
+                   viscosity switch; it writes the accelerations and the continuity rate
+                   sum_j m_j v_ij . grad W of the owned particles
+    surface        its internal force is -g grad eta with the bed inside it (the eta-gradient
+                   form): no -g grad b bed term is added, the ghosts carry eta, and still water is
+                   at rest exactly once the bed the particles see is corrected (well-balancing by
+                   the bed correction alone); otherwise the bed term -g grad b is added and
+                   well-balancing also removes the rest state's residual force
+    renormalised   it needs the renormalisation matrix B of the owned particles
+    ghost_b        ... and of the ghosts (gathered after the renormalisation sweep)
+"""
+from collections import namedtuple
+from dataclasses import dataclass
+from typing import Callable
+
+from parsw.kernels.momentum import accel_eta, accel_variational, accel_vila
+
+Local = namedtuple("Local", "x y vx vy vol depth alpha eta b")
+Local.__doc__ = """Local (owned + ghost) arrays of one evaluation; eta and b are None unless the form
+needs them (surface, ghost_b)."""
+
+
+@dataclass(frozen=True)
+class MomentumForm:
+    name: str
+    meaning: str
+    sweep: Callable
+    surface: bool = False
+    renormalised: bool = False
+    ghost_b: bool = False
+
+    def bed_terms(self, p, bed, ax, ay, g, terrain):
+        """Add the bed to the accelerations in place. On entry ax, ay are the internal forces
+        (-g grad eta for a surface form, bed included). bed: (b, bx, by, bxx, bxy, byy) at the
+        owned particles. Terrain-following (physics.md 3): a = -[(g + v.K v - t.grad b) /
+        (1 + |grad b|^2)] grad b - t with t the internal force without the bed."""
+        _, bx, by, bxx, bxy, byy = bed
+        if terrain:
+            if self.surface:             # internal part: -g grad eta + g grad b = -g grad h
+                ax += g * bx
+                ay += g * by
+            vkv = p.vx * (bxx * p.vx + bxy * p.vy) + p.vy * (bxy * p.vx + byy * p.vy)
+            s = (g + vkv + ax * bx + ay * by) / (1.0 + bx * bx + by * by)
+            ax -= s * bx
+            ay -= s * by
+        elif not self.surface:
+            ax -= g * bx
+            ay -= g * by
+
+    @property
+    def residual_balance(self):
+        """Whether well-balancing also subtracts the rest state's residual force (the
+        conservative forms: their summation-depth force and the analytic -g grad b do not cancel
+        exactly)."""
+        return not self.surface
+
+
+def _variational(loc, b, sl, sup, grid, num, n, ax, ay, rate):
+    return accel_variational(loc.x, loc.y, loc.vx, loc.vy, loc.vol, loc.depth, loc.alpha, sl, sup,
+                             grid, num, n, ax, ay, rate)
+
+
+def _vila(loc, b, sl, sup, grid, num, n, ax, ay, rate):
+    return accel_vila(loc.x, loc.y, loc.vx, loc.vy, loc.vol, loc.depth, loc.b, sl, sup, grid, num,
+                      n, ax, ay, rate)
+
+
+def _eta(loc, b, sl, sup, grid, num, n, ax, ay, rate):
+    return accel_eta(loc.x, loc.y, loc.vx, loc.vy, loc.vol, loc.depth, loc.eta, b, sl, sup, grid,
+                     num, n, ax, ay, rate)
+
+
+FORMS = {f.name: f for f in [
+    MomentumForm("variational", "the variational form (Bonet & Rodriguez-Paz 2005): conservative, "
+                 "no matrix", _variational),
+    MomentumForm("vila", "Vila's form with renormalisation (the paper's eq. 9): conservative, "
+                 "first-order consistent", _vila, renormalised=True, ghost_b=True),
+    MomentumForm("eta_gradient", "-g grad(h + b), renormalised: exactly still at rest, not "
+                 "conservative", _eta, surface=True, renormalised=True),
+]}

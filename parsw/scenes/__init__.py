@@ -1,0 +1,97 @@
+"""Scenes: the states a run starts from, one module each under parsw/scenes/, found by name
+(`[case] scene = "<module name>"`). Adding a scene is adding one module; nothing else lists them.
+
+A scene module defines:
+    SECTION            its case-file table [<name>]: key -> (check, default, meaning), the checks
+                       of parsw/checks.py (config validates it like any section)
+    particles(case)    the wet lattice nodes at t = 0: (x, y, depth, area, vx, vy) arrays, usually
+                       parsw.lattice.wet(case, *parsw.lattice.nodes(case), depth, ...)
+and may define:
+    check(case, err)        consistency checks across keys; raise err(where, what was expected)
+    defaults(case)          {"section.key": value} for keys the file left unset (the devices the
+                            scene needs, e.g. the elliptic kernel for a spreading 2D dam break)
+    bed_shapes(case)        bed shapes the scene itself sets (Thacker's paraboloid)
+    rest_level(case)        its still-water surface over a non-flat bed (well-balancing), or None
+    errors(case, parts, t, bed)   (dict of errors, profile dict or None) of a finished run against
+                            what the scene is known to do (exact solutions)
+    error_measure(case)     the name of the error parsw workprecision scores it by, or None
+"""
+import importlib
+import pkgutil
+from dataclasses import dataclass
+from typing import Callable
+
+
+def _none(case, *args):
+    return None
+
+
+def _nothing(case, *args):
+    return ()
+
+
+def _no_errors(case, parts, t, bed):
+    return {}, None
+
+
+def _no_defaults(case):
+    return {}
+
+
+@dataclass(frozen=True)
+class Scene:
+    """One scene (see the module docstring for what each entry does)."""
+    name: str
+    doc: str
+    section: dict
+    particles: Callable
+    check: Callable = _none
+    defaults: Callable = _no_defaults
+    bed_shapes: Callable = _nothing
+    rest_level: Callable = _none
+    errors: Callable = _no_errors
+    error_measure: Callable = _none
+
+
+OPTIONAL = ("check", "defaults", "bed_shapes", "rest_level", "errors", "error_measure")
+
+
+def _load():
+    scenes = {}
+    for info in sorted(pkgutil.iter_modules(__path__), key=lambda m: m.name):
+        mod = importlib.import_module(f"{__name__}.{info.name}")
+        doc = (mod.__doc__ or info.name).strip().splitlines()[0]
+        extra = {k: getattr(mod, k) for k in OPTIONAL if hasattr(mod, k)}
+        scenes[info.name] = Scene(info.name, doc, mod.SECTION, mod.particles, **extra)
+    return scenes
+
+
+SCENES = _load()
+
+
+def scene_of(case):
+    """The Scene of a case."""
+    return SCENES[case.case.scene]
+
+
+def initial_particles(case):
+    """All particles of the case's scene at t = 0 (before the depth solve), global ids in lattice
+    order."""
+    from parsw.lattice import make_particles
+    return make_particles(case, *scene_of(case).particles(case))
+
+
+def rest_level(case):
+    """The still-water surface of the case's scene over a non-flat bed (None: no rest state, or
+    a flat bed, where there is nothing to balance)."""
+    if not (case.bed.shapes or case.bed.dem):
+        return None
+    return scene_of(case).rest_level(case)
+
+
+def rest_particles(case, level):
+    """The particles of still water at surface `level` over the case's bed (a lake)."""
+    from parsw.bathymetry import bed_of
+    from parsw.lattice import make_particles, nodes, wet
+    x, y, area = nodes(case)
+    return make_particles(case, *wet(case, x, y, area, level - bed_of(case)(x, y)))

@@ -1,0 +1,28 @@
+"""Lake: still water at surface elevation eta over the bed, wherever eta > bed (the rest state of
+well-balancing; with gauges and a measured record, e.g. a wave's basin before the wave)."""
+import numpy as np
+
+from parsw.checks import REQUIRED, finite
+from parsw.lattice import nodes, wet
+
+SECTION = {
+    "eta": (finite, REQUIRED, "still-water surface elevation [m]; water wherever eta > bed"),
+}
+
+
+def particles(case):
+    from parsw.bathymetry import bed_of
+    x, y, area = nodes(case)
+    return wet(case, x, y, area, case.lake.eta - bed_of(case)(x, y))
+
+
+def rest_level(case):
+    return case.lake.eta
+
+
+def errors(case, parts, t, bed):
+    """Still water stays still: the largest speed and surface deviation."""
+    b = bed(parts["x"], parts["y"]) if bed is not None else 0.0
+    eta = parts["depth"] + b
+    return dict(max_speed=float(np.max(np.hypot(parts["vx"], parts["vy"]))),
+                max_surface_deviation=float(np.max(np.abs(eta - case.lake.eta)))), None

@@ -1,0 +1,55 @@
+"""Thacker: the planar surface oscillating in a paraboloid basin b = depth r^2 / radius^2
+(Thacker 1981; analytic.thacker), exact at all times: the moving-shoreline test."""
+import numpy as np
+
+from parsw.checks import REQUIRED, point, positive
+from parsw.lattice import nodes, wet
+
+SECTION = {
+    "center": (point, REQUIRED, "centre of the paraboloid basin b = depth r^2 / radius^2 [m]"),
+    "radius": (positive, REQUIRED, "R: radius where the bed reaches the rest level [m]"),
+    "depth": (positive, REQUIRED, "z0: depth at the centre at rest [m]"),
+    "amplitude": (positive, REQUIRED, "zeta: the shoreline's swing [m] (Thacker's planar surface)"),
+}
+
+
+def particles(case):
+    from parsw.analytic import thacker
+    t = case.thacker
+    x, y, area = nodes(case)
+    _, h, u, v = thacker(x, y, 0.0, t.center, t.radius, t.depth, t.amplitude, case.case.dim,
+                         case.numerics.gravity)
+    return wet(case, x, y, area, h, u, v)
+
+
+def check(case, err):
+    t = case.thacker
+    if len(t.center) != case.case.dim:
+        raise err(f"[thacker] center = {t.center!r}",
+                  f"expected {'x' if case.case.dim == 1 else '[x, y]'} for a {case.case.dim}D case")
+    if case.bed.shapes or case.bed.dem:
+        raise err("[bed]", "the thacker scene sets its own paraboloid bed; remove [bed] shapes/dem")
+
+
+def bed_shapes(case):
+    t = case.thacker
+    c = np.array(list(t.center) + [0.0] * (2 - len(t.center)))
+    return [dict(type="paraboloid", center=c, radius=t.radius, depth=t.depth)]
+
+
+def errors(case, parts, t, bed):
+    """Particle surface and velocity against Thacker's solution, relative to z0 and zeta omega,
+    over the particles deeper than 5 % of z0 in the exact solution."""
+    from parsw.analytic import thacker
+    th = case.thacker
+    b = bed(parts["x"], parts["y"]) if bed is not None else 0.0
+    eta_e, h_e, u_e, v_e = thacker(parts["x"], parts["y"], t, th.center, th.radius, th.depth,
+                                   th.amplitude, case.case.dim, case.numerics.gravity)
+    eta = parts["depth"] + b
+    w = np.sqrt(2 * case.numerics.gravity * th.depth) / th.radius
+    ref = th.amplitude * w
+    du = np.hypot(parts["vx"] - u_e, parts["vy"] - v_e)
+    deep = h_e > 0.05 * th.depth
+    return dict(mean_surface_error_over_z0=float(np.mean(np.abs(eta - eta_e)[deep]) / th.depth),
+                mean_velocity_error=float(np.mean(du[deep]) / ref),
+                max_velocity_error=float(np.max(du[deep]) / ref)), None
