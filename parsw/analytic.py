@@ -67,8 +67,8 @@ def thacker(x, y, t, center, radius, depth, amplitude, dim, g=9.81):
     2D: eta = z0 + sigma (x' cos wt - y' sin wt) - zeta^2 z0 / R^2, u = -zeta w sin wt,
         v = -zeta w cos wt (the surface tilts and rotates; the shoreline is a moving circle).
     1D (channel, no y): eta = z0 + sigma x' cos wt - (zeta^2 z0 / R^2) cos^2 wt, u = -zeta w sin wt,
-        v = 0: uniform u with dU/dt = -g sigma cos wt, and eta advected exactly (derivation in
-        tests/unit/test_analytic_strips.py, checked there against the PDEs by finite differences).
+        v = 0: uniform u with dU/dt = -g sigma cos wt, and eta advected exactly (both checked
+        against the shallow-water equations by finite differences in tests/unit/test_analytic.py).
     h = max(eta - b, 0); (u, v) are given everywhere (meaningful where h > 0)."""
     x = np.asarray(x, dtype=float)
     y = np.asarray(y, dtype=float)

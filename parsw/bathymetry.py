@@ -171,65 +171,19 @@ class Raster:
 
 
 def read_dem(path):
-    """Raster of an ESRI ASCII grid, or a GeoTIFF (rasterio). Raises BedError naming the file."""
+    """Raster of an ESRI ASCII grid, or a GeoTIFF (rasterio) (io/raster.py). Raises BedError
+    naming the file."""
+    from parsw.io.raster import RasterError, read_raster
     path = Path(path)
     if not path.is_file():
         raise BedError(f"{path}: no such DEM file")
-    if path.suffix.lower() in (".tif", ".tiff"):
-        try:
-            import rasterio
-        except ImportError:
-            raise BedError(f"{path}: a GeoTIFF DEM needs rasterio (pip install rasterio), "
-                           "or convert it to an ESRI ASCII grid") from None
-        try:
-            with rasterio.open(path) as src:
-                band = src.read(1).astype(float)
-                tr = src.transform
-                nodata = src.nodata
-                height = src.height
-        except rasterio.errors.RasterioError as e:
-            raise BedError(f"{path}: not a readable GeoTIFF ({e})") from None
-        if tr.b != 0.0 or tr.d != 0.0:
-            raise BedError(f"{path}: expected a north-up raster (no rotation in its transform)")
-        if abs(abs(tr.a) - abs(tr.e)) > 1e-9 * abs(tr.a):
-            raise BedError(f"{path}: expected square cells")
-        if nodata is not None and np.any(band == nodata):
-            raise BedError(f"{path}: the DEM has NODATA cells; fill them first")
-        cell = abs(tr.a)
-        # rows run north to south when e < 0 (the usual GeoTIFF): flip them to south-north
-        z = (band[::-1] if tr.e < 0 else band).T.copy()
-        x0 = tr.c + 0.5 * cell
-        y0 = (tr.f + tr.e * height if tr.e < 0 else tr.f) + 0.5 * cell
-        return Raster(z, x0, y0, cell, str(path))
-    head = {}
     try:
-        with open(path) as f:
-            for _ in range(6):
-                pos = f.tell()
-                line = f.readline().split()
-                if len(line) != 2 or line[0][0].isdigit() or line[0][0] == "-":
-                    f.seek(pos)
-                    break
-                head[line[0].lower()] = float(line[1])
-            rows = np.loadtxt(f, ndmin=2)
-    except (OSError, ValueError) as e:
-        raise BedError(f"{path}: not an ESRI ASCII grid ({e})") from None
-    need = ("ncols", "nrows", "cellsize")
-    if any(k not in head for k in need):
-        raise BedError(f"{path}: ESRI ASCII header needs {', '.join(need)} and xllcorner/yllcorner")
-    nc, nr, cell = int(head["ncols"]), int(head["nrows"]), head["cellsize"]
-    if rows.shape != (nr, nc):
-        raise BedError(f"{path}: expected {nr} rows of {nc} values, found {rows.shape}")
-    if "xllcenter" in head:
-        x0, y0 = head["xllcenter"], head["yllcenter"]
-    elif "xllcorner" in head:
-        x0, y0 = head["xllcorner"] + 0.5 * cell, head["yllcorner"] + 0.5 * cell
-    else:
-        raise BedError(f"{path}: ESRI ASCII header needs xllcorner/yllcorner (or xllcenter/yllcenter)")
-    nodata = head.get("nodata_value")
-    if nodata is not None and np.any(rows == nodata):
-        raise BedError(f"{path}: the DEM has NODATA cells; fill them first")
-    return Raster(rows[::-1].T.copy(), x0, y0, cell, str(path))
+        z, x0, y0, cell = read_raster(path)
+    except RasterError as e:
+        raise BedError(str(e)) from None
+    if not np.all(np.isfinite(z)):
+        raise BedError(f"{path}: the DEM has NODATA (or non-finite) cells; fill them first")
+    return Raster(z, x0, y0, cell, str(path))
 
 
 class Bed:

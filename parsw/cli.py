@@ -66,7 +66,7 @@ def main(argv=None):
             return keys()
         if args.command in ("plot", "plot-gauges"):
             return plot(args, comm)
-        from parsw.bench import bench
+        from parsw.studies.bench import bench
         return bench(args, comm)
     except Exception as e:   # an error on one rank ends all ranks, never a hang
         print(f"parsw: rank {comm.Get_rank()}: error: {type(e).__name__}: {e}", file=sys.stderr,

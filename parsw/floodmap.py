@@ -9,9 +9,8 @@ from pathlib import Path
 import numpy as np
 
 from parsw.io.atomic import atomic_path
+from parsw.io.raster import write_esri_ascii
 from parsw.kernels.raster import raster_max
-
-NODATA = -9999.0
 
 
 class FloodMap:
@@ -73,28 +72,3 @@ class FloodMap:
     def restore(self, st):
         self.max_depth = np.array(st["max_depth"], dtype=float)
         self.max_eta = np.array(st["max_eta"], dtype=float)
-
-
-def write_esri_ascii(path, a, x0, y0, cell):
-    """ESRI ASCII grid of a (nx, ny) array: header, then rows from the top (largest y) down."""
-    nx, ny = a.shape
-    rows = np.where(np.isfinite(a), a, NODATA).T[::-1]
-    header = (f"ncols {nx}\nnrows {ny}\nxllcorner {x0!r}\nyllcorner {y0!r}\ncellsize {cell!r}\n"
-              f"NODATA_value {NODATA:g}\n")
-    with atomic_path(path) as tmp:
-        with open(tmp, "w") as f:
-            f.write(header)
-            np.savetxt(f, rows, fmt="%.6g")
-
-
-def read_esri_ascii(path):
-    """(array (nx, ny) with NaN for NODATA, x0, y0, cell) of an ESRI ASCII grid."""
-    head = {}
-    with open(path) as f:
-        for _ in range(6):
-            k, v = f.readline().split()
-            head[k.lower()] = float(v)
-        rows = np.loadtxt(f, ndmin=2)
-    a = rows[::-1].T.copy()
-    a[a == head.get("nodata_value", NODATA)] = np.nan
-    return a, head["xllcorner"], head["yllcorner"], head["cellsize"]

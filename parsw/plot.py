@@ -33,7 +33,7 @@ def plot_dam_break(path, case, parts, profile, t):
     return True
 
 
-def _pyplot():
+def pyplot():
     try:
         import matplotlib
         matplotlib.use("Agg")
@@ -67,7 +67,7 @@ def plot_snapshot(png, snapshot):
     a channel (all y = 0) is drawn as depth against x. Returns False without matplotlib."""
     import h5py
     import numpy as np
-    plt = _pyplot()
+    plt = pyplot()
     if plt is None:
         return False
     with h5py.File(snapshot, "r") as f:
@@ -112,7 +112,7 @@ def plot_gauges(png, gauges_csv, measured=None, shift=0.0, quantity="eta", datum
     matplotlib."""
     from parsw.gauges import QUANTITIES, read_gauges_csv
     from parsw.io.measured import read_gauge_table
-    plt = _pyplot()
+    plt = pyplot()
     if plt is None:
         return False
     names, t, val = read_gauges_csv(gauges_csv)

@@ -20,9 +20,10 @@ walls' particles):
    the circular shape (elliptic kernels start afresh from the lattice), new global ids.
 
 When: every `redistribution.every` steps, and/or when the disorder of the cloud passes
-`redistribution.disorder`: the mean over particles of |S_i - 1| (S_i the Shepard sum at the
-particle; 0 on a lattice, ~1/N_edge from the edges of a wet area, a few percent once particles
-clump and part), checked every `redistribution.check_every` steps. After a redistribution the
+`redistribution.disorder`: 1 - the mean over particles of the ratio of the smallest to the
+largest spread of each particle's neighbours (eigenvalues of T_i = sum_j w_j W_ij x_ij x_ij^T, in
+the particle's own kernel metric; Redistribution.disorder: 0.008 on a lattice, larger once
+particles line up in columns and part), checked every `redistribution.check_every` steps. After a redistribution the
 strips are rebalanced (Domain.rebalance) so every rank owns the same number of new particles."""
 import numpy as np
 

@@ -57,12 +57,3 @@ def finish_points(sums, out_depth, out_vx, out_vy):
         out_depth[p] = h / s if s >= 0.5 else h
         out_vx[p] = sums[p, 2] / h if h > 0.0 else 0.0
         out_vy[p] = sums[p, 3] / h if h > 0.0 else 0.0
-
-
-def interpolate_points(px, py, x, y, vx, vy, vol, depth, hsml, minv, aniso, kind, dim, grid,
-                       out_depth, out_vx, out_vy):
-    """Depth and velocity at points (px, py) from all the particles given."""
-    sums = np.zeros((px.shape[0], 5))
-    point_sums(px, py, x, y, vx, vy, vol, depth, hsml, minv, aniso, kind, dim, grid, sums,
-               np.zeros(x.shape[0]))
-    finish_points(sums, out_depth, out_vx, out_vy)

@@ -345,8 +345,8 @@ def main(argv=None):
 
 
 def _plot(png, rows, peer, title, ylabel):
-    from parsw.plot import _pyplot, save_png
-    plt = _pyplot()
+    from parsw.plot import pyplot, save_png
+    plt = pyplot()
     if plt is None:
         return False
     fig, ax = plt.subplots(figsize=(6.5, 4.8), constrained_layout=True)

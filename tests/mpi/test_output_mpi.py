@@ -10,7 +10,7 @@ import pytest
 from mpi4py import MPI
 
 from parsw.cli import run_case
-from parsw.floodmap import read_esri_ascii
+from parsw.io.raster import read_esri_ascii
 from parsw.io.parallel_h5 import has_mpio, write_blocks
 from parsw.io.state import read_state
 from tests.output_case import write_case

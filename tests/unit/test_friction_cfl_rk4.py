@@ -20,6 +20,52 @@ def test_manning_semi_implicit():
     assert vx[2] == 0.0
 
 
+def manning_exact(v0, t, g, n, h):
+    """dv/dt = -g n^2 |v| v / h^(4/3) at fixed depth: the direction is kept and the speed s obeys
+    s' = -k s^2 (k = g n^2 / h^(4/3)), so v(t) = v0 / (1 + k |v0| t)."""
+    return v0 / (1.0 + g * n * n * np.hypot(*v0) * t / h ** (4.0 / 3.0))
+
+
+@pytest.mark.parametrize("nsteps", [1, 10, 1000])
+def test_manning_matches_the_exact_decay_at_any_step(nsteps):
+    # The semi-implicit update v <- v / (1 + dt k |v|) is the exact flow map of s' = -k s^2 over dt
+    # (1/s grows by exactly k dt per step; the direction is kept), so the scheme has no truncation
+    # error: one 10 s step and 1000 steps of 0.01 s both land on v0 / (1 + k |v0| t). Particles:
+    # deep (h = 1 m, k|v0|t = 0.18), shallow (0.05 m, 7.6), below the dry threshold (held at
+    # h_dry: 441, the speed falls to 0.2 %) and at rest. Measured relative error: <= 8e-16 at 1
+    # and 10 steps, 3.1e-15 at 1000 (round-off compounding per step); bound 1e-13 (30x), where a
+    # first-order scheme would be off by ~k|v0|dt / 2: 0.09 to 200 (one step), 1e-4 (1000 steps).
+    g, n, hdry, t = 9.81, 0.03, 1e-3, 10.0
+    vx = np.array([2.0, -1.5, 0.3, 0.0])
+    vy = np.array([0.0, 0.5, -0.4, 0.0])
+    depth = np.array([1.0, 0.05, 1e-5, 0.7])
+    v0 = np.array([vx.copy(), vy.copy()])
+    dt = t / nsteps
+    for _ in range(nsteps):
+        apply_manning(vx, vy, depth, 4, dt, g, n, hdry)
+    expect = manning_exact(v0, t, g, n, np.maximum(depth, hdry))
+    assert np.all(np.abs(vx - expect[0]) <= 1e-13 * np.abs(expect[0]))
+    assert np.all(np.abs(vy - expect[1]) <= 1e-13 * np.abs(expect[1]))
+    assert vx[3] == 0.0 and vy[3] == 0.0
+
+
+def test_manning_error_does_not_depend_on_the_step():
+    # the convergence check exactness implies: from 1 to 256 steps over 2 s (dt halved, then
+    # quartered) the error stays at round-off (measured <= 1.6e-15, bound 1e-14) instead of
+    # falling with dt; an explicit (first-order) update of the same ODE is off by 0.16 at one
+    # step and 4e-4 at 256. k |v0| t = 0.40: the flow slows to 71 % of v0.
+    g, n, t, h = 9.81, 0.04, 2.0, 0.2
+    v0 = np.array([[1.2], [0.9]])
+    exact = manning_exact(v0, t, g, n, h)[:, 0]
+    assert exact[0] == pytest.approx(0.713 * v0[0, 0], rel=1e-3)
+    for nsteps in (1, 2, 4, 16, 64, 256):
+        vx, vy = v0[0].copy(), v0[1].copy()
+        for _ in range(nsteps):
+            apply_manning(vx, vy, np.array([h]), 1, t / nsteps, g, n, 1e-3)
+        assert abs(vx[0] / exact[0] - 1.0) < 1e-14, nsteps
+        assert abs(vy[0] / exact[1] - 1.0) < 1e-14, nsteps
+
+
 def test_cfl():
     vx = np.array([1.0, 0.0])
     vy = np.array([0.0, 0.0])

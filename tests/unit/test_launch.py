@@ -12,12 +12,13 @@ from tests.conftest import ROOT
 from tests.output_case import write_case
 
 
+@pytest.mark.slow      # 14 s (mpirun -n 1 and -n 2, strong and weak): skipped by -m "not slow"
 @pytest.mark.skipif(shutil.which("mpirun") is None, reason="no mpirun on PATH")
 def test_scaling_driver_writes_csv_and_png(tmp_path):
     case = write_case(tmp_path)
     env = dict(os.environ, PYTHONPATH=str(ROOT), OMPI_ALLOW_RUN_AS_ROOT="1",
                OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1", OMPI_MCA_rmaps_base_oversubscribe="1")
-    r = subprocess.run([sys.executable, "-m", "parsw.scaling", str(case), "--ranks", "1,2",
+    r = subprocess.run([sys.executable, "-m", "parsw.studies.scaling", str(case), "--ranks", "1,2",
                         "--steps", "3", "--out", str(tmp_path / "sc"),
                         "--set", "output.snapshot_every=0", "--set", "output.checkpoint_every=0"],
                        env=env, capture_output=True, text=True, timeout=600)

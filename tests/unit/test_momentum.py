@@ -1,11 +1,13 @@
 """Momentum kernels: the variational force is minus the gradient of the energy (finite
 differences), both forms conserve momentum, approximate -g grad h, and viscosity acts only on
-approaching pairs."""
+approaching pairs; the eta-gradient form is exactly -g grad eta for a linear surface and zero for
+still water over any bed."""
 import numpy as np
 import pytest
 
 from parsw.kernels.depth import solve_depth
-from parsw.kernels.momentum import accel_variational, accel_vila, renormalise, viscosity_pi
+from parsw.kernels.momentum import (accel_eta, accel_variational, accel_vila, pair_alpha, renormalise,
+                                    viscosity_pi)
 from parsw.kernels.smoothing import CUBIC_SPLINE, WENDLAND_C2, kernel_dwdr
 
 from .lattice import cells, circle, jittered, sph, support
@@ -114,7 +116,7 @@ def test_viscosity_only_for_approaching_pairs():
     assert viscosity_pi(1.0, 0.0, -1.0, 0.0, 1.0, 1.3, 3.0, 1.5, 1.0, 2.0, 0.01) == pytest.approx(expect)
 
 
-@pytest.mark.parametrize("form", ["variational", "vila"])
+@pytest.mark.parametrize("form", ["variational", "vila", "eta"])
 def test_continuity_rate_predicts_the_next_depth(form):
     # d ln h / dt = d rate / alpha = -div v for v = G x (interior particles: 2 % on average), and the
     # guess h exp(dt d rate / alpha) is the depth the solve finds after the particles move by v dt
@@ -132,7 +134,11 @@ def test_continuity_rate_predicts_the_next_depth(form):
     else:
         b = np.empty((n, 4))
         renormalise(x, y, vx, vy, vol, d, sup, grid, num, n, False, b, np.empty((0, 4)))
-        accel_vila(x, y, vx, vy, vol, d, b, np.ones(x.size), sup, grid, num, n, ax, ay, rate)
+        if form == "vila":
+            accel_vila(x, y, vx, vy, vol, d, b, np.ones(x.size), sup, grid, num, n, ax, ay, rate)
+        else:      # flat bed: eta = h
+            accel_eta(x, y, vx, vy, vol, d, d.copy(), b, np.ones(x.size), sup, grid, num, n, ax, ay,
+                      rate)
     dlnh = 2 * rate / a
     inner = (x > 5) & (x < 11) & (y > 5) & (y < 11)
     assert np.allclose(dlnh[inner], -np.trace(Gt), rtol=0.15)     # unrenormalised: 12 % scatter
@@ -141,3 +147,97 @@ def test_continuity_rate_predicts_the_next_depth(form):
     d1, _, _ = solve(x + dt * vx, y + dt * vy, vol, coef, 2, CUBIC_SPLINE)
     guess = d * np.exp(dt * dlnh)
     assert np.max(np.abs(guess - d1)[inner] / d1[inner]) < 0.05 * np.max(np.abs(d - d1)[inner] / d1[inner])
+
+
+def eta_accel(x, y, vol, coef, eta, v=None, visc=(0.0, 0.0, 0.01), n_owned=None):
+    """accel_eta on a cloud (cubic spline, 2D), as physics.py calls it: depth solve, then B from
+    renormalise, then the eta-gradient sweep. Returns (ax, ay, rate, depth, hsml, alpha)."""
+    n = x.size
+    n_owned = n if n_owned is None else n_owned
+    d, l, a = solve(x, y, vol, coef, 2, CUBIC_SPLINE)
+    vx, vy = (np.zeros(n), np.zeros(n)) if v is None else v
+    sup, num, grid = support(l), sph(CUBIC_SPLINE, 2, G, visc), cells(x, y, 4.0)
+    b = np.empty((n, 4))
+    renormalise(x, y, vx, vy, vol, d, sup, grid, num, n, False, b, np.empty((0, 4)))
+    ax, ay, rate = np.full(n, np.nan), np.full(n, np.nan), np.full(n, np.nan)
+    accel_eta(x, y, vx, vy, vol, d, eta, b, np.ones(n), sup, grid, num, n_owned, ax, ay, rate)
+    return ax, ay, rate, d, l, a
+
+
+# a bumpy, sloping depth (the bed is eta - h): the eta form must not care what it is
+def bumpy(x, y):
+    return 1.5 + 0.05 * x + 0.3 * np.sin(0.9 * x) * np.cos(0.7 * y)
+
+
+def test_eta_form_is_exactly_minus_g_grad_eta_for_a_linear_surface():
+    # eta = 0.03 x - 0.02 y + 2.5 over a bumpy depth on a jittered cloud: B_i makes
+    # sum_j w_j (eta_j - eta_i) B_i grad_i W_ij exact for linear eta with the same weights
+    # w_j = m_j / h_j whatever h is, so a = -g grad eta at every particle, edges included (B is
+    # well conditioned everywhere on this cloud), to round-off: measured 1.2e-14 relative (edge
+    # particles; ~30-term sums of terms 10-100x the result, times B's conditioning); bound 1e-12
+    # (80x), while any error in the formula (sign, weight, missing B, wrong l) is O(1e-2 to 1)
+    x, y, vol, h0 = jittered(2, n_side=12, jitter=0.2, seed=5, depth=bumpy)
+    coef = 1.3 * h0 ** 0.5
+    eta = 0.03 * x - 0.02 * y + 2.5
+    ax, ay, _, d, _, _ = eta_accel(x, y, vol, coef, eta, visc=(1.0, 2.0, 0.01))
+    assert np.ptp(d) > 0.5                                   # the depth really varies (0.7-2.4 m)
+    assert np.max(np.abs(ax + G * 0.03)) < 1e-12 * G * 0.03
+    assert np.max(np.abs(ay - G * 0.02)) < 1e-12 * G * 0.02
+    # ghosts (j >= n_owned) are neighbours only: the owned result is the same, the rest untouched
+    n_owned = x.size - 12
+    gx, gy, _, _, _, _ = eta_accel(x, y, vol, coef, eta, visc=(1.0, 2.0, 0.01), n_owned=n_owned)
+    assert np.array_equal(gx[:n_owned], ax[:n_owned]) and np.array_equal(gy[:n_owned], ay[:n_owned])
+    assert np.all(np.isnan(gx[n_owned:]))
+
+
+def test_eta_form_still_water_over_any_bed_is_exactly_at_rest():
+    # eta = 1.7 everywhere, depth bumpy (bed = 1.7 - h): every eta_j - eta_i is 0.0, so the
+    # acceleration is exactly zero (not merely small), with the viscosity on (v = 0: no pair
+    # approaches). The depth-gradient (Vila) form on the same cloud gives |a| up to 15 m/s^2 (the
+    # bed terms, added elsewhere, cancel it only to the summation error): the check is not vacuous
+    x, y, vol, h0 = jittered(2, n_side=12, jitter=0.2, seed=6, depth=bumpy)
+    coef = 1.3 * h0 ** 0.5
+    ax, ay, rate, _, _, _ = eta_accel(x, y, vol, coef, np.full(x.size, 1.7), visc=(1.0, 2.0, 0.01))
+    assert np.all(ax == 0.0) and np.all(ay == 0.0) and np.all(rate == 0.0)
+    vx, vy, _ = accel(x, y, vol, coef, 2, CUBIC_SPLINE, "vila")
+    assert np.max(np.hypot(vx, vy)) > 1.0
+
+
+def test_eta_form_viscosity_and_rate_match_their_formulas():
+    # a converging flow (every pair approaches): the viscous part of accel_eta (visc on minus visc
+    # off, the same eta) is -sum_j m_j Pi_ij grad_i W(x_ij, l_i) over i's own support (the
+    # docstring), evaluated here pair by pair in numpy; the continuity rate is the same sum as
+    # accel_variational's, sum_j m_j (v_i - v_j) . grad_i W(l_i). Both to round-off: measured
+    # 7e-16 (viscosity) and 3e-16 (rate) relative; bound 1e-13
+    x, y, vol, h0 = jittered(2, n_side=12, jitter=0.2, seed=7, depth=bumpy)
+    coef = 1.3 * h0 ** 0.5
+    n = x.size
+    v = (-0.4 * (x - 6.0) + 0.1 * (y - 6.0), -0.3 * (y - 6.0) - 0.1 * (x - 6.0))
+    eta = 0.03 * x - 0.02 * y + 2.5
+    visc = (1.0, 2.0, 0.01)
+    ax1, ay1, rate, d, l, a = eta_accel(x, y, vol, coef, eta, v=v, visc=visc)
+    ax0, ay0, rate0, _, _, _ = eta_accel(x, y, vol, coef, eta, v=v)
+    assert np.array_equal(rate, rate0)
+    num = sph(CUBIC_SPLINE, 2, G, visc)
+    c = np.sqrt(G * d)
+    ref = np.zeros((n, 2))
+    for i in range(n):
+        dx, dy = x[i] - x, y[i] - y
+        r = np.hypot(dx, dy)
+        for j in np.flatnonzero((r > 0) & (r < 2 * l[i])):
+            dvx, dvy = v[0][i] - v[0][j], v[1][i] - v[1][j]
+            r2 = r[j] ** 2
+            cij = 0.5 * (c[i] + c[j])
+            pij = viscosity_pi(dx[j], dy[j], dvx, dvy, r2, 0.5 * (l[i] + l[j]), cij, 0.5 * (d[i] + d[j]),
+                               pair_alpha(num, 1.0, 1.0, dx[j], dy[j], dvx, dvy, r2, cij),
+                               visc[1], visc[2])
+            gw = kernel_dwdr(CUBIC_SPLINE, 2, r[j], l[i]) / r[j]
+            ref[i] -= vol[j] * pij * gw * np.array([dx[j], dy[j]])
+    scale = np.max(np.abs(ref))
+    assert scale > 0.1                                        # the viscosity is really on
+    assert np.max(np.abs(ax1 - ax0 - ref[:, 0])) < 1e-13 * scale
+    assert np.max(np.abs(ay1 - ay0 - ref[:, 1])) < 1e-13 * scale
+    rv = np.empty(n)
+    accel_variational(x, y, v[0], v[1], vol, d, a, np.ones(n), support(l), cells(x, y, 4.0), num, n,
+                      np.empty(n), np.empty(n), rv)
+    assert np.max(np.abs(rate - rv)) < 1e-13 * np.max(np.abs(rv))

@@ -15,7 +15,7 @@ import pytest
 
 from parsw import config
 from parsw.cli import run_case
-from parsw.floodmap import read_esri_ascii
+from parsw.io.raster import read_esri_ascii
 from parsw.gauges import read_gauges_csv
 from parsw.io.state import read_state
 from parsw.progress import Progress

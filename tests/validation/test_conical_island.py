@@ -1,8 +1,10 @@
 """The conical island, case B (Briggs et al. 1995), at a reduced resolution (dx = 0.5 m, 2,700
 particles): the gauge series are written, and the wave reaches the front (G6, G9), side (G16)
-and lee (G22) gauges when the measurement (cases/data/conical_island_bp6/ts2b.txt) says, within
-0.7 s, with the peak surface elevation within a factor of 2.5 of the measured one (coarse: the
-full-resolution figures are in the issue notes and come from launch/run)."""
+and lee (G22) gauges when the measurement (cases/data/conical_island_bp6/ts2b.txt) says, with
+the peak surface elevation the measured one times the run's ratio for that gauge (coarse: the
+full-resolution figures come from launch/run and parsw workprecision, README). The bounds are the
+measured values of this run with margins: a regression check at this resolution, not the
+physics' accuracy (the peak at G22 is 0.43 of the measurement's)."""
 import numpy as np
 import pytest
 
@@ -12,6 +14,12 @@ from parsw.io.measured import read_gauge_table
 from tests.conftest import CASES, ROOT
 
 SHIFT = 25.97      # model time = lab time - SHIFT (see the case file)
+# Measured at dx = 0.5 m (74 steps to 10.5 s; gauges written every step, 0.16 s apart), per gauge:
+# the peak's arrival, model minus lab [s], and the peak elevation, model over lab. Bounds: the
+# arrival within one gauge sample (0.17 s: the argmax may move by a sample) of the measured
+# error, the peak ratio within 25 % of the measured one. (Before: within 0.7 s and a factor 2.5.)
+ARRIVAL = {"G6": -0.41, "G9": 0.19, "G16": 0.00, "G22": -0.02}
+PEAK = {"G6": 0.686, "G9": 1.232, "G16": 0.767, "G22": 0.434}
 
 
 def test_conical_island_gauges_against_measurement(tmp_path):
@@ -27,5 +35,5 @@ def test_conical_island_gauges_against_measurement(tmp_path):
         tm = mt - SHIFT
         sel = tm <= t[-1]
         k, km = int(np.argmax(e)), int(np.argmax(np.where(sel, m, -1.0)))
-        assert abs(t[k] - tm[km]) < 0.7, (g, t[k], tm[km])
-        assert m[km] / 2.5 < e[k] < 2.5 * m[km], (g, e[k], m[km])
+        assert abs(t[k] - tm[km] - ARRIVAL[g]) < 0.17, (g, t[k], tm[km])
+        assert e[k] / m[km] == pytest.approx(PEAK[g], rel=0.25), (g, e[k], m[km])

@@ -1,6 +1,6 @@
-"""Well-balancing (issue: still water over an uneven bed stays still): the lake at rest over a
+"""Well-balancing (still water over an uneven bed stays still): the lake at rest over a
 bump (physics.md 9f) in 1D and 2D and around the conical island keeps max |v| below 1e-10 m/s
-(aim of the issue: 1e-6) and the surface at its level over 10,000 steps; the plain scheme
+(the aim was 1e-6) and the surface at its level over 10,000 steps; the plain scheme
 (bed.well_balanced = false) does not, which is why the correction exists."""
 import numpy as np
 import pytest

@@ -1,7 +1,8 @@
 """Interior obstacles in a flow: an obstacle edge along a wall line acts exactly as the domain
-wall, and a dam break against a rotated building (cases/building_2d.toml, coarse) never puts a
-particle inside it (with and without redistribution), piles up to the stagnation head on its
-upstream face and leaves a dry wake."""
+wall, and a dam break against a rotated building (cases/building_2d.toml, coarse) is kept out of
+it by the building's mirror images (the push-out after each step is a backstop, measured before it
+acts: rarely needed, shallow where it is), piles up to the stagnation head on its upstream face
+and leaves a dry wake."""
 import numpy as np
 import pytest
 from mpi4py import MPI
@@ -36,18 +37,38 @@ def test_an_obstacle_edge_acts_as_the_domain_wall():
 
 
 def run_building(*sets):
+    """Run the building case to t = 2.5 s. Besides the volume change and the closest any particle
+    came to the building after a step (push-out included), it records what the push-out found,
+    through a spy on Obstacles.push_out: how often it ran, the smallest signed distance to the
+    building before it acted (negative: inside), and how many particles it moved."""
     case = config.with_overrides(config.load(CASES / "building_2d.toml"),
                                  ["particles.spacing=0.1", *sets])
-    sim = Simulation(case, comm=MPI.COMM_SELF.Dup())
-    ob = Obstacles(dict(case.obstacles))
-    v0 = sim.total("volume")
-    closest = np.inf
-    while sim.t < 2.5:
-        sim.advance(sim.time_step())
-        p = sim.state
-        _, dist, _ = ob.nearest_edge(p.x, p.y)
-        closest = min(closest, float(np.min(np.where(ob.inside(p.x, p.y), -1.0, dist))))
-    return case, sim, closest, sim.total("volume") / v0 - 1.0
+    seen = dict(calls=0, deepest=np.inf, moved=0)
+    push_out = Obstacles.push_out
+
+    def spy(self, x, y, vx, vy, gap):
+        _, dist, _ = self.nearest_edge(x, y)
+        if x.size:
+            signed = np.where(self.inside(x, y), -dist, dist)
+            seen["deepest"] = min(seen["deepest"], float(np.min(signed)))
+        seen["calls"] += 1
+        moved = push_out(self, x, y, vx, vy, gap)
+        seen["moved"] += moved
+        return moved
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(Obstacles, "push_out", spy)
+        sim = Simulation(case, comm=MPI.COMM_SELF.Dup())
+        ob = Obstacles(dict(case.obstacles))
+        v0 = sim.total("volume")
+        closest = np.inf
+        while sim.t < 2.5:
+            sim.advance(sim.time_step())
+            p = sim.state
+            _, dist, _ = ob.nearest_edge(p.x, p.y)
+            closest = min(closest, float(np.min(np.where(ob.inside(p.x, p.y), -1.0, dist))))
+    assert seen["calls"] == sim.step              # the spy saw every step's push-out
+    return case, sim, closest, sim.total("volume") / v0 - 1.0, seen
 
 
 @pytest.fixture(scope="module")
@@ -57,22 +78,33 @@ def building():
 
 
 def test_no_particle_enters_the_building(building):
-    case, sim, closest, dv = building
-    assert closest >= 0.25 * case.particles.spacing - 1e-12      # measured 0.028 (gap 0.025)
+    # The building's mirror images hold the water off: over the 92 steps the push-out had to move
+    # 3 of the 3060 particles (measured; bound 4, ~30 % over), and the deepest any particle got
+    # by itself was 0.014 m inside (0.14 dx; bound 0.018 m, ~30 % over). Then, after the
+    # push-out, none is inside or closer than the gap (measured 0.0277 m, gap 0.025 m).
+    case, sim, closest, dv, seen = building
+    assert seen["moved"] <= 4, seen
+    assert seen["deepest"] > -0.018, seen
+    assert closest >= 0.25 * case.particles.spacing - 1e-12
     assert abs(dv) < 1e-14
 
 
 def test_no_particle_enters_the_building_with_redistribution():
-    # the case as shipped (elliptic kernel, redistributed every 20 steps): no lattice node of a
-    # redistribution lies inside the building or within the wall gap of its slanted edges
-    case, sim, closest, dv = run_building()
+    # the case as shipped (elliptic kernel, redistributed every 20 steps): no particle ever ends
+    # a step inside the building, before any push-out (measured: nearest 0.0010 m off its edge),
+    # and the push-out moves 52 particles in 189 steps (bound 65, 25 % over), all from within the
+    # gap; no lattice node of a redistribution lies inside the building or within the wall gap of
+    # its slanted edges (after the push-out: measured 0.02511 m, gap 0.025 m)
+    case, sim, closest, dv, seen = run_building()
     assert sim.redistribution.count >= 8                         # 9 in 2.5 s
-    assert closest >= 0.25 * case.particles.spacing - 1e-12      # measured 0.02503
+    assert seen["deepest"] > 0.0, seen
+    assert seen["moved"] <= 65, seen
+    assert closest >= 0.25 * case.particles.spacing - 1e-12
     assert abs(dv) < 1e-14
 
 
 def test_bow_wave_reaches_the_stagnation_head_and_the_wake_is_dry(building):
-    case, sim, _, _ = building
+    case, sim, _, _, _ = building
     g = case.numerics.gravity
     px = np.array([10.0, 10.0, 11.5, 11.5])
     py = np.array([1.8, 0.3, 1.8, 0.6])                       # front face, beside; wake, beside

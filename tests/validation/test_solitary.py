@@ -1,7 +1,8 @@
 """The paper's solitary wave (H/h0 = 0.05, h0 = 1 m) before it steepens: the wave (its excess
 volume's centroid) travels at sqrt(g (h0 + H)) within 1 %; the crest, which the dispersionless
 shallow-water equations move at the characteristic speed u + sqrt(g h) (4.7 % faster), runs
-between the two; the amplitude loss over 10 s stays below 10 % at dx = h0 / 4."""
+between the two; the amplitude falls steadily (numerical dissipation; the dispersionless wave
+only steepens) and loses 2.6 % over 10 s at dx = h0 / 4."""
 import numpy as np
 import pytest
 from mpi4py import MPI
@@ -39,7 +40,8 @@ def test_solitary_wave_celerity_and_amplitude():
     assert centroid == pytest.approx(c, rel=0.01)
     assert c < crest < u_crest + c
     loss = 1 - r[-1, 3] / s.height
-    assert 0 < loss < 0.10
+    assert np.all(np.diff(r[:, 3]) < 0)          # falls at every sample, never grows back
+    assert 0.020 < loss < 0.033                  # measured 0.0264 (0.26 % of it at t = 0): +-25 %
     print(f"celerity: centroid {centroid / c - 1:+.2%}, crest {crest / c - 1:+.2%} of sqrt(g(h0+H)); "
           f"amplitude loss over 10 s {loss:.1%}")
 

@@ -2,7 +2,7 @@
 with the circular and the elliptic kernel, each with and without periodic redistribution, with
 its error and its cost per step (also under mpirun).
 
-    python -m parsw.devices CASE.toml [--every N] [--out DIR] [--set section.key=value ...]
+    python -m parsw.studies.devices CASE.toml [--every N] [--out DIR] [--set section.key=value ...]
 
 Error: for a dam break, the L1 of depth over the channel / h0 against Ritter; for a case with
 gauges and --measured TABLE (--shift S: model time = lab time - S), per gauge the arrival time
@@ -46,7 +46,7 @@ def main(argv=None):
     from parsw.gauges import Gauges
     from parsw.scenes import scene_of
     from parsw.simulation import Simulation
-    ap = argparse.ArgumentParser(prog="python -m parsw.devices")
+    ap = argparse.ArgumentParser(prog="python -m parsw.studies.devices")
     ap.add_argument("case")
     ap.add_argument("--every", type=int, default=20, help="steps between redistributions")
     ap.add_argument("--measured", help="measured gauge table (NTHMP columns)")
@@ -112,8 +112,8 @@ def main(argv=None):
 
 
 def _plot(png, rows, title):
-    from parsw.plot import _pyplot, save_png
-    plt = _pyplot()
+    from parsw.plot import pyplot, save_png
+    plt = pyplot()
     if plt is None:
         return False
     key = "l1_depth_over_h0" if "l1_depth_over_h0" in rows[0] else "rms_eta_m"

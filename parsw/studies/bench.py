@@ -100,7 +100,7 @@ def _rss_mb():
 
 def cold_compile_seconds():
     """Seconds to import parsw and JIT-compile every kernel of a small run, empty Numba cache."""
-    code = ("import time; t=time.perf_counter(); from parsw.bench import bench_case; "
+    code = ("import time; t=time.perf_counter(); from parsw.studies.bench import bench_case; "
             "from parsw.simulation import Simulation; from mpi4py import MPI; "
             "s=Simulation(bench_case(2000,'variational'), comm=MPI.COMM_SELF); s.advance(s.time_step()); "
             "s=Simulation(bench_case(2000,'vila'), comm=MPI.COMM_SELF); s.advance(s.time_step()); "

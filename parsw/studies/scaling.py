@@ -1,6 +1,6 @@
 """Scaling study: a case at several rank counts, fixed size (strong) and fixed size per rank (weak).
 
-    python -m parsw.scaling CASE [--ranks 1,2,4] [--steps 20] [--mode strong|weak|both]
+    python -m parsw.studies.scaling CASE [--ranks 1,2,4] [--steps 20] [--mode strong|weak|both]
                                  [--out DIR] [--mpirun "mpirun"] [--set section.key=value ...]
 
 Each point is one `mpirun -n P python -m parsw run CASE --quiet` with the step limit set, so the
@@ -31,7 +31,7 @@ def _run(mpirun, ranks, case, out, sets, steps):
 
 def main(argv=None):
     from parsw import config
-    ap = argparse.ArgumentParser(prog="python -m parsw.scaling", description=__doc__.split("\n")[0])
+    ap = argparse.ArgumentParser(prog="python -m parsw.studies.scaling", description=__doc__.split("\n")[0])
     ap.add_argument("case")
     ap.add_argument("--ranks", default=None, help="comma-separated rank counts (default 1..cores, powers of 2)")
     ap.add_argument("--steps", type=int, default=20, help="RK4 steps per run")

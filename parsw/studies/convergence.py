@@ -1,6 +1,6 @@
 """Speed against error: a dam-break case at several resolutions (also under mpirun).
 
-    python -m parsw.convergence CASE.toml SPACING [SPACING ...] [--set section.key=value ...]
+    python -m parsw.studies.convergence CASE.toml SPACING [SPACING ...] [--set section.key=value ...]
 
 prints, on rank 0, for each spacing: particles, steps, wall time of the run (setup and JIT apart),
 L1 error of depth over the channel / h0, L1 of velocity / sqrt(g h0), and the observed order
@@ -15,7 +15,7 @@ def main(argv=None):
     from parsw import config
     from parsw.scenes.dam_break import l1 as dam_break_l1
     from parsw.simulation import Simulation
-    ap = argparse.ArgumentParser(prog="python -m parsw.convergence")
+    ap = argparse.ArgumentParser(prog="python -m parsw.studies.convergence")
     ap.add_argument("case")
     ap.add_argument("spacing", type=float, nargs="+")
     ap.add_argument("--set", action="append", default=[], help="section.key=value overrides")

@@ -1,0 +1,108 @@
+"""Raster files: ESRI ASCII grids (read and write) and GeoTIFF (read, with rasterio). One array
+convention everywhere in parsw: z[ix, iy], ix along x (west to east), iy along y (south to north),
+NaN where the file says NODATA; (x0, y0) the centre of cell [0, 0]."""
+from pathlib import Path
+
+import numpy as np
+
+from parsw.io.atomic import atomic_path
+
+NODATA = -9999.0
+
+
+class RasterError(ValueError):
+    """A raster file cannot be read; the message names the file and what was expected."""
+
+
+def read_raster(path):
+    """(z, x0, y0, cell) of an ESRI ASCII grid (.asc, any other suffix) or a GeoTIFF (.tif,
+    .tiff; needs rasterio). Raises RasterError naming the file."""
+    path = Path(path)
+    if not path.is_file():
+        raise RasterError(f"{path}: no such file")
+    if path.suffix.lower() in (".tif", ".tiff"):
+        return _read_geotiff(path)
+    return _read_esri_ascii(path)
+
+
+def _read_geotiff(path):
+    try:
+        import rasterio
+    except ImportError:
+        raise RasterError(f"{path}: a GeoTIFF needs rasterio (pip install rasterio), "
+                          "or convert it to an ESRI ASCII grid") from None
+    try:
+        with rasterio.open(path) as src:
+            band = src.read(1).astype(float)
+            tr = src.transform
+            nodata = src.nodata
+            height = src.height
+    except rasterio.errors.RasterioError as e:
+        raise RasterError(f"{path}: not a readable GeoTIFF ({e})") from None
+    if tr.b != 0.0 or tr.d != 0.0:
+        raise RasterError(f"{path}: expected a north-up raster (no rotation in its transform)")
+    if abs(abs(tr.a) - abs(tr.e)) > 1e-9 * abs(tr.a):
+        raise RasterError(f"{path}: expected square cells")
+    if nodata is not None:
+        band[band == nodata] = np.nan
+    cell = abs(tr.a)
+    # rows run north to south when e < 0 (the usual GeoTIFF): flip them to south-north
+    z = (band[::-1] if tr.e < 0 else band).T.copy()
+    x0 = tr.c + 0.5 * cell
+    y0 = (tr.f + tr.e * height if tr.e < 0 else tr.f) + 0.5 * cell
+    return z, x0, y0, cell
+
+
+def _read_esri_ascii(path):
+    head = {}
+    try:
+        with open(path) as f:
+            for _ in range(6):
+                pos = f.tell()
+                line = f.readline().split()
+                if len(line) != 2 or line[0][0].isdigit() or line[0][0] == "-":
+                    f.seek(pos)
+                    break
+                head[line[0].lower()] = float(line[1])
+            rows = np.loadtxt(f, ndmin=2)
+    except (OSError, ValueError) as e:
+        raise RasterError(f"{path}: not an ESRI ASCII grid ({e})") from None
+    need = ("ncols", "nrows", "cellsize")
+    if any(k not in head for k in need):
+        raise RasterError(f"{path}: ESRI ASCII header needs {', '.join(need)} and "
+                          "xllcorner/yllcorner")
+    nc, nr, cell = int(head["ncols"]), int(head["nrows"]), head["cellsize"]
+    if rows.shape != (nr, nc):
+        raise RasterError(f"{path}: expected {nr} rows of {nc} values, found {rows.shape}")
+    if "xllcenter" in head:
+        x0, y0 = head["xllcenter"], head["yllcenter"]
+    elif "xllcorner" in head:
+        x0, y0 = head["xllcorner"] + 0.5 * cell, head["yllcorner"] + 0.5 * cell
+    else:
+        raise RasterError(f"{path}: ESRI ASCII header needs xllcorner/yllcorner (or "
+                          "xllcenter/yllcenter)")
+    z = rows[::-1].T.copy()
+    if "nodata_value" in head:
+        z[z == head["nodata_value"]] = np.nan
+    return z, x0, y0, cell
+
+
+def write_esri_ascii(path, a, x0, y0, cell):
+    """ESRI ASCII grid of an (nx, ny) array whose cell [0, 0] has its lower-left corner at
+    (x0, y0): header, then rows from the top (largest y) down; NaN written as NODATA. Written
+    whole or not at all."""
+    nx, ny = a.shape
+    rows = np.where(np.isfinite(a), a, NODATA).T[::-1]
+    header = (f"ncols {nx}\nnrows {ny}\nxllcorner {x0!r}\nyllcorner {y0!r}\ncellsize {cell!r}\n"
+              f"NODATA_value {NODATA:g}\n")
+    with atomic_path(path) as tmp:
+        with open(tmp, "w") as f:
+            f.write(header)
+            np.savetxt(f, rows, fmt="%.6g")
+
+
+def read_esri_ascii(path):
+    """(array (nx, ny) with NaN for NODATA, x_llcorner, y_llcorner, cell): the counterpart of
+    write_esri_ascii."""
+    z, x0, y0, cell = read_raster(path)
+    return z, x0 - 0.5 * cell, y0 - 0.5 * cell, cell
