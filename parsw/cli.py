@@ -115,6 +115,18 @@ def keys():
     return 0
 
 
+def write_fault(path, sim, case_text, message):
+    """Collective: the particles as they were when the run stopped (snapshot layout, plus the
+    fault's message as an attribute). Returns the path."""
+    from parsw.io.parallel_h5 import write_blocks
+    from parsw.io.snapshots import particle_blocks
+    p = sim.state
+    bed = sim.physics.bed_at(p.x, p.y) if sim.physics.has_bed else None
+    write_blocks(path, sim.domain.comm, particle_blocks(p, sim.domain.rank, bed),
+                 attrs=dict(time=sim.t, step=sim.step, case=case_text, fault=message))
+    return Path(path)
+
+
 def run(args, comm):
     return run_case(args.case, args.out, comm, args.restart, args.quiet, args.set)
 
@@ -126,7 +138,9 @@ def run_case(case_path, out=None, comm=None, restart_path=None, quiet=False, ove
         from mpi4py import MPI
         comm = MPI.COMM_WORLD
     from parsw import config
+    from parsw.health import RunFault, newton_fault
     from parsw.io.atomic import check_writable
+    from parsw.physics import DepthSolveError
     from parsw.io.checkpoint import CheckpointError, check_checkpoint, read_checkpoint
     try:
         case = config.with_overrides(config.load(case_path), overrides)
@@ -158,7 +172,10 @@ def run_case(case_path, out=None, comm=None, restart_path=None, quiet=False, ove
     t0 = time.perf_counter()
     progress = None if quiet else Progress(case.run.t_end, case.output.progress_every)
     restart = read_checkpoint(restart_path, comm) if restart_path else None
-    sim = Simulation(case, comm=comm.Dup(), progress=progress, restart=restart)
+    try:
+        sim = Simulation(case, comm=comm.Dup(), progress=progress, restart=restart)
+    except DepthSolveError as e:
+        return _fail(comm, str(newton_fault(str(e), 0, 0.0)), 3)
     bed = sim.physics.bed_at if sim.physics.has_bed else None
     output = Output(case, out, sim.domain.comm, case_text, bed=bed)
     if restart is None:
@@ -169,7 +186,11 @@ def run_case(case_path, out=None, comm=None, restart_path=None, quiet=False, ove
             print(f"restarted from {restart_path} at t = {sim.t:g} s, step {sim.step}", flush=True)
     volume0 = sim.total("volume")
     t1 = time.perf_counter()
-    sim.run(hooks=[output])
+    try:
+        sim.run(hooks=[output])
+    except RunFault as e:               # raised on every rank in the same step
+        path = write_fault(out / "fault.h5", sim, case_text, str(e))
+        return _fail(comm, f"{e}\ndiagnostic snapshot: {path.resolve()}", 3)
     t2 = time.perf_counter()
     if progress is not None:
         progress.close(sim)

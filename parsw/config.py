@@ -96,6 +96,8 @@ SCHEMA = {
     "run": {
         "t_end": (positive, REQUIRED, "simulated time [s]"),
         "max_steps": (int_in(1, 10**12), 10**9, "step limit"),
+        "dt_min": (positive, None, "smallest time step [s] before the run stops as collapsed "
+                   "(exit 3, naming the particle); default 1e-4 of the first step"),
     },
     "parallel": {
         "rebalance_every": (int_in(0, 10**9), 0, "steps between strip rebalancing: the strip edges "

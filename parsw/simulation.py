@@ -3,6 +3,7 @@ import time
 
 import numpy as np
 
+from parsw import health
 from parsw.boundaries import boundaries_of
 from parsw.integrator import INTEGRATORS
 from parsw.kernels.cfl import min_cfl_time
@@ -10,7 +11,7 @@ from parsw.lattice import axes
 from parsw.parallel.domain import Domain
 from parsw.parallel.strips import balanced_edges, owner_of
 from parsw.particles import FIELDS, Particles
-from parsw.physics import ShallowWater
+from parsw.physics import DepthSolveError, ShallowWater
 from parsw.redistribution import Redistribution
 from parsw.scenes import initial_particles, rest_level, rest_particles
 
@@ -35,6 +36,7 @@ class Simulation:
         self.progress = progress
         self.wall = 0.0
         self.rebalances = 0
+        self.dt_first = self.dt_min = None      # the first CFL step of this process, run.dt_min
         if restart is None:
             allp = initial_particles(case)
             self.t, self.step = 0.0, 0
@@ -119,15 +121,30 @@ class Simulation:
         (self.physics.bed.correction,) = self._rest_raster(level, beta)
         return float(np.max(np.abs(self.physics.bed.correction.z)))
 
+    def _cfl_lengths(self):
+        """The lengths the CFL step uses: l, or the smallest semi-axis l / a_max (det A = 1) of
+        the elliptic kernel."""
+        p = self.state
+        if self.physics.aniso:
+            return p.hsml / self.physics.shape(p.metric())[1]
+        return p.hsml
+
     def time_step(self):
         """Global CFL step: CFL min_i l_i / (c_i + |v_i|)."""
         p = self.state
-        hsml = p.hsml
-        if self.physics.aniso:               # the smallest semi-axis l / a_max (det A = 1)
-            hsml = p.hsml / self.physics.shape(p.metric())[1]
         nm = self.case.numerics
-        local = min_cfl_time(p.vx, p.vy, p.depth, hsml, p.n, nm.gravity)
+        local = min_cfl_time(p.vx, p.vy, p.depth, self._cfl_lengths(), p.n, nm.gravity)
         return nm.cfl * self.domain.min(local)
+
+    def check_step(self, dt):
+        """Stop every rank (health.RunFault) if the CFL step fell below run.dt_min (default
+        1e-4 of the first step of this process)."""
+        if self.dt_first is None:
+            self.dt_first = dt
+            dm = self.case.run.dt_min
+            self.dt_min = dm if dm is not None else health.DT_MIN_FRACTION * dt
+        health.check_step(dt, self.dt_min, self.dt_first, self.state, self._cfl_lengths(),
+                          self.case.numerics.gravity, self.domain.comm, self.step, self.t)
 
     def advance(self, dt):
         """One step of length dt: the integrator's step, the physics' post-step (kernel shapes,
@@ -190,12 +207,18 @@ class Simulation:
         stops = [h.next_stop for h in hooks if hasattr(h, "next_stop")]
         start = time.perf_counter()
         while self.t < t_end * (1 - 1e-12) and self.step < max_steps:
-            dt = min(self.time_step(), t_end - self.t)
+            dt_cfl = self.time_step()
+            self.check_step(dt_cfl)
+            dt = min(dt_cfl, t_end - self.t)
             for stop in stops:
                 ts = stop()
                 if ts is not None and self.t < ts < self.t + dt:
                     dt = ts - self.t
-            self.advance(dt)
+            try:
+                self.advance(dt)
+            except DepthSolveError as e:         # raised on every rank (collective test)
+                raise health.newton_fault(str(e), self.step + 1, self.t + dt) from None
+            health.check_state(self.state, self.domain.comm, self.step, self.t)
             for h in hooks:
                 h(self, dt)
         self.wall += time.perf_counter() - start

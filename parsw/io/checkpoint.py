@@ -8,6 +8,10 @@ A checkpoint is one HDF5 file written by all ranks (io/parallel_h5.py), whole or
   /ranks/counts    particles per rank; /ranks/edges the strip edges
   /output/...      the flood-map maxima and gauge records so far
   attrs: time, step, case (the case file's text), n_ranks, format, schedule (JSON)
+Every dataset carries the CRC-32 of each rank's block (io/parallel_h5.py). A restart refuses a
+file whose data does not match them, or that breaks an invariant (a non-finite or non-positive
+field where it must be positive, duplicate global ids, counts that do not add up), naming the
+dataset.
 Restarted at the same rank count, each rank takes back its own block in its own order, so the
 run continues bit for bit. At another rank count the particles are re-partitioned (same physics,
 summation order differs at round-off)."""
@@ -17,10 +21,12 @@ from pathlib import Path
 
 import numpy as np
 
-from parsw.io.parallel_h5 import write_blocks
+from parsw.io.parallel_h5 import verify, write_blocks
 from parsw.particles import FIELDS
 
-FORMAT = "parsw-checkpoint-1"
+FORMAT = "parsw-checkpoint-2"          # 2: digests on every dataset
+OLD_FORMATS = ("parsw-checkpoint-1",)  # read without digests (their invariants are checked)
+POSITIVE = ("volume", "depth", "hsml", "alpha", "hsml_coef")
 
 
 class CheckpointError(ValueError):
@@ -77,7 +83,7 @@ def check_checkpoint(path, case):
     try:
         with h5py.File(path, "r") as f:
             attrs = {k: f.attrs[k] for k in f.attrs}
-            if attrs.get("format") != FORMAT:
+            if attrs.get("format") != FORMAT and attrs.get("format") not in OLD_FORMATS:
                 raise CheckpointError(f"{path}: not a parsw checkpoint (format attribute "
                                       f"{attrs.get('format')!r}, expected {FORMAT!r})")
             missing = [k for k in FIELDS if _dataset(f, k) not in f]
@@ -91,8 +97,16 @@ def check_checkpoint(path, case):
             if bad:
                 raise CheckpointError(f"{path}: corrupt checkpoint: fields {', '.join(bad)} do not "
                                       f"hold the {n} particles of /ranks/counts")
-            for k in FIELDS:          # read everything once: a damaged file fails here
-                f[_dataset(f, k)][...]
+            counts = f["ranks/counts"][...]
+            if attrs.get("format") == FORMAT:      # everything read once, against its digests
+                bad, missing = verify(f, counts)
+                if missing:
+                    raise CheckpointError(f"{path}: damaged checkpoint: no digest on "
+                                          f"{', '.join(missing)}")
+                if bad:
+                    raise CheckpointError(f"{path}: damaged checkpoint: {', '.join(bad)} do not "
+                                          "match their digests (the file changed after it was written)")
+            _invariants(path, f, counts)
     except CheckpointError:
         raise
     except Exception as e:              # noqa: BLE001 - h5py raises OSError, KeyError, ...
@@ -101,6 +115,33 @@ def check_checkpoint(path, case):
     if diff:
         raise CheckpointError(f"{path}: made for another case: " + "; ".join(diff))
     return attrs
+
+
+def _invariants(path, f, counts):
+    """Raise CheckpointError unless the particle data can be a parsw state."""
+    if np.any(counts < 0) or int(f.attrs.get("n_ranks", len(counts))) != len(counts):
+        raise CheckpointError(f"{path}: damaged checkpoint: /ranks/counts {counts.tolist()} does "
+                              f"not match n_ranks = {f.attrs.get('n_ranks')}")
+    edges = f["ranks/edges"][...]
+    if edges.shape != (len(counts) + 1,) or np.any(np.diff(edges) < 0):
+        raise CheckpointError(f"{path}: damaged checkpoint: /ranks/edges is not {len(counts) + 1} "
+                              "increasing strip edges")
+    for k in FIELDS:
+        name = _dataset(f, k)
+        a = f[name][...]
+        if a.dtype.kind == "f" and not np.all(np.isfinite(a)):
+            i = int(np.flatnonzero(~np.isfinite(a))[0])
+            raise CheckpointError(f"{path}: damaged checkpoint: {name} is not finite at row {i}")
+        if k in POSITIVE and np.any(a <= 0):
+            i = int(np.flatnonzero(a <= 0)[0])
+            raise CheckpointError(f"{path}: damaged checkpoint: {name} = {a[i]!r} at row {i}, "
+                                  "expected > 0")
+    gid = f[_dataset(f, "gid")][...]
+    if np.unique(gid).size != gid.size:
+        raise CheckpointError(f"{path}: damaged checkpoint: fields/gid has duplicate global ids")
+    for name in ("stage/ax", "stage/ay", "stage/grad", "stage/dlnh"):
+        if name in f and not np.all(np.isfinite(f[name][...])):
+            raise CheckpointError(f"{path}: damaged checkpoint: {name} is not finite")
 
 
 # fields renamed since older checkpoints were written: new name -> old name

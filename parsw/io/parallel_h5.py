@@ -3,9 +3,14 @@
 With h5py built on parallel HDF5 the ranks open the file together (driver "mpio") and each writes
 its own rows. Without it, the blocks are gathered to rank 0, which writes the file alone (one
 notice per run). Either way the file is written under a temporary name and renamed when complete,
-so a reader never sees half a file (io/atomic.py)."""
+so a reader never sees half a file (io/atomic.py).
+
+Every dataset carries a `crc32` attribute: the CRC-32 of each rank's block of rows (in rank order),
+or of the whole array for datasets written by rank 0 alone; `verify` recomputes them, so a file
+damaged after it was written is found (checkpoint restarts refuse it)."""
 import os
 import sys
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -37,9 +42,15 @@ def write_blocks(path, comm, blocks, attrs=None, extra=None, parallel=None):
     counts = np.array(comm.allgather(int(next(iter(blocks.values())).shape[0])), dtype=np.int64)
     offset = int(counts[:rank].sum())
     total = int(counts.sum())
-    tmp = path.with_name(f".{path.name}.tmp") if rank == 0 else None
+    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}") if rank == 0 else None
     tmp = comm.bcast(str(tmp) if tmp is not None else None, root=0)
     use_mpio = has_mpio() if parallel is None else parallel
+    # the digests of every rank's blocks, known to all ranks (attribute writes are collective)
+    mine = [crc32(np.asarray(a)) for a in blocks.values()]
+    crcs = dict(zip(blocks, np.array(comm.allgather(mine), dtype=np.int64).T))
+    extra_crc = {name: np.array([crc32(np.asarray(a))], dtype=np.int64)
+                 for name, a in (extra or {}).items()} if rank == 0 else None
+    crcs.update(comm.bcast(extra_crc, root=0))
     err = None
     if use_mpio:
         try:
@@ -58,6 +69,8 @@ def write_blocks(path, comm, blocks, attrs=None, extra=None, parallel=None):
                 if rank == 0:
                     for name, a in (extra or {}).items():
                         dsets[name][...] = a
+                for name in dsets:
+                    dsets[name].attrs["crc32"] = crcs[name]
         except Exception as e:          # noqa: BLE001 - reported on every rank below
             err = f"{type(e).__name__}: {e}"
     else:
@@ -69,9 +82,11 @@ def write_blocks(path, comm, blocks, attrs=None, extra=None, parallel=None):
                 with h5py.File(tmp, "w") as f:
                     _attrs(f, attrs)
                     for name in blocks:
-                        f.create_dataset(name, data=np.concatenate([g[name] for g in gathered]))
+                        d = f.create_dataset(name, data=np.concatenate([g[name] for g in gathered]))
+                        d.attrs["crc32"] = crcs[name]
                     for name, a in (extra or {}).items():
-                        f.create_dataset(name, data=np.asarray(a))
+                        d = f.create_dataset(name, data=np.asarray(a))
+                        d.attrs["crc32"] = crcs[name]
             except Exception as e:      # noqa: BLE001
                 err = f"{type(e).__name__}: {e}"
     errs = [e for e in comm.allgather(err) if e]
@@ -88,3 +103,39 @@ def write_blocks(path, comm, blocks, attrs=None, extra=None, parallel=None):
 def _attrs(f, attrs):
     for k, v in (attrs or {}).items():
         f.attrs[k] = v
+
+
+def crc32(a):
+    """CRC-32 of an array's bytes (C order)."""
+    return zlib.crc32(memoryview(np.ascontiguousarray(a)).cast("B"))
+
+
+def verify(f, counts):
+    """Names of the datasets of open file f whose data does not match their crc32 attribute
+    (blocks of `counts` rows per rank, or one digest of the whole array); datasets without
+    one are listed as missing in the second list. Reads everything."""
+    bad, missing = [], []
+
+    def visit(name, obj):
+        import h5py
+        if not isinstance(obj, h5py.Dataset):
+            return
+        want = obj.attrs.get("crc32")
+        if want is None:
+            missing.append(name)
+            return
+        a = obj[...]
+        want = np.asarray(want, dtype=np.int64).ravel()
+        if want.size == 1 and (a.ndim == 0 or want.size != len(counts) or a.shape[0] != counts.sum()):
+            got = [crc32(a)]
+        elif a.ndim and want.size == len(counts) and a.shape[0] == counts.sum():
+            edges = np.concatenate([[0], np.cumsum(counts)])
+            got = [crc32(a[edges[r]:edges[r + 1]]) for r in range(len(counts))]
+        else:
+            bad.append(name)
+            return
+        if list(got) != list(want):
+            bad.append(name)
+
+    f.visititems(visit)
+    return bad, missing

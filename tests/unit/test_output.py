@@ -198,6 +198,73 @@ def test_bad_checkpoints_are_refused(full_run, tmp_path):
         assert not (res / "final.h5").exists()
 
 
+def _damaged(good, path, how):
+    """A copy of checkpoint `good` damaged by how(h5py file) (digests recomputed if asked)."""
+    import shutil
+    from parsw.io.parallel_h5 import crc32
+    shutil.copy(good, path)
+    with h5py.File(path, "r+") as f:
+        name, a, redigest = how(f)
+        if name is not None:
+            f[name][...] = a
+            if redigest:                  # a consistent file that breaks an invariant
+                counts = f["ranks/counts"][...]
+                edges = np.concatenate([[0], np.cumsum(counts)])
+                f[name].attrs["crc32"] = np.array([crc32(a[edges[r]:edges[r + 1]])
+                                                   for r in range(len(counts))], dtype=np.int64)
+    return path
+
+
+def test_damaged_checkpoints_are_refused_naming_the_dataset(full_run, tmp_path):
+    from parsw.io.checkpoint import CheckpointError, check_checkpoint
+    case, out = full_run
+    good = sorted((out / "checkpoints").glob("ckpt_*.h5"))[0]
+    check_checkpoint(good, config.load(case))
+    # one flipped byte inside the data of fields/depth (found through its file offset)
+    flipped = tmp_path / "flipped.h5"
+    flipped.write_bytes(good.read_bytes())
+    with h5py.File(flipped, "r") as f:
+        at = f["fields/depth"].id.get_offset() + 8 * 7 + 3
+    raw = bytearray(flipped.read_bytes())
+    raw[at] ^= 0x10
+    flipped.write_bytes(bytes(raw))
+
+    def dup_gid(f):
+        g = f["fields/gid"][...]
+        g[1] = g[0]
+        return "fields/gid", g, True
+
+    def nan_depth(f):
+        d = f["fields/depth"][...]
+        d[3] = np.nan
+        return "fields/depth", d, True
+
+    def negative_volume(f):
+        v = f["fields/volume"][...]
+        v[2] = -v[2]
+        return "fields/volume", v, True
+
+    def swapped_counts(f):
+        c = f["ranks/counts"][...]
+        return "ranks/counts", c + 1, False
+
+    cases = [(flipped, ["fields/depth", "do not match their digests"]),
+             (_damaged(good, tmp_path / "gid.h5", dup_gid), ["fields/gid", "duplicate global ids"]),
+             (_damaged(good, tmp_path / "nan.h5", nan_depth), ["fields/depth", "not finite at row 3"]),
+             (_damaged(good, tmp_path / "vol.h5", negative_volume), ["fields/volume", "expected > 0"]),
+             (_damaged(good, tmp_path / "counts.h5", swapped_counts), ["do not hold the"])]
+    for path, words in cases:
+        with pytest.raises(CheckpointError) as e:
+            check_checkpoint(path, config.load(case))
+        for w in words:
+            assert w in str(e.value), str(e.value)
+    # and through the command line: exit 2, no traceback, nothing written
+    r = _cli("run", str(case), "--out", str(tmp_path / "res"), "--restart", str(flipped), "--quiet",
+             cwd=tmp_path)
+    assert r.returncode == 2 and "Traceback" not in r.stderr and "fields/depth" in r.stderr, r.stderr
+    assert not (tmp_path / "res" / "final.h5").exists()
+
+
 def test_sigkill_leaves_earlier_checkpoints_whole(tmp_path):
     case = write_case(tmp_path, t_end=200.0, ckpt=1.0)
     out = tmp_path / "out"

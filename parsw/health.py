@@ -1,0 +1,95 @@
+"""A run that goes wrong stops and says so: after every step the state is checked (every field
+finite, every depth, volume and smoothing length positive), and before every step the CFL step is
+compared with `run.dt_min` (default 1e-4 of the first step). A fault stops every rank in the same
+step with a RunFault naming the step, the time, the particle and the likely cause; `parsw run`
+writes a diagnostic snapshot (fault.h5) and exits with status 3.
+
+Every check is collective: each rank finds its own worst particle, the ranks agree on one, and
+all raise the same RunFault, so no rank is left waiting in a collective."""
+import numpy as np
+
+CHECKED = ("x", "y", "vx", "vy", "depth", "hsml", "alpha", "volume", "mxx", "mxy", "myy")
+POSITIVE = ("depth", "hsml", "volume")
+DT_MIN_FRACTION = 1e-4
+
+CAUSES = {
+    "non-finite": "the step was unstable: a CFL number too high for this flow, too little "
+                  "viscosity ([viscosity] alpha), or a particle pressed onto a wall or an obstacle",
+    "non-positive": "a particle lost its water: a volume or smoothing length driven to zero, "
+                    "or a depth solve that diverged",
+    "dt": "the time step collapsed: a particle is very fast for its smoothing length (a thin "
+          "front with too little viscosity, [viscosity] alpha; a particle trapped against a wall); "
+          "lowering [run] dt_min only lets it crawl on",
+    "newton": "the Newton-Raphson depth solve did not converge: particles packed far closer than "
+              "the lattice (an impact), or [numerics] depth_tol too tight",
+}
+
+
+class RunFault(RuntimeError):
+    """The run cannot go on; the message says where, at which particle, and why (likely)."""
+
+    def __init__(self, message, step, t):
+        super().__init__(message)
+        self.step, self.t = step, t
+
+
+def describe(p, i):
+    """Text naming owned particle i of p."""
+    return (f"particle gid {int(p.gid[i])} at x = {p.x[i]:.6g} m, y = {p.y[i]:.6g} m, depth "
+            f"{p.depth[i]:.4g} m, velocity ({p.vx[i]:.4g}, {p.vy[i]:.4g}) m/s, smoothing length "
+            f"{p.hsml[i]:.4g} m")
+
+
+def _agree(comm, local):
+    """The first rank's non-None `local` (what, particle text), or None on every rank."""
+    found = comm.allgather(local)
+    return next((f for f in found if f is not None), None)
+
+
+def check_state(p, comm, step, t):
+    """Collective: raise RunFault on every rank if any owned field is non-finite or a depth,
+    volume or smoothing length is not positive."""
+    local = None
+    for name in CHECKED:
+        a = getattr(p, name)
+        bad = ~np.isfinite(a)
+        if bad.any():
+            local = (f"{name} is not finite", "non-finite", describe(p, int(np.argmax(bad))))
+            break
+    if local is None:
+        for name in POSITIVE:
+            a = getattr(p, name)
+            if p.n and a.min() <= 0.0:
+                local = (f"{name} = {a.min():.4g} <= 0", "non-positive",
+                         describe(p, int(np.argmin(a))))
+                break
+    fault = _agree(comm, local)
+    if fault is not None:
+        what, cause, who = fault
+        raise RunFault(f"step {step}, t = {t:.6g} s: {what} at {who}. Likely cause: "
+                       f"{CAUSES[cause]}.", step, t)
+
+
+def check_step(dt, dt_min, dt_first, p, hsml, g, comm, step, t):
+    """Collective (dt is global): raise RunFault on every rank if the CFL step dt fell below
+    dt_min, naming the particle with the smallest CFL time l / (c + |v|) (hsml: the smoothing
+    lengths the step uses)."""
+    if dt >= dt_min:
+        return
+    local = None
+    if p.n:
+        speed = np.sqrt(g * np.maximum(p.depth, 0.0)) + np.hypot(p.vx, p.vy)
+        tc = hsml / np.where(speed > 0, speed, np.inf)
+        i = int(np.argmin(tc))
+        local = (float(tc[i]), describe(p, i))
+    found = [f for f in comm.allgather(local) if f is not None]
+    who = min(found)[1] if found else "no particle"
+    raise RunFault(f"step {step}, t = {t:.6g} s: the time step {dt:.3g} s fell below dt_min = "
+                   f"{dt_min:.3g} s ({dt / dt_first:.2g} of the first step {dt_first:.3g} s); "
+                   f"the limiting particle: {who}. Likely cause: {CAUSES['dt']}.", step, t)
+
+
+def newton_fault(message, step, t):
+    """The RunFault of a depth solve that did not converge (raised on every rank)."""
+    return RunFault(f"step {step}, t = {t:.6g} s: {message}. Likely cause: {CAUSES['newton']}.",
+                    step, t)
