@@ -133,21 +133,22 @@ def run(args, comm):
 
 def run_case(case_path, out=None, comm=None, restart_path=None, quiet=False, overrides=()):
     """`parsw run` on a communicator (default: the world): validate, run, write. Returns the exit
-    status (0, or 2 for bad input, reported on rank 0)."""
+    status: 0; 2 bad input (or an output folder in use); 3 the run went wrong (health.py); 4 the
+    wall limit, 128 + n signal n (stop.py), each after a checkpoint."""
     if comm is None:
         from mpi4py import MPI
         comm = MPI.COMM_WORLD
     from parsw import config
-    from parsw.health import RunFault, newton_fault
     from parsw.io.atomic import check_writable
-    from parsw.physics import DepthSolveError
-    from parsw.io.checkpoint import CheckpointError, check_checkpoint, read_checkpoint
+    from parsw.io.checkpoint import CheckpointError, check_checkpoint
+    from parsw.io.lock import LockError, OutputLock
     try:
         case = config.with_overrides(config.load(case_path), overrides)
     except config.CaseError as e:
         return _fail(comm, str(e))
     out = Path(out) if out else Path("out") / case.case.name
     problem = None
+    lock = OutputLock(out)
     if comm.Get_rank() == 0:
         try:
             check_writable(out)
@@ -158,15 +159,32 @@ def run_case(case_path, out=None, comm=None, restart_path=None, quiet=False, ove
                 check_checkpoint(restart_path, case)
             except CheckpointError as e:
                 problem = str(e)
+        if problem is None:
+            try:
+                lock.acquire()
+            except LockError as e:
+                problem = str(e)
     problem = comm.bcast(problem, root=0)
     if problem is not None:
         return _fail(comm, problem)
+    try:
+        return _run(case, out, comm, restart_path, quiet)
+    finally:
+        lock.release()
 
+
+def _run(case, out, comm, restart_path, quiet):
+    """The run of a validated case into a locked output folder."""
+    from parsw import config
+    from parsw.health import RunFault, newton_fault
+    from parsw.io.checkpoint import read_checkpoint
+    from parsw.physics import DepthSolveError
     from parsw.io.state import write_json, write_profile_csv, write_state
     from parsw.output import Output
     from parsw.plot import plot_dam_break, plot_snapshot
     from parsw.progress import Progress
     from parsw.simulation import Simulation
+    from parsw.stop import StopRequests, StopRun
 
     case_text = config.to_toml(case)       # the effective case: file, defaults and --set
     t0 = time.perf_counter()
@@ -187,10 +205,20 @@ def run_case(case_path, out=None, comm=None, restart_path=None, quiet=False, ove
     volume0 = sim.total("volume")
     t1 = time.perf_counter()
     try:
-        sim.run(hooks=[output])
+        with StopRequests(sim.domain.comm, case.run.wall_limit, t0) as stop:
+            sim.run(hooks=[output, stop])
     except RunFault as e:               # raised on every rank in the same step
         path = write_fault(out / "fault.h5", sim, case_text, str(e))
         return _fail(comm, f"{e}\ndiagnostic snapshot: {path.resolve()}", 3)
+    except StopRun as e:                # every rank, at the end of the same step
+        if progress is not None:
+            progress.close(sim)
+        msg = f"stopped at t = {sim.t:.6g} s, step {sim.step}: {e.reason}"
+        if case.output.checkpoint_on_signal:
+            path = output.checkpoint(sim)
+            msg += (f"; checkpoint {Path(path).resolve()} (continue with: parsw run {case.path} "
+                    f"--out {out} --restart {Path(path).resolve()})")
+        return _fail(comm, msg, e.code)
     t2 = time.perf_counter()
     if progress is not None:
         progress.close(sim)

@@ -96,6 +96,9 @@ SCHEMA = {
     "run": {
         "t_end": (positive, REQUIRED, "simulated time [s]"),
         "max_steps": (int_in(1, 10**12), 10**9, "step limit"),
+        "wall_limit": (positive, None, "wall-time limit of the run [s]: at the end of the step "
+                       "that reaches it the run writes a checkpoint (output.checkpoint_on_signal) "
+                       "and stops with exit 4; default: none"),
         "dt_min": (positive, None, "smallest time step [s] before the run stops as collapsed "
                    "(exit 3, naming the particle); default 1e-4 of the first step"),
     },
@@ -128,6 +131,8 @@ SCHEMA = {
         "flood_map": (boolean, True, "accumulate the maximum depth and surface elevation on a raster"),
         "flood_cell": (nonneg, 0.0, "flood-map raster cell [m]; 0: twice the particle spacing"),
         "progress_every": (positive, 5.0, "wall seconds between progress reports"),
+        "checkpoint_on_signal": (boolean, True, "on SIGTERM / SIGINT (and run.wall_limit) write a "
+                                 "checkpoint before stopping"),
     },
 }
 

@@ -15,6 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
+from parsw.io.atomic import TEMPORARY
+
 _noticed = False
 
 
@@ -44,6 +46,7 @@ def write_blocks(path, comm, blocks, attrs=None, extra=None, parallel=None):
     total = int(counts.sum())
     tmp = path.with_name(f".{path.name}.tmp{os.getpid()}") if rank == 0 else None
     tmp = comm.bcast(str(tmp) if tmp is not None else None, root=0)
+    TEMPORARY.add(tmp)
     use_mpio = has_mpio() if parallel is None else parallel
     # the digests of every rank's blocks, known to all ranks (attribute writes are collective)
     mine = [crc32(np.asarray(a)) for a in blocks.values()]
@@ -96,6 +99,7 @@ def write_blocks(path, comm, blocks, attrs=None, extra=None, parallel=None):
         raise OSError(f"{path}: could not be written: {errs[0]}")
     if rank == 0:
         os.replace(tmp, path)
+    TEMPORARY.discard(tmp)
     comm.Barrier()
     return offset
 
@@ -107,7 +111,8 @@ def _attrs(f, attrs):
 
 def crc32(a):
     """CRC-32 of an array's bytes (C order)."""
-    return zlib.crc32(memoryview(np.ascontiguousarray(a)).cast("B"))
+    a = np.ascontiguousarray(a)
+    return zlib.crc32(memoryview(a).cast("B")) if a.size else 0
 
 
 def verify(f, counts):

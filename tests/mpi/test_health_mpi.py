@@ -40,3 +40,16 @@ def test_a_collapsing_step_exits_3_on_every_rank(tmp_path_factory):
     if comm.rank == 0:
         with h5py.File(f"{d}/out/fault.h5") as f:
             assert "fell below dt_min" in f.attrs["fault"]
+
+
+def test_a_signal_on_one_rank_stops_every_rank_after_the_same_step():
+    import signal
+    from parsw.stop import StopRequests, StopRun
+    comm = MPI.COMM_WORLD
+    stop = StopRequests(comm)
+    stop(None, 0.0)                          # nothing asked: no stop
+    if comm.rank == comm.size - 1:
+        stop.signum = signal.SIGTERM         # as the handler does
+    with pytest.raises(StopRun) as e:
+        stop(None, 0.0)
+    assert comm.allgather(e.value.code) == [128 + signal.SIGTERM] * comm.size

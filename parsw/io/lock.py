@@ -1,0 +1,71 @@
+"""One run per output folder: `parsw run` holds `<out>/.parsw.lock` while it runs, created
+atomically (O_CREAT | O_EXCL) with the holder's pid, host and start time. A second run into a
+held folder is refused, naming the holder; a lock left by a run that is gone (its pid no longer
+alive on this host) is taken over with a notice."""
+import json
+import os
+import socket
+import sys
+import time
+from pathlib import Path
+
+NAME = ".parsw.lock"
+
+
+class LockError(RuntimeError):
+    """The output folder is in use by another run."""
+
+
+def _alive(pid):
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:          # alive, someone else's
+        return True
+    return True
+
+
+class OutputLock:
+    """The lock of one output folder (rank 0 takes it; `release` removes it)."""
+
+    def __init__(self, folder):
+        self.path = Path(folder) / NAME
+        self.held = False
+
+    def acquire(self):
+        me = dict(pid=os.getpid(), host=socket.gethostname(),
+                  start=time.strftime("%Y-%m-%d %H:%M:%S %Z"))
+        for _ in range(2):
+            try:
+                fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+            except FileExistsError:
+                holder = self._holder()
+                if holder is not None and holder.get("host") == me["host"] \
+                        and isinstance(holder.get("pid"), int) and not _alive(holder["pid"]):
+                    print(f"parsw: {self.path.parent}: taking over the lock of run pid "
+                          f"{holder['pid']} (started {holder.get('start')}), which is gone",
+                          file=sys.stderr, flush=True)
+                    self.path.unlink(missing_ok=True)
+                    continue
+                who = (f"pid {holder.get('pid')} on {holder.get('host')} since {holder.get('start')}"
+                       if holder else "an unknown run (unreadable lock)")
+                raise LockError(f"{self.path.parent}: output folder in use by {who} (lock "
+                                f"{self.path}); wait for that run, choose another --out, or remove "
+                                "the lock file if that run is gone") from None
+            with os.fdopen(fd, "w") as f:
+                json.dump(me, f)
+            self.held = True
+            return self
+        raise LockError(f"{self.path}: could not take the output folder's lock")
+
+    def _holder(self):
+        try:
+            return json.loads(self.path.read_text())
+        except (OSError, ValueError):
+            return None
+
+    def release(self):
+        if self.held:
+            self.path.unlink(missing_ok=True)
+            self.held = False

@@ -1,0 +1,93 @@
+"""One run per output folder (io/lock.py) and clean early stops (stop.py): a second run into a
+folder in use is refused naming the holder, a stale lock is taken over; SIGTERM and SIGINT end a
+run at the end of its step with a checkpoint it can continue from and no temporary file left, and
+so does run.wall_limit (exit 4)."""
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+
+import h5py
+import pytest
+
+from parsw.cli import run_case
+from parsw.io.lock import NAME
+from tests.conftest import ROOT
+from tests.output_case import write_case
+
+
+def _start(case, out, cwd):
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    return subprocess.Popen([sys.executable, "-m", "parsw", "run", str(case), "--out", str(out),
+                             "--quiet"], cwd=cwd, env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+
+
+def _wait_for(path_glob, n, deadline=240):
+    end = time.time() + deadline
+    while time.time() < end and len(list(path_glob())) < n:
+        time.sleep(0.05)
+
+
+def test_a_folder_in_use_is_refused_naming_the_holder(tmp_path, capsys):
+    case = write_case(tmp_path, t_end=4.0, ckpt=0.0)
+    out = tmp_path / "out"
+    out.mkdir()
+    holder = dict(pid=os.getpid(), host=socket.gethostname(), start="2026-12-15 09:00:00 UTC")
+    (out / NAME).write_text(json.dumps(holder))          # a live holder: this very process
+    assert run_case(case, out, quiet=True) == 2
+    err = capsys.readouterr().err
+    assert f"in use by pid {os.getpid()}" in err and "2026-12-15 09:00:00" in err, err
+    assert not (out / "final.h5").exists()
+    # a lock whose process is gone is taken over, and released at the end
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                          capture_output=True, text=True).stdout.strip()
+    (out / NAME).write_text(json.dumps(dict(holder, pid=int(dead))))
+    assert run_case(case, out, quiet=True) == 0
+    assert "taking over the lock" in capsys.readouterr().err
+    assert (out / "final.h5").exists() and not (out / NAME).exists()
+
+
+def test_two_runs_started_together_into_one_folder(tmp_path):
+    case = write_case(tmp_path, t_end=30.0, ckpt=0.0)
+    out = tmp_path / "out"
+    a, b = _start(case, out, tmp_path), _start(case, out, tmp_path)
+    ra, rb = a.wait(timeout=300), b.wait(timeout=300)
+    assert sorted([ra, rb]) == [0, 2], (ra, rb, a.stderr.read(), b.stderr.read())
+    assert "output folder in use by pid" in (a.stderr.read() + b.stderr.read())
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_a_signal_stops_with_a_checkpoint(tmp_path, sig):
+    case = write_case(tmp_path, t_end=400.0, ckpt=0.0)
+    out = tmp_path / "out"
+    proc = _start(case, out, tmp_path)
+    _wait_for(lambda: (out / "snapshots").glob("snap_*.h5"), 3)
+    proc.send_signal(sig)
+    code = proc.wait(timeout=120)
+    err = proc.stderr.read()
+    assert code == 128 + sig, err
+    assert f"{signal.Signals(sig).name} received" in err and "--restart" in err, err
+    ckpts = sorted((out / "checkpoints").glob("ckpt_*.h5"))
+    assert len(ckpts) == 1
+    assert not list(out.rglob(".*tmp*")) and not (out / NAME).exists()
+    t = float(h5py.File(ckpts[0]).attrs["time"])
+    assert 0.0 < t < 400.0
+    short = write_case(tmp_path, t_end=t + 2.0, ckpt=0.0, name="short.toml")
+    assert run_case(short, tmp_path / "again", restart_path=ckpts[0], quiet=True) == 0
+
+
+def test_the_wall_limit_stops_with_a_checkpoint(tmp_path, capsys):
+    # still water runs for ever: only the wall limit ends it
+    from parsw import config
+    from tests.conftest import CASES
+    case = config.load(CASES / "lake_bump_1d.toml").replace("run", t_end=1e6, wall_limit=1.0)
+    path = tmp_path / "lake.toml"
+    path.write_text(config.to_toml(case))
+    assert run_case(path, tmp_path / "out", quiet=True) == 4
+    err = capsys.readouterr().err
+    assert "wall limit of 1 s was reached" in err and "checkpoint" in err, err
+    assert len(list((tmp_path / "out" / "checkpoints").glob("ckpt_*.h5"))) == 1
