@@ -73,3 +73,22 @@ table_list.expected = "a list of tables [{type = ...}, ...]"
 point.expected = "a position [x, y] (2D) or x (1D)"
 pair.expected = "a list of two numbers [lo, hi]"
 string.expected = "a non-empty string"
+
+
+def between(lo, hi):
+    def check(v):
+        return number(v) and lo <= v <= hi
+    check.expected = f"a number from {lo:g} to {hi:g}"
+    check.to_float = True
+    return check
+
+
+SAFE = set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-.")
+
+
+def safe_name(v):
+    return (isinstance(v, str) and 0 < len(v) <= 64 and set(v) <= SAFE and v[0] not in ".-")
+
+
+safe_name.expected = ("letters, digits, '_', '-' and '.' (not first), at most 64 characters: "
+                      "it names files")

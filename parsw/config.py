@@ -8,8 +8,8 @@ import math
 import tomllib
 from pathlib import Path
 
-from parsw.checks import (REQUIRED, boolean, choice, finite, int_in, nonneg, pair, point, polygon,
-                          positive, string, table_list)
+from parsw.checks import (REQUIRED, between, boolean, choice, finite, int_in, nonneg, pair, point,
+                          polygon, positive, SAFE, safe_name, string, table_list)
 from parsw.forms import FORMS
 from parsw.kernels.smoothing import KERNEL_IDS
 from parsw.scenes import SCENES
@@ -23,7 +23,8 @@ class CaseError(ValueError):
 # section -> key -> (check, default, meaning)
 SCHEMA = {
     "case": {
-        "name": (string, None, "name of the run (default: the file name)"),
+        "name": (safe_name, None, "name of the run (default: the file name): the output folder "
+                 "out/<name>"),
         "dim": (int_in(1, 2), REQUIRED, "planform dimensions: 1 (channel) or 2 (planform)"),
         "scene": (choice(*SCENES), REQUIRED, "initial condition (parsw/scenes/); its own section "
                   "([dam_break], [lake], ...) sets it up"),
@@ -44,12 +45,14 @@ SCHEMA = {
                 "relative to the case file"),
         "well_balanced": (boolean, True, "still water stays still to round-off over the bed: the "
                           "rest state's residual is removed (false: the plain scheme)"),
+        "outside": (choice("refuse", "clamp"), "refuse", "a DEM that does not cover the domain: "
+                     "refuse the case, or clamp (the edge cells' values extend outwards)"),
         "terrain_following": (boolean, False, "the steep-bed acceleration (physics.md 3) with the bed "
                               "curvature"),
     },
     "particles": {
         "spacing": (positive, REQUIRED, "initial lattice spacing dx [m]"),
-        "hsml_factor": (positive, 1.3, "initial smoothing length l0 / dx"),
+        "hsml_factor": (between(1.0, 3.0), 1.3, "initial smoothing length l0 / dx"),
         "hsml_max_factor": (positive, None, "cap of the smoothing length in units of the largest l0 "
                             "(default 200 in 1D, 20 in 2D: fronts thin to h0/400 before the cap)"),
         "wet_depth": (positive, 1e-3, "wet threshold [m]: lattice nodes shallower than this get no "
@@ -73,8 +76,8 @@ SCHEMA = {
         "gravity": (positive, 9.81, "gravity [m/s^2]"),
     },
     "viscosity": {
-        "alpha": (nonneg, 1.0, "linear artificial viscosity coefficient (paper: 0.5..2)"),
-        "beta": (nonneg, 0.0, "quadratic artificial viscosity coefficient"),
+        "alpha": (between(0.0, 10.0), 1.0, "linear artificial viscosity coefficient (paper: 0.5..2)"),
+        "beta": (between(0.0, 10.0), 0.0, "quadratic artificial viscosity coefficient"),
         "eps": (positive, 0.01, "regularisation of mu_ij"),
         "switch": (choice("off", "compression"), "compression", "viscosity switch: off (alpha everywhere), "
                    "or compression (alpha scaled per particle by its compression rate -div v against "
@@ -217,7 +220,8 @@ def from_dict(raw, path="<case>"):
                 if not check(v):
                     raise _err(path, f"[{section}] {key} = {v!r}",
                                f"expected {check.expected} ({meaning})")
-                sec[key] = float(v) if check in (positive, nonneg, finite) else \
+                sec[key] = float(v) if (check in (positive, nonneg, finite)
+                                        or getattr(check, "to_float", False)) else \
                     [float(t) for t in v] if check is pair else \
                     ([float(v)] if finite(v) else [float(t) for t in v]) if check is point else v
             elif default is REQUIRED:
@@ -228,8 +232,9 @@ def from_dict(raw, path="<case>"):
     _resolve_defaults(values, raw)
     values["gauges"] = _gauges(raw.get("gauges", {}), path, values["case"].dim)
     values["obstacles"] = _obstacles(raw.get("obstacles", {}), path, values["case"].dim)
-    if values["case"].name is None:
-        values["case"] = dataclasses.replace(values["case"], name=Path(path).stem)
+    if values["case"].name is None:         # the file's name, made safe for a folder name
+        stem = "".join(ch if ch in SAFE else "_" for ch in Path(path).stem).lstrip(".-") or "case"
+        values["case"] = dataclasses.replace(values["case"], name=stem[:64])
     case = Case(path=str(path), **values)
     _check_consistency(case)
     return case
@@ -294,6 +299,10 @@ def _obstacles(table, path, dim):
         if not check(v):
             raise _err(path, f"[obstacles] {name} = {v!r}", f"expected {check.expected} ({meaning})")
         pts = tuple((float(a), float(b)) for a, b in v)
+        cross = _crossing(pts)
+        if cross is not None:
+            raise _err(path, f"[obstacles] {name} = {v!r}", f"edges {cross[0]} and {cross[1]} "
+                       "cross; expected a simple polygon (no self-intersection)")
         xs, ys = [p[0] for p in pts], [p[1] for p in pts]
         area = 0.5 * abs(sum(xs[i] * ys[i - 1] - xs[i - 1] * ys[i] for i in range(len(pts))))
         if area <= 0.0:
@@ -339,9 +348,13 @@ def _check_consistency(c):
     if c.bed.dem:
         dem = Path(c.bed.dem) if Path(c.bed.dem).is_absolute() else Path(p).parent / c.bed.dem
         try:
-            read_dem(dem)
+            raster = read_dem(dem)
         except BedError as e:
             raise _err(p, f"[bed] dem = {c.bed.dem!r}", str(e)) from None
+        _check_dem_covers(c, raster)
+    _check_obstacles(c)
+    _check_names(c)
+    _check_size(c)
     if c.particles.hsml_max_factor < 1.0:
         raise _err(p, f"[particles] hsml_max_factor = {c.particles.hsml_max_factor}", "expected >= 1")
     if c.numerics.kernel_shape == "elliptic" and c.case.dim != 2:
@@ -358,6 +371,118 @@ def _check_consistency(c):
     if c.numerics.cfl > integ.cfl_max:
         raise _err(p, f"[numerics] cfl = {c.numerics.cfl}",
                    f"expected at most {integ.cfl_max:g} ({integ.name} is unstable beyond)")
+
+
+def _check_dem_covers(c, raster):
+    """The DEM covers the domain (its cells' outer edges), unless [bed] outside = "clamp"."""
+    if c.bed.outside == "clamp":
+        return
+    nx, ny = raster.z.shape
+    lo_x, hi_x = raster.x0 - 0.5 * raster.cell, raster.x0 + (nx - 0.5) * raster.cell
+    lo_y, hi_y = raster.y0 - 0.5 * raster.cy, raster.y0 + (ny - 0.5) * raster.cy
+    x0, x1 = c.domain.x
+    tol = 1e-9 * max(1.0, abs(x0), abs(x1))
+    short = x0 < lo_x - tol or x1 > hi_x + tol
+    if c.case.dim == 2:
+        y0, y1 = c.domain.y
+        short |= y0 < lo_y - tol or y1 > hi_y + tol
+    if short:
+        extent = f"x [{lo_x:g}, {hi_x:g}]" + (f", y [{lo_y:g}, {hi_y:g}]" if c.case.dim == 2 else "")
+        raise _err(c.path, f"[bed] dem = {c.bed.dem!r}", f"the DEM covers {extent}, not the whole "
+                   f"domain; expected a DEM over the domain, or [bed] outside = \"clamp\"")
+
+
+def _segments_cross(a, b, c, d):
+    def orient(p, q, r):
+        return (q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0])
+    return (orient(a, b, c) * orient(a, b, d) < 0) and (orient(c, d, a) * orient(c, d, b) < 0)
+
+
+def _crossing(pts):
+    """(i, j) of two edges of polygon pts that cross, or None (a simple polygon)."""
+    n = len(pts)
+    edges = [(pts[k], pts[(k + 1) % n]) for k in range(n)]
+    for i in range(n):
+        for j in range(i + 2, n):
+            if not (i == 0 and j == n - 1) and _segments_cross(*edges[i], *edges[j]):
+                return i, j
+    return None
+
+
+def _check_obstacles(c):
+    """Obstacles reaching into the domain, not covering it (simple polygons: _obstacles)."""
+    if not c.obstacles:
+        return
+    x0, x1 = c.domain.x
+    y0, y1 = c.domain.y
+    for name, pts in c.obstacles.items():
+        where = f"[obstacles] {name}"
+        n = len(pts)
+        xs, ys = [q[0] for q in pts], [q[1] for q in pts]
+        if max(xs) <= x0 or min(xs) >= x1 or max(ys) <= y0 or min(ys) >= y1:
+            raise _err(c.path, where, f"the obstacle lies entirely outside the domain x "
+                       f"{c.domain.x}, y {c.domain.y}; expected one that reaches into it (it may "
+                       "overhang the sides)")
+    # room for water: some points of a grid over the domain (at most 300 x 300) are clear
+    import numpy as np
+    from parsw.obstacles import obstacles_of
+    nx = ny = 300
+    gx = x0 + (np.arange(nx) + 0.5) * (x1 - x0) / nx
+    gy = y0 + (np.arange(ny) + 0.5) * (y1 - y0) / ny
+    X, Y = np.meshgrid(gx, gy, indexing="ij")
+    if not obstacles_of(c).clear(X.ravel(), Y.ravel(), 0.0).any():
+        raise _err(c.path, "[obstacles]", "the obstacles cover the whole domain; expected room "
+                   "for water")
+
+
+def _check_names(c):
+    for name in c.gauges:
+        if not safe_name(name):
+            raise _err(c.path, f"[gauges] {name!r}", f"expected a name of {safe_name.expected} "
+                       "(it becomes a CSV column and an HDF5 group)")
+
+
+# memory of a run, per lattice node at set-up and per particle while running (`parsw bench`:
+# about 430 B per particle; the lattice arrays of the set-up, about 100 B per node)
+BYTES_PER_PARTICLE = 450
+BYTES_PER_NODE = 100
+
+
+def lattice_nodes(c):
+    """Nodes of the initial lattice over the whole domain (the set-up builds them all)."""
+    dx = c.particles.spacing
+    x0, x1 = c.domain.x
+    n = math.floor((x1 - x0) / dx + 1e-9)
+    if c.case.dim == 2:
+        y0, y1 = c.domain.y
+        n *= max(round((y1 - y0) / dx), 1)
+    return n
+
+
+def _available_memory():
+    """Bytes of memory available on this node (MemAvailable), or None where unknown."""
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return None
+
+
+def _check_size(c, ranks_here=1):
+    """Refuse a lattice whose set-up cannot fit in this node's memory (before allocating it)."""
+    n = lattice_nodes(c)
+    need = n * (BYTES_PER_NODE + BYTES_PER_PARTICLE)
+    avail = _available_memory()
+    if avail is not None and need > avail:
+        dx = c.particles.spacing
+        fit = dx * math.sqrt(need / avail) if c.case.dim == 2 else dx * need / avail
+        raise _err(c.path, f"[particles] spacing = {dx:g}", f"the initial lattice has {n:.3g} "
+                   f"nodes, about {need / 1e9:.3g} GB to set up, and {avail / 1e9:.3g} GB are "
+                   f"available here; expected a spacing of at least {fit:.3g} m (or a smaller "
+                   f"domain)")
 
 
 def _toml_value(v):

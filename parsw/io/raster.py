@@ -41,6 +41,8 @@ def _read_geotiff(path):
         raise RasterError(f"{path}: not a readable GeoTIFF ({e})") from None
     if tr.b != 0.0 or tr.d != 0.0:
         raise RasterError(f"{path}: expected a north-up raster (no rotation in its transform)")
+    if not (np.isfinite(tr.a) and tr.a != 0.0):
+        raise RasterError(f"{path}: expected a positive cell size in its transform")
     if abs(abs(tr.a) - abs(tr.e)) > 1e-9 * abs(tr.a):
         raise RasterError(f"{path}: expected square cells")
     if nodata is not None:
@@ -65,13 +67,18 @@ def _read_esri_ascii(path):
                     break
                 head[line[0].lower()] = float(line[1])
             rows = np.loadtxt(f, ndmin=2)
-    except (OSError, ValueError) as e:
-        raise RasterError(f"{path}: not an ESRI ASCII grid ({e})") from None
+    except OSError as e:
+        raise RasterError(f"{path}: cannot be read ({e.strerror or type(e).__name__})") from None
+    except ValueError:                  # (its message would quote the file: not shown)
+        raise RasterError(f"{path}: not an ESRI ASCII grid (expected a header of ncols, nrows, "
+                          "xllcorner, yllcorner, cellsize, then rows of numbers)") from None
     need = ("ncols", "nrows", "cellsize")
     if any(k not in head for k in need):
         raise RasterError(f"{path}: ESRI ASCII header needs {', '.join(need)} and "
                           "xllcorner/yllcorner")
     nc, nr, cell = int(head["ncols"]), int(head["nrows"]), head["cellsize"]
+    if not (np.isfinite(cell) and cell > 0):
+        raise RasterError(f"{path}: cellsize = {cell:g}; expected a positive cell size")
     if rows.shape != (nr, nc):
         raise RasterError(f"{path}: expected {nr} rows of {nc} values, found {rows.shape}")
     if "xllcenter" in head:
