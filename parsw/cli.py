@@ -195,6 +195,11 @@ def _run(case, out, comm, restart_path, quiet):
     except DepthSolveError as e:
         return _fail(comm, str(newton_fault(str(e), 0, 0.0)), 3)
     bed = sim.physics.bed_at if sim.physics.has_bed else None
+    wb = sim.well_balancing
+    if comm.Get_rank() == 0 and wb["state"] != "not needed":
+        extra = (f", {wb['how']}: largest bed correction {wb['largest_bed_correction_m']:.3g} m"
+                 if wb["state"] == "on" else f": {wb['reason']}")
+        print(f"well-balancing {wb['state']} ({wb['form']} momentum){extra}", flush=True)
     output = Output(case, out, sim.domain.comm, case_text, bed=bed)
     if restart is None:
         output.begin(sim)
@@ -245,7 +250,8 @@ def _run(case, out, comm, restart_path, quiet):
                        redistributions=sim.redistribution.count, rebalances=sim.rebalances,
                        snapshots=output.snapshot_count, snapshot_s=output.snapshot_s,
                        checkpoints=output.checkpoint_count, checkpoint_s=output.checkpoint_s,
-                       volume_change=volume1 / volume0 - 1, **errors)
+                       volume_change=volume1 / volume0 - 1, well_balancing=sim.well_balancing,
+                       **errors)
         write_json(out / "run.json", summary)
         print(f"{case.case.name}: {n} particles, {sim.step} steps to t = {sim.t:.3f} s on "
               f"{comm.Get_size()} rank(s): setup {t1 - t0:.2f} s, run {t2 - t1:.2f} s "

@@ -61,7 +61,10 @@ SCHEMA = {
     "numerics": {
         "kernel": (choice(*KERNEL_IDS), "cubic_spline", "smoothing kernel (Wendland C2 is a little "
                    "more accurate on smooth flows but pairs particles where a thin front hits a wall)"),
-        "momentum": (choice(*FORMS), "variational", "form of the momentum equation (parsw/forms.py): "
+        "momentum": (choice(*FORMS), None, "form of the momentum equation (parsw/forms.py; default: "
+                     "eta_gradient over a bed in a scene with a rest state (lake, solitary): still "
+                     "water stays still over any bed, steps and cliffs included; variational "
+                     "otherwise): "
                      + "; ".join(f"{f.name}: {f.meaning}" for f in FORMS.values())),
         "kernel_shape": (choice("circular", "elliptic"), None,
                          "circular kernel, or elliptic (2D: shape follows the flow's stretching); "
@@ -260,7 +263,10 @@ def _resolve_defaults(values, raw):
         section, name = key.split(".")
         if getattr(values[section], name) is None:
             _set(values, section, **{name: value})
-    fallback = {"numerics.kernel_shape": "circular", "redistribution.every": 0,
+    bedded = bool(values["bed"].shapes or values["bed"].dem or list(scene.bed_shapes(proto)))
+    rest = bedded and scene.rest_level(proto) is not None
+    fallback = {"numerics.momentum": "eta_gradient" if rest else "variational",
+                "numerics.kernel_shape": "circular", "redistribution.every": 0,
                 "particles.hsml_max_factor": 200.0 if values["case"].dim == 1 else 20.0}
     for key, value in fallback.items():
         section, name = key.split(".")

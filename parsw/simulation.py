@@ -58,6 +58,7 @@ class Simulation:
             if self.physics.form.residual_balance:
                 # ... and the conservative forms' residual at rest removed
                 self.residual_max = self.balance_forces(level)
+        self.well_balancing = self._balancing_state(level)
         if restart is not None and restart["edges"] is not None:
             self.state = allp               # this rank's own block, in its own order
             self.acc = (restart["ax"], restart["ay"])
@@ -72,6 +73,24 @@ class Simulation:
         self.n_global = self.count()
         self.particle_steps = 0       # sum over steps of the particle count (it changes only
                                       # at redistributions)
+
+    def _balancing_state(self, level):
+        """What well-balancing does in this run (printed at the start, in run.json)."""
+        case = self.case
+        form = case.numerics.momentum
+        if not (case.bed.shapes or case.bed.dem or self.physics.has_bed):
+            return dict(state="not needed", reason="flat bed: no bed term", form=form)
+        if not case.bed.well_balanced:
+            return dict(state="off", reason="[bed] well_balanced = false", form=form)
+        if level is None:
+            return dict(state="off", form=form, reason=f"the {case.case.scene} scene has no "
+                        "still-water state to balance (still water over its bed keeps the "
+                        "summation's O(dx^2) currents)")
+        how = ("bed correction" if self.residual_max is None
+               else "bed correction and rest-state residual removed")
+        return dict(state="on", form=form, how=how, level=level,
+                    largest_bed_correction_m=self.beta_max,
+                    largest_residual_m_s2=self.residual_max)
 
     def _rest_raster(self, level, values_of):
         """A raster over the full initial lattice of values_of(rest particles of this rank),

@@ -95,3 +95,16 @@ def test_image_selection_of_a_side(kind):
     x = np.array([8.5, 9.2, 9.99])
     assert list(select(x, np.zeros(3))) == [1, 2]
     assert offset == (10.0 if kind == "wall" else -10.0)
+
+
+def test_the_default_momentum_is_the_balanced_form_where_there_is_still_water_over_a_bed():
+    lake = config.load(CASES / "lake_bump_1d.toml").as_dict()
+    lake["numerics"]["momentum"] = None
+    assert config.from_dict(lake, "x.toml").numerics.momentum == "eta_gradient"
+    island = config.load(CASES / "conical_island.toml")
+    assert island.numerics.momentum == "eta_gradient"        # solitary over a cone, not pinned
+    runup = config.load(CASES / "runup_1d.toml")             # a dam break: no rest state
+    assert runup.numerics.momentum == "variational"
+    flat = config.load(CASES / "dambreak_1d.toml").as_dict()
+    flat["numerics"]["momentum"] = None
+    assert config.from_dict(flat, "x.toml").numerics.momentum == "variational"

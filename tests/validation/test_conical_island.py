@@ -18,8 +18,11 @@ SHIFT = 25.97      # model time = lab time - SHIFT (see the case file)
 # the peak's arrival, model minus lab [s], and the peak elevation, model over lab. Bounds: the
 # arrival within one gauge sample (0.17 s: the argmax may move by a sample) of the measured
 # error, the peak ratio within 25 % of the measured one. (Before: within 0.7 s and a factor 2.5.)
-ARRIVAL = {"G6": -0.41, "G9": 0.19, "G16": 0.00, "G22": -0.02}
-PEAK = {"G6": 0.686, "G9": 1.232, "G16": 0.767, "G22": 0.434}
+# Measured with the default eta-gradient momentum (with the variational form: arrivals -0.41,
+# 0.19, 0.00, -0.02 s, peaks 0.686, 1.232, 0.767, 0.434; at dx 0.3 and 0.2 the eta form's RMS is
+# lower, 7.5 / 5.9 mm against 10.9 / 6.4 mm).
+ARRIVAL = {"G6": 0.59, "G9": 0.23, "G16": 0.19, "G22": 0.28}
+PEAK = {"G6": 0.840, "G9": 0.935, "G16": 0.668, "G22": 0.586}
 
 
 def test_conical_island_gauges_against_measurement(tmp_path):

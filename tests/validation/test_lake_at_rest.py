@@ -49,3 +49,53 @@ def test_plain_scheme_is_not_well_balanced():
                                                            "numerics.momentum": "variational",
                                                            "bed.well_balanced": "false"})
     assert vmax > 1e-5      # spurious currents of order dx^2 b'' (1e-3 m/s at dx = 0.01)
+
+
+@pytest.mark.slow      # 4000 steps each, ~5 s
+@pytest.mark.parametrize("name,sets,settled", [
+    ("lake_bump_1d.toml", {"particles.spacing": 0.02}, 3e-4),
+    ("lake_bump_2d.toml", {"particles.spacing": 0.1}, 3e-5),
+])
+def test_a_perturbed_rest_state_settles_back(name, sets, settled):
+    # not the nodes the correction rasters were built on: every position jittered by up to 1 %
+    # of the spacing, so the surface starts off level (2.9 / 3.8 mm). Still water must not feed
+    # on the perturbation: over 4000 steps the speed falls from its first peak (13 / 9.8 mm/s
+    # measured) to below `settled` (7e-5 / 1e-6 m/s measured at the end) and the surface comes
+    # back to its level within 1e-4 m (1e-5 / 5e-6 m measured)
+    case = config.with_overrides(config.load(CASES / name), [f"{k}={v}" for k, v in sets.items()])
+    sim = Simulation(case, comm=MPI.COMM_SELF)
+    rng = np.random.default_rng(0)
+    p = sim.state
+    dx = case.particles.spacing
+    p.x = p.x + 0.01 * dx * rng.uniform(-1, 1, p.n)
+    if case.case.dim == 2:
+        p.y = p.y + 0.01 * dx * rng.uniform(-1, 1, p.n)
+    sim.acc = sim.physics.evaluate(p)
+    eta = p.depth + sim.physics.bed_at(p.x, p.y)
+    assert np.max(np.abs(eta - case.lake.eta)) > 1e-3          # the perturbation is real
+    peak = 0.0
+    for _ in range(4000):
+        sim.advance(sim.time_step())
+        peak = max(peak, float(np.max(np.hypot(sim.state.vx, sim.state.vy))))
+    q = sim.state
+    assert peak > 1e-3
+    assert np.max(np.hypot(q.vx, q.vy)) < settled
+    assert np.max(np.abs(q.depth + sim.physics.bed_at(q.x, q.y) - case.lake.eta)) < 1e-4
+
+
+def test_still_water_over_a_dem_step_stays_still(tmp_path):
+    # a 0.39 m cliff in a DEM under 1 m of water, the default momentum (the eta-gradient form
+    # over a bed with still water): measured 1.0e-13 m/s after 5 s
+    n = 100
+    cells = " ".join("0" if (i + 0.5) * 0.1 < 5.0 else "0.39" for i in range(n))
+    (tmp_path / "step.asc").write_text(f"ncols {n}\nnrows 1\nxllcorner 0\nyllcorner -0.05\n"
+                                       f"cellsize 0.1\nNODATA_value -9999\n{cells}\n")
+    path = tmp_path / "step.toml"
+    path.write_text('[case]\ndim = 1\nscene = "lake"\n[domain]\nx = [0.0, 10.0]\n[lake]\n'
+                    'eta = 1.0\n[bed]\ndem = "step.asc"\n[particles]\nspacing = 0.05\n[run]\n'
+                    't_end = 5.0\n')
+    case = config.load(path)
+    assert case.numerics.momentum == "eta_gradient"
+    sim = Simulation(case, comm=MPI.COMM_SELF).run()
+    assert sim.well_balancing["state"] == "on"
+    assert np.max(np.abs(sim.state.vx)) < BOUND_V
