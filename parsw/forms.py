@@ -16,16 +16,19 @@ An entry says:
                    well-balancing also removes the rest state's residual force
     renormalised   it needs the renormalisation matrix B of the owned particles
     ghost_b        ... and of the ghosts (gathered after the renormalisation sweep)
+    reconstruct    it needs the velocity and depth gradients of owned particles and ghosts (a
+                   MUSCL reconstruction: momentum.renormalise_dh computes them with B)
 """
 from collections import namedtuple
 from dataclasses import dataclass
 from typing import Callable
 
-from parsw.kernels.momentum import accel_eta, accel_variational, accel_vila
+from parsw.kernels.momentum import accel_eta, accel_variational, accel_vila, accel_vila_muscl
 
-Local = namedtuple("Local", "x y vx vy vol depth alpha eta b")
-Local.__doc__ = """Local (owned + ghost) arrays of one evaluation; eta and b are None unless the form
-needs them (surface, ghost_b)."""
+Local = namedtuple("Local", "x y vx vy vol depth alpha eta b grad dh")
+Local.__doc__ = """Local (owned + ghost) arrays of one evaluation; eta, b, grad (the velocity
+gradient) and dh (the depth gradient) are None unless the form needs them (surface, ghost_b,
+reconstruct)."""
 
 
 @dataclass(frozen=True)
@@ -36,6 +39,7 @@ class MomentumForm:
     surface: bool = False
     renormalised: bool = False
     ghost_b: bool = False
+    reconstruct: bool = False
 
     def bed_terms(self, p, bed, ax, ay, g, terrain):
         """Add the bed to the accelerations in place. On entry ax, ay are the internal forces
@@ -78,6 +82,11 @@ def _eta(loc, b, sl, sup, grid, num, n, ax, ay, rate):
                      num, n, ax, ay, rate)
 
 
+def _vila_muscl(loc, b, sl, sup, grid, num, n, ax, ay, rate):
+    return accel_vila_muscl(loc.x, loc.y, loc.vx, loc.vy, loc.vol, loc.depth, loc.b, loc.grad,
+                            loc.dh, sl, sup, grid, num, n, ax, ay, rate)
+
+
 FORMS = {f.name: f for f in [
     MomentumForm("variational", "the variational form (Bonet & Rodriguez-Paz 2005): conservative, "
                  "no matrix", _variational),
@@ -85,4 +94,8 @@ FORMS = {f.name: f for f in [
                  "first-order consistent", _vila, renormalised=True, ghost_b=True),
     MomentumForm("eta_gradient", "-g grad(h + b), renormalised: exactly still at rest, not "
                  "conservative", _eta, surface=True, renormalised=True),
+    MomentumForm("vila_muscl", "Vila's form with the Riemann pressure of van Leer-limited MUSCL "
+                 "states at each pair's midpoint: conservative, second order where smooth "
+                 "(2D Ritter: 0.071 % against 0.108 % at dx 5 m for ~30 % more time)",
+                 _vila_muscl, renormalised=True, ghost_b=True, reconstruct=True),
 ]}

@@ -14,7 +14,7 @@ from parsw.forms import FORMS, Local
 from parsw.kernels.anisotropic import evolve_metric, inverse_metric
 from parsw.kernels.depth import solve_depth
 from parsw.kernels.friction import apply_manning
-from parsw.kernels.momentum import renormalise
+from parsw.kernels.momentum import renormalise, renormalise_dh
 from parsw.kernels.neighbours import make_grid
 from parsw.kernels.records import Sph, make_support
 from parsw.kernels.smoothing import KERNEL_IDS
@@ -176,9 +176,14 @@ class ShallowWater:
             # one sweep: the renormalisation B, and the velocity gradient that the elliptic
             # kernel and the viscosity switch need
             b = np.empty((p.n, 4))
-            grad = np.empty((p.n if (self.aniso or switch) else 0, 4))
-            renormalise(xl, yl, vx, vy, ml, hl, sup, grid, num, p.n, self.aniso or switch, b,
-                        grad)
+            if form.reconstruct:           # ... and the depth gradient of the reconstruction
+                grad = np.empty((p.n, 4))
+                dh = np.empty((p.n, 2))
+                renormalise_dh(xl, yl, vx, vy, ml, hl, sup, grid, num, p.n, b, grad, dh)
+            else:
+                grad = np.empty((p.n if (self.aniso or switch) else 0, 4))
+                renormalise(xl, yl, vx, vy, ml, hl, sup, grid, num, p.n, self.aniso or switch, b,
+                            grad)
             if self.aniso:
                 self.grad = grad
         t2 = time.perf_counter()
@@ -199,13 +204,18 @@ class ShallowWater:
             t2 = t3
         else:
             sl = np.ones(plan.n_local)
-        bl = None
+        bl = gl = dhl = None
         if form.ghost_b:
             (bl,) = plan.gather((b, "t"))
+        if form.reconstruct:
+            gl, dhx, dhy = plan.gather((grad, "t"), (np.ascontiguousarray(dh[:, 0]), "vx"),
+                                       (np.ascontiguousarray(dh[:, 1]), "vy"))
+            dhl = np.column_stack([dhx, dhy])
+        if form.ghost_b or form.reconstruct:
             t3 = time.perf_counter()
             ghost_s += t3 - t2                 # the ghosts' B is ghost work
             t2 = t3
-        loc = Local(xl, yl, vx, vy, ml, hl, al, el, bl)
+        loc = Local(xl, yl, vx, vy, ml, hl, al, el, bl, gl, dhl)
         npairs = form.sweep(loc, b, sl, sup, grid, num, p.n, ax, ay, rate)
         self.dlnh = self.dim * rate / p.alpha
         if self.has_bed:

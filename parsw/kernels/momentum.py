@@ -406,3 +406,198 @@ def accel_eta(x, y, vx, vy, vol, depth, eta, bmat, vswitch, sup, grid, num, n_ow
         out_ay[i] = -g * (bmat[i, 2] * sx + bmat[i, 3] * sy) - vys
         out_rate[i] = rate
     return npairs
+
+
+@njit
+def renormalise_dh(x, y, vx, vy, vol, depth, sup, grid, num, n_owned, out_b, out_g, out_dh):
+    """renormalise (B and the velocity gradient G) plus the renormalised depth gradient
+        dh_i = B_i sum_j w_j (h_j - h_i) grad_i W_ij   (rows dh/dx, dh/dy)
+    in the same sweep, for the MUSCL reconstruction of accel_vila_muscl."""
+    kind, dim = num.kind, num.dim
+    hsml = sup.hsml
+    inv_l, dscale = _grad_factors(hsml, kind, dim, n_owned)
+    ny, start, index = grid.ny, grid.start, grid.index
+    bx, by, minv, aniso = sup.bx, sup.by, sup.minv, sup.aniso
+    for i in range(n_owned):
+        li = hsml[i]
+        bxi = bx[i]
+        byi = by[i]
+        cx0, cx1, cy0, cy1 = box_cells(grid, x[i], y[i], bxi, byi)
+        axx = 0.0
+        axy = 0.0
+        ayx = 0.0
+        ayy = 0.0
+        dxx = 0.0
+        dxy = 0.0
+        dyx = 0.0
+        dyy = 0.0
+        hx = 0.0
+        hy = 0.0
+        for cx in range(cx0, cx1 + 1):
+            for kk in range(start[cx * ny + cy0], start[cx * ny + cy1 + 1]):
+                j = index[kk]
+                if j == i:
+                    continue
+                dx = x[i] - x[j]
+                if abs(dx) >= bxi:
+                    continue
+                dy = y[i] - y[j]
+                if abs(dy) >= byi:
+                    continue
+                r, ex, ey = stretch(dx, dy, minv, i, aniso)
+                if r >= 2.0 * li or r == 0.0:
+                    continue
+                gw = dscale[i] * kernel_df(kind, dim, r * inv_l[i]) / r * vol[j] / depth[j]
+                gx = gw * ex
+                gy = gw * ey
+                axx -= gx * dx
+                axy -= gx * dy
+                ayx -= gy * dx
+                ayy -= gy * dy
+                du = vx[j] - vx[i]
+                dv = vy[j] - vy[i]
+                dh = depth[j] - depth[i]
+                dxx += du * gx
+                dxy += du * gy
+                dyx += dv * gx
+                dyy += dv * gy
+                hx += dh * gx
+                hy += dh * gy
+        _invert(axx, axy, ayx, ayy, dim, out_b, i)
+        b0, b1, b2, b3 = out_b[i, 0], out_b[i, 1], out_b[i, 2], out_b[i, 3]
+        out_g[i, 0] = dxx * b0 + dxy * b1
+        out_g[i, 1] = dxx * b2 + dxy * b3
+        out_g[i, 2] = dyx * b0 + dyy * b1
+        out_g[i, 3] = dyx * b2 + dyy * b3
+        out_dh[i, 0] = b0 * hx + b1 * hy
+        out_dh[i, 1] = b2 * hx + b3 * hy
+
+
+@njit
+def van_leer(delta, half_jump):
+    """Limited increment from a particle to its pair's midpoint: the extrapolation `delta`
+    against half the pair difference `half_jump`, phi(r) = 2 r / (1 + r) with r = delta /
+    half_jump (0 where they differ in sign): never beyond the neighbour's value, the full
+    increment for a linear field (r = 1). van Leer 1974."""
+    if delta * half_jump <= 0.0:
+        return 0.0
+    rr = delta / half_jump
+    return half_jump * 2.0 * rr / (1.0 + rr)
+
+
+@njit
+def accel_vila_muscl(x, y, vx, vy, vol, depth, bmat, grad, dh, vswitch, sup, grid, num, n_owned,
+                     out_ax, out_ay, out_rate):
+    """Vila's renormalised form with the pressure of a Riemann problem between MUSCL-reconstructed
+    states at the pair midpoint (Vila 1999; van Leer 1979; the reconstruction as in Vacondio et
+    al.'s SWE-SPH). Per pair, n = (x_j - x_i) / r from i (left) to j (right), s = (x_j - x_i) / 2:
+        h_L = h_i + vl(dh_i . s, (h_j - h_i) / 2),          h_R = h_j + vl(-dh_j . s, -(h_j - h_i) / 2)
+        u_L = v_i.n + vl(n . G_i s, (v_j - v_i).n / 2),     u_R = v_j.n + vl(-n . G_j s, ...)
+    (vl: van_leer; dh, G the renormalised depth and velocity gradients of renormalise_dh),
+        p* = g (h_L^2 + h_R^2) / 4 - (1/2) S h_m (u_R - u_L),  h_m = (h_L + h_R) / 2, p* >= 0,
+        S = max(c_L, c_R) + |u_R - u_L| / 2   (Rusanov in the frame of the pair's mean motion;
+    the velocity jump is dropped where the reconstructed states crossed), and the pair force
+        p* (B_i grad W(x_ij, l_i) + B_j grad W(x_ij, l_j)),
+    with accel_vila's artificial viscosity added where [viscosity] alpha > 0 (it adds little:
+    the Riemann pressure dissipates). Returns the interacting pairs."""
+    kind, dim, g = num.kind, num.dim, num.g
+    npairs = 0
+    out_ax[:n_owned] = 0.0
+    out_ay[:n_owned] = 0.0
+    out_rate[:n_owned] = 0.0
+    visc = num.visc_alpha != 0.0 or num.visc_beta != 0.0
+    n = x.shape[0]
+    hsml = sup.hsml
+    inv_l, dscale = _grad_factors(hsml, kind, dim, n)
+    cel = np.empty(n)
+    w = np.empty(n)
+    for i in range(n):
+        cel[i] = np.sqrt(g * depth[i])
+        w[i] = vol[i] / depth[i]
+    ny, start, index = grid.ny, grid.start, grid.index
+    bx, by, minv, aniso = sup.bx, sup.by, sup.minv, sup.aniso
+    for i in range(n):
+        li = hsml[i]
+        bxi = bx[i]
+        byi = by[i]
+        ghost_i = i >= n_owned
+        cx0, cx1, cy0, cy1 = box_cells(grid, x[i], y[i], bxi, byi)
+        hi = depth[i]
+        for cx in range(cx0, cx1 + 1):
+            for kk in range(start[cx * ny + cy0], start[cx * ny + cy1 + 1]):
+                j = index[kk]
+                if j == i or (ghost_i and j >= n_owned):
+                    continue
+                dx = x[i] - x[j]
+                adx = abs(dx)
+                if adx >= bxi:
+                    continue
+                dy = y[i] - y[j]
+                ady = abs(dy)
+                if ady >= byi or (j < i and adx < bx[j] and ady < by[j]):
+                    continue
+                r2 = dx * dx + dy * dy
+                if r2 == 0.0:
+                    continue
+                lj = hsml[j]
+                ri, eix, eiy = stretch(dx, dy, minv, i, aniso)
+                rj, ejx, ejy = stretch(dx, dy, minv, j, aniso)
+                if ri >= 2.0 * li and rj >= 2.0 * lj:
+                    continue
+                npairs += 1
+                hj = depth[j]
+                gi = dscale[i] * kernel_df(kind, dim, ri * inv_l[i]) / ri
+                gj = dscale[j] * kernel_df(kind, dim, rj * inv_l[j]) / rj
+                # reconstruction: half separation s = (x_j - x_i) / 2, n = s / |s|
+                sx = -0.5 * dx
+                sy = -0.5 * dy
+                rr = np.sqrt(r2)
+                nx = -dx / rr
+                ny_ = -dy / rr
+                half_h = 0.5 * (hj - hi)
+                h_l = hi + van_leer(dh[i, 0] * sx + dh[i, 1] * sy, half_h)
+                h_r = hj + van_leer(-(dh[j, 0] * sx + dh[j, 1] * sy), -half_h)
+                ui = vx[i] * nx + vy[i] * ny_
+                uj = vx[j] * nx + vy[j] * ny_
+                half_u = 0.5 * (uj - ui)
+                # n . G s with G_ab = dv_a/dx_b
+                gsi = nx * (grad[i, 0] * sx + grad[i, 1] * sy) + ny_ * (grad[i, 2] * sx + grad[i, 3] * sy)
+                gsj = nx * (grad[j, 0] * sx + grad[j, 1] * sy) + ny_ * (grad[j, 2] * sx + grad[j, 3] * sy)
+                u_l = ui + van_leer(gsi, half_u)
+                u_r = uj + van_leer(-gsj, -half_u)
+                if h_l < 0.0:
+                    h_l = 0.0
+                if h_r < 0.0:
+                    h_r = 0.0
+                pc = 0.25 * g * (h_l * h_l + h_r * h_r)
+                du = u_r - u_l
+                if du * (uj - ui) < 0.0:       # the states crossed (van Leer): no anti-dissipation
+                    du = 0.0
+                s_ = max(np.sqrt(g * h_l), np.sqrt(g * h_r)) + 0.5 * abs(du)
+                pstar = pc - 0.5 * s_ * 0.5 * (h_l + h_r) * du
+                if pstar < 0.0:
+                    pstar = 0.0
+                visc_ij = 0.0
+                if visc:
+                    dvx = vx[i] - vx[j]
+                    dvy = vy[i] - vy[j]
+                    cij = 0.5 * (cel[i] + cel[j])
+                    visc_ij = 0.5 * hi * hj * viscosity_pi(
+                        dx, dy, dvx, dvy, r2, 0.5 * (li + lj), cij, 0.5 * (hi + hj),
+                        pair_alpha(num, vswitch[i], vswitch[j], dx, dy, dvx, dvy, r2, cij),
+                        num.visc_beta, num.visc_eps)
+                si = (pstar + visc_ij) * gi
+                sj = (pstar + visc_ij) * gj
+                fx = si * (bmat[i, 0] * eix + bmat[i, 1] * eiy) + sj * (bmat[j, 0] * ejx + bmat[j, 1] * ejy)
+                fy = si * (bmat[i, 2] * eix + bmat[i, 3] * eiy) + sj * (bmat[j, 2] * ejx + bmat[j, 3] * ejy)
+                dvx = vx[i] - vx[j]
+                dvy = vy[i] - vy[j]
+                if i < n_owned:
+                    out_ax[i] -= w[j] * fx / hi
+                    out_ay[i] -= w[j] * fy / hi
+                    out_rate[i] += vol[j] * gi * (dvx * eix + dvy * eiy)
+                if j < n_owned:
+                    out_ax[j] += w[i] * fx / hj
+                    out_ay[j] += w[i] * fy / hj
+                    out_rate[j] += vol[i] * gj * (dvx * ejx + dvy * ejy)
+    return npairs

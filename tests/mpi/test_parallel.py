@@ -141,6 +141,14 @@ def test_dam_break_1d_vila_equals_one_rank():
              t_end=15.0, first=600, last=1500)
 
 
+def test_dam_break_2d_muscl_vila_equals_one_rank():
+    # the reconstruction's depth and velocity gradients reach the ghosts (walls flip them)
+    case = small("dambreak_2d.toml", particles=dict(spacing=10.0),
+                 numerics=dict(momentum="vila_muscl", kernel_shape="circular"),
+                 redistribution=dict(every=0))
+    _compare(case, t_end=10.0, first=800, last=1200)
+
+
 def test_stoker_1d_equals_one_rank():
     _compare(small("stoker_1d.toml", particles=dict(spacing=10.0)), t_end=10.0, first=800, last=1200)
 

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from parsw.kernels.depth import solve_depth
-from parsw.kernels.momentum import (accel_eta, accel_variational, accel_vila, pair_alpha, renormalise,
+from parsw.kernels.momentum import (accel_eta, accel_variational, accel_vila, accel_vila_muscl,
+                                    pair_alpha, renormalise, renormalise_dh, van_leer,
                                     viscosity_pi)
 from parsw.kernels.smoothing import CUBIC_SPLINE, WENDLAND_C2, kernel_dwdr
 
@@ -33,6 +34,11 @@ def accel(x, y, vol, coef, dim, kind, form="variational", visc=(0.0, 0.0, 0.01),
     sup, num = support(l), sph(kind, dim, G, visc)
     if form == "variational":
         accel_variational(x, y, vx, vy, vol, d, a, np.ones(x.size), sup, grid, num, n, ax, ay, np.empty(x.size))
+    elif form == "vila_muscl":
+        b, g, dh = np.empty((n, 4)), np.empty((n, 4)), np.empty((n, 2))
+        renormalise_dh(x, y, vx, vy, vol, d, sup, grid, num, n, b, g, dh)
+        accel_vila_muscl(x, y, vx, vy, vol, d, b, g, dh, np.ones(x.size), sup, grid, num, n, ax, ay,
+                         np.empty(x.size))
     else:
         b = np.empty((n, 4))
         renormalise(x, y, vx, vy, vol, d, sup, grid, num, n, False, b, np.empty((0, 4)))
@@ -62,7 +68,7 @@ def test_variational_force_is_energy_gradient(dim, kind):
             assert a[k] == pytest.approx(fd, rel=1e-5, abs=1e-6 * G)
 
 
-@pytest.mark.parametrize("form", ["variational", "vila"])
+@pytest.mark.parametrize("form", ["variational", "vila", "vila_muscl"])
 def test_momentum_conserved_and_viscosity_symmetric(form):
     x, y, vol, h0 = jittered(2, n_side=10, depth=lambda x, y: 1.0 + 0.1 * x)
     coef = 1.3 * h0 ** 0.5
@@ -74,7 +80,7 @@ def test_momentum_conserved_and_viscosity_symmetric(form):
     assert abs(np.sum(vol * ay)) < 1e-12 * scale
 
 
-@pytest.mark.parametrize("form", ["variational", "vila"])
+@pytest.mark.parametrize("form", ["variational", "vila", "vila_muscl"])
 def test_interior_acceleration_is_minus_g_grad_depth(form):
     # regular lattice, depth linear in x: interior particles feel a = -g dh/dx to a few percent
     slope = 0.02
@@ -241,3 +247,45 @@ def test_eta_form_viscosity_and_rate_match_their_formulas():
     accel_variational(x, y, v[0], v[1], vol, d, a, np.ones(n), support(l), cells(x, y, 4.0), num, n,
                       np.empty(n), np.empty(n), rv)
     assert np.max(np.abs(rate - rv)) < 1e-13 * np.max(np.abs(rv))
+
+
+def test_van_leer_limits_to_the_neighbours_value_and_keeps_linear_fields():
+    assert van_leer(0.3, 0.3) == pytest.approx(0.3)           # linear: the full increment
+    assert van_leer(-0.2, 0.5) == 0.0                          # an extremum: first order
+    for delta in (0.1, 0.5, 1.0, 5.0, 50.0):     # never past the neighbour's value (2 x half)
+        assert 0.0 < van_leer(delta, 0.5) < 2 * 0.5
+        assert van_leer(delta, 0.5) <= 2 * delta + 1e-15         # phi(r) <= 2 r
+
+
+def test_depth_and_velocity_gradients_of_the_reconstruction_are_exact_for_linear_fields():
+    x, y, vol, h0 = jittered(2, n_side=12, jitter=0.2, seed=4)
+    coef = 1.3 * h0 ** 0.5
+    d, l, a = solve(x, y, vol, coef, 2, CUBIC_SPLINE)
+    n = x.size
+    # a linear depth field and a linear velocity field handed to the sweep as "depth" and "v"
+    h = 2.0 + 0.3 * x - 0.1 * y
+    vx, vy = 1.0 + 0.2 * x + 0.5 * y, -0.4 * x + 0.1 * y
+    b, g, dh = np.empty((n, 4)), np.empty((n, 4)), np.empty((n, 2))
+    renormalise_dh(x, y, vx, vy, vol * h / d, h, support(l), cells(x, y, 4.0),
+                   sph(CUBIC_SPLINE, 2), n, b, g, dh)
+    assert np.allclose(dh, [0.3, -0.1], rtol=1e-10, atol=1e-12)
+    assert np.allclose(g, [0.2, 0.5, -0.4, 0.1], rtol=1e-10, atol=1e-12)
+
+
+def test_muscl_dissipation_sees_only_relative_motion():
+    # a uniform velocity reconstructs u_L = u_R for every pair: no Riemann dissipation, the same
+    # accelerations as at rest (Galilean invariance); so does a linear velocity field (the limiter
+    # keeps it whole: second order); two streams colliding head on do dissipate
+    x, y, vol, h0 = jittered(2, n_side=12, jitter=0.15, seed=6, depth=lambda x, y: 1.0 + 0.05 * x)
+    coef = 1.3 * h0 ** 0.5
+    n = x.size
+    a0, b0, _ = accel(x, y, vol, coef, 2, CUBIC_SPLINE, "vila_muscl")
+    a1, b1, _ = accel(x, y, vol, coef, 2, CUBIC_SPLINE, "vila_muscl",
+                      v=(np.full(n, 1.5), np.full(n, -0.7)))
+    assert np.allclose(a1, a0, rtol=1e-12, atol=1e-13) and np.allclose(b1, b0, rtol=1e-12, atol=1e-13)
+    a2, _, _ = accel(x, y, vol, coef, 2, CUBIC_SPLINE, "vila_muscl", v=(-0.1 * (x - 6.0), 0 * x))
+    inner = (x > 3) & (x < 9) & (y > 3) & (y < 9)
+    assert np.allclose(a2[inner], a0[inner], rtol=1e-9, atol=1e-10)
+    a3, _, _ = accel(x, y, vol, coef, 2, CUBIC_SPLINE, "vila_muscl",
+                     v=(np.where(x < 6.0, 0.5, -0.5), 0 * x))
+    assert np.max(np.abs(a3 - a0)) > 0.1

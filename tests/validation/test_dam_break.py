@@ -88,3 +88,15 @@ def test_ritter_2d_planform_error():
         d = p["depth"][inner][x_round == xc]
         if d.size > 2:
             assert d.std() < 0.02 * d.mean()
+
+
+def test_ritter_2d_muscl_vila_is_closer_than_vila():
+    # the MUSCL-reconstructed Riemann pressure against the plain Vila form, both as shipped
+    # otherwise (elliptic kernel, redistribution every 20): measured 0.094 % against 0.129 % at
+    # dx 6.25 m; volume kept to round-off
+    muscl = run("dambreak_2d.toml", 6.25, numerics=dict(momentum="vila_muscl"))
+    vila = run("dambreak_2d.toml", 6.25)
+    assert muscl["l1h"] < 0.0011                 # measured 0.094 %
+    assert muscl["l1h"] < 0.85 * vila["l1h"]     # measured 0.73 x
+    assert muscl["l1u"] < 0.035                  # measured 2.7 % (Vila: 5.4 %)
+    assert abs(muscl["dv"]) < 1e-14
