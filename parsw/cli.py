@@ -183,6 +183,7 @@ def _run(case, out, comm, restart_path, quiet):
     from parsw.output import Output
     from parsw.plot import plot_dam_break, plot_snapshot
     from parsw.progress import Progress
+    from parsw.scenes import EmptyScene
     from parsw.simulation import Simulation
     from parsw.stop import StopRequests, StopRun
 
@@ -194,6 +195,8 @@ def _run(case, out, comm, restart_path, quiet):
         sim = Simulation(case, comm=comm.Dup(), progress=progress, restart=restart)
     except DepthSolveError as e:
         return _fail(comm, str(newton_fault(str(e), 0, 0.0)), 3)
+    except EmptyScene as e:            # every rank builds the same lattice: all raise
+        return _fail(comm, str(e))
     bed = sim.physics.bed_at if sim.physics.has_bed else None
     wb = sim.well_balancing
     if comm.Get_rank() == 0 and wb["state"] != "not needed":

@@ -74,11 +74,20 @@ def scene_of(case):
     return SCENES[case.case.scene]
 
 
+class EmptyScene(ValueError):
+    """The scene puts no water on any lattice node; the message names the file and the keys."""
+
+
 def initial_particles(case):
     """All particles of the case's scene at t = 0 (before the depth solve), global ids in lattice
-    order."""
+    order. Raises EmptyScene if no lattice node is wet."""
     from parsw.lattice import make_particles
-    return make_particles(case, *scene_of(case).particles(case))
+    p = make_particles(case, *scene_of(case).particles(case))
+    if p.n == 0:
+        raise EmptyScene(f"{case.path}: [case] scene = {case.case.scene!r}: no lattice node is wet "
+                         f"(every depth at most [particles] wet_depth = {case.particles.wet_depth:g} "
+                         "m, or covered by obstacles); expected water somewhere in the domain")
+    return p
 
 
 def rest_level(case):
