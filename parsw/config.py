@@ -62,9 +62,8 @@ SCHEMA = {
         "kernel": (choice(*KERNEL_IDS), "cubic_spline", "smoothing kernel (Wendland C2 is a little "
                    "more accurate on smooth flows but pairs particles where a thin front hits a wall)"),
         "momentum": (choice(*FORMS), None, "form of the momentum equation (parsw/forms.py; default: "
-                     "eta_gradient over a bed in a scene with a rest state (lake, solitary): still "
-                     "water stays still over any bed, steps and cliffs included; variational "
-                     "otherwise): "
+                     "the scene's: eta_gradient for a lake over a bed, exactly still over any bed; "
+                     "vila for a 2D dam break on a flat bed; variational otherwise): "
                      + "; ".join(f"{f.name}: {f.meaning}" for f in FORMS.values())),
         "kernel_shape": (choice("circular", "elliptic"), None,
                          "circular kernel, or elliptic (2D: shape follows the flow's stretching); "
@@ -263,9 +262,7 @@ def _resolve_defaults(values, raw):
         section, name = key.split(".")
         if getattr(values[section], name) is None:
             _set(values, section, **{name: value})
-    bedded = bool(values["bed"].shapes or values["bed"].dem or list(scene.bed_shapes(proto)))
-    rest = bedded and scene.rest_level(proto) is not None
-    fallback = {"numerics.momentum": "eta_gradient" if rest else "variational",
+    fallback = {"numerics.momentum": "variational",
                 "numerics.kernel_shape": "circular", "redistribution.every": 0,
                 "particles.hsml_max_factor": 200.0 if values["case"].dim == 1 else 20.0}
     for key, value in fallback.items():

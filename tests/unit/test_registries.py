@@ -97,12 +97,13 @@ def test_image_selection_of_a_side(kind):
     assert offset == (10.0 if kind == "wall" else -10.0)
 
 
-def test_the_default_momentum_is_the_balanced_form_where_there_is_still_water_over_a_bed():
+def test_the_default_momentum_is_the_balanced_form_for_a_lake_over_a_bed():
     lake = config.load(CASES / "lake_bump_1d.toml").as_dict()
     lake["numerics"]["momentum"] = None
     assert config.from_dict(lake, "x.toml").numerics.momentum == "eta_gradient"
-    island = config.load(CASES / "conical_island.toml")
-    assert island.numerics.momentum == "eta_gradient"        # solitary over a cone, not pinned
+    island = config.load(CASES / "conical_island.toml").as_dict()
+    island["numerics"]["momentum"] = None                    # a wave running up: variational
+    assert config.from_dict(island, "x.toml").numerics.momentum == "variational"
     runup = config.load(CASES / "runup_1d.toml")             # a dam break: no rest state
     assert runup.numerics.momentum == "variational"
     flat = config.load(CASES / "dambreak_1d.toml").as_dict()
