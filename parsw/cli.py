@@ -6,7 +6,9 @@ from pathlib import Path
 
 
 def _parser():
+    from parsw import __version__
     ap = argparse.ArgumentParser(prog="parsw", description="SPH shallow-water flood solver")
+    ap.add_argument("--version", action="version", version=f"parsw {__version__}")
     sub = ap.add_subparsers(dest="command", required=True)
     run = sub.add_parser("run", help="run a case file")
     run.add_argument("case", help="case file (TOML), e.g. cases/dambreak_2d.toml")
@@ -15,9 +17,13 @@ def _parser():
     run.add_argument("--restart", metavar="CHECKPOINT", help="continue from a checkpoint file")
     run.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
                      help="override a case key (repeatable), e.g. --set particles.spacing=5")
+    run.add_argument("--dry-run", action="store_true",
+                     help="validate the case, print its particle count, memory and the physics it "
+                          "turns on, and stop")
     sub.add_parser("keys", help="list every case-file key with its default and meaning")
     plot = sub.add_parser("plot", help="PNG map of the depth of a snapshot (or final.h5)")
-    plot.add_argument("snapshot", help="snapshots/snap_NNNNNN.h5 or final.h5 of a run")
+    plot.add_argument("snapshot", help="snapshots/snap_NNNNNN.h5 or final.h5 of a run, or an XDMF "
+                      "index (snapshots.xdmf: its last snapshot)")
     plot.add_argument("--out", help="PNG file (default: beside the snapshot, .png)")
     pg = sub.add_parser("plot-gauges", help="PNG of gauge series, against a measured record")
     pg.add_argument("gauges", help="gauges.csv of a run")
@@ -86,6 +92,10 @@ def plot(args, comm):
         return _fail(comm, f"{src}: no such file")
     if args.command == "plot":
         png = Path(args.out) if args.out else src.with_suffix(".png")
+        if src.suffix.lower() == ".xdmf":
+            src = _last_h5_of(src)
+            if src is None or not src.is_file():
+                return _fail(comm, f"{args.snapshot}: an XDMF index with no readable snapshot")
         ok = plot_snapshot(png, src)
     else:
         if args.measured and not Path(args.measured).is_file():
@@ -98,6 +108,54 @@ def plot(args, comm):
     if not ok:
         return _fail(comm, "matplotlib is not installed: no picture", 1)
     print(f"picture: {png.resolve()}")
+    return 0
+
+
+def _last_h5_of(xdmf):
+    """The last HDF5 file an XDMF index refers to (its path relative to the index), or None."""
+    import re
+    names = re.findall(r"([^\s<>\"]+\.h5):", Path(xdmf).read_text(errors="replace"))
+    return (Path(xdmf).parent / names[-1]) if names else None
+
+
+def dry_run(case, comm):
+    """What a run of `case` would be: particles, memory, physics (rank 0 prints)."""
+    from parsw.config import BYTES_PER_NODE, BYTES_PER_PARTICLE, lattice_nodes
+    from parsw.scenes import EmptyScene, initial_particles, rest_level
+    try:
+        n = initial_particles(case).n
+    except EmptyScene as e:
+        return _fail(comm, str(e))
+    if comm.Get_rank() != 0:
+        return 0
+    nodes = lattice_nodes(case)
+    nm, v, fr, rd, b = case.numerics, case.viscosity, case.friction, case.redistribution, case.bed
+    bed = ("flat (no bed term)" if not (b.shapes or b.dem) else
+           ", ".join(filter(None, [f"{len(b.shapes)} shape(s)" if b.shapes else "",
+                                   f"DEM {b.dem}" if b.dem else ""])))
+    level = rest_level(case)
+    wb = ("not needed" if not (b.shapes or b.dem) else "off ([bed] well_balanced = false)"
+          if not b.well_balanced else f"on (still water at {level:g} m)" if level is not None
+          else f"off (the {case.case.scene} scene has no still-water state)")
+    sides = f"x {case.domain.x_lo} / {case.domain.x_hi}" + (
+        f", y {case.domain.y_sides}" if case.case.dim == 2 else "")
+    lines = [
+        f"{case.path}: valid. {case.case.dim}D {case.case.scene}, {n} particles at t = 0 "
+        f"(lattice of {nodes} nodes, spacing {case.particles.spacing:g} m)",
+        f"memory: about {(n * BYTES_PER_PARTICLE + nodes * BYTES_PER_NODE) / 1e6:.3g} MB in all "
+        f"(set-up peak; {n * BYTES_PER_PARTICLE / 1e6:.3g} MB while running)",
+        f"momentum: {nm.momentum}; kernel {nm.kernel}, {nm.kernel_shape}; {nm.integrator} at CFL "
+        f"{nm.cfl:g}",
+        f"viscosity: alpha {v.alpha:g}, beta {v.beta:g}, switch {v.switch}",
+        f"bed: {bed}; well-balancing {wb}; terrain-following {b.terrain_following}",
+        f"friction: " + (f"Manning n = {fr.manning:g}" if fr.manning > 0 else "off"),
+        f"redistribution: " + (f"every {rd.every} steps" if rd.every else "off")
+        + (f", at disorder {rd.disorder:g}" if rd.disorder else ""),
+        f"boundaries: {sides}; {len(case.obstacles)} obstacle(s); {len(case.gauges)} gauge(s)",
+        f"run: to t = {case.run.t_end:g} s" + (f", wall limit {case.run.wall_limit:g} s"
+                                              if case.run.wall_limit else ""),
+    ]
+    print("\n".join(lines))
     return 0
 
 
@@ -128,6 +186,13 @@ def write_fault(path, sim, case_text, message):
 
 
 def run(args, comm):
+    if args.dry_run:
+        from parsw import config
+        try:
+            case = config.with_overrides(config.load(args.case), args.set)
+        except config.CaseError as e:
+            return _fail(comm, str(e))
+        return dry_run(case, comm)
     return run_case(args.case, args.out, comm, args.restart, args.quiet, args.set)
 
 

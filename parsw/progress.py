@@ -1,4 +1,6 @@
-"""Progress reports on rank 0: simulated time, step, dt, particles, wall time and ETA.
+"""Progress reports on rank 0: simulated time, step, dt, particles, wall time and ETA (from the
+simulated time per wall time after the first step, so that set-up and JIT compilation do not
+count as progress).
 
 In a terminal a live bar is redrawn in place; in a log or CI, plain lines. Either way at most one
 report every `every` seconds of wall time (plus one at the end), never once per step. The
@@ -30,12 +32,16 @@ class Progress:
         self.start = time.perf_counter()
         self.last = self.start
         self.t0 = None
+        self.first = None          # (wall, simulated time) at the end of the first step: the
+                                   # ETA comes from the rate after it (set-up and JIT apart)
 
     def __call__(self, sim, dt):
         self.dt = dt
         if self.t0 is None:
             self.t0 = sim.t - dt
         now = time.perf_counter()
+        if self.first is None:
+            self.first = (now, sim.t)
         due = now - self.last >= self.every
         due = sim.domain.comm.bcast(due, root=0) if sim.domain.size > 1 else due
         if due:
@@ -48,11 +54,13 @@ class Progress:
             return
         now = time.perf_counter() if now is None else now
         wall = now - self.start
-        done = sim.t - (self.t0 or 0.0)
         left = self.t_end - sim.t
-        eta = wall * left / done if done > 0 else float("inf")
+        if self.first is not None and sim.t > self.first[1]:
+            eta = (now - self.first[0]) * left / (sim.t - self.first[1])
+        else:
+            eta = float("nan")             # not known before a step after the first
         text = (f"t = {sim.t:9.3f} / {self.t_end:g} s  step {sim.step:7d}  dt = {dt:.3e} s  "
-                f"{n} particles  wall {wall:7.1f} s  ETA {eta:7.1f} s")
+                f"{n} particles  wall {wall:7.1f} s  ETA " + (f"{eta:7.1f} s" if eta == eta else "    ..."))
         if self.live:
             frac = min(max(sim.t / self.t_end, 0.0), 1.0)
             bar = "#" * int(30 * frac) + "-" * (30 - int(30 * frac))

@@ -348,3 +348,46 @@ def test_measured_record_reader_and_pictures(full_run, tmp_path):
     assert r.returncode == 0 and (tmp_path / "g.png").stat().st_size > 10000, r.stderr
     r = _cli("plot-gauges", str(out / "gauges.csv"), "--measured", str(bad), cwd=tmp_path)
     assert r.returncode == 2 and "Time" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_eta_does_not_count_the_first_step(monkeypatch):
+    # a first step that takes 1 s (JIT compilation), then 0.1 s of simulated time per 10 ms of
+    # wall: the ETA to t = 10 s is ~1 s, not the ~10 s a rate from the start would give
+    clock = [0.0]
+    monkeypatch.setattr(time, "perf_counter", lambda: clock[0])
+    buf = io.StringIO()
+    p = Progress(10.0, every=1e9, stream=buf, live=False)
+    sim = _Sim()
+    clock[0] += 1.0
+    sim.t, sim.step = 0.1, 1
+    p(sim, 0.1)
+    for _ in range(9):
+        clock[0] += 0.01
+        sim.t += 0.1
+        sim.step += 1
+        p(sim, 0.1)
+    p.report(sim, 0.1)
+    eta = float(buf.getvalue().split("ETA")[-1].split()[0])
+    assert eta == pytest.approx(0.1 * (10.0 - sim.t) / 1.0 * 1.0, rel=0.05) and eta < 2.0, eta
+
+
+def test_plot_takes_an_xdmf_index(full_run, tmp_path):
+    case, out = full_run
+    r = _cli("plot", str(out / "snapshots.xdmf"), "--out", str(tmp_path / "last.png"), cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "last.png").stat().st_size > 1000
+
+
+def test_version_and_dry_run(tmp_path):
+    from parsw import __version__
+    r = _cli("--version", cwd=tmp_path)
+    assert r.returncode == 0 and f"parsw {__version__}" in r.stdout
+    r = _cli("run", str(ROOT / "cases/conical_island.toml"), "--dry-run", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    for words in ("valid", "68800 particles", "memory", "momentum: eta_gradient", "elliptic",
+                  "well-balancing on", "redistribution: every 20 steps", "8 gauge(s)"):
+        assert words in r.stdout, r.stdout
+    assert not (tmp_path / "out").exists()                 # nothing written
+    r = _cli("run", str(ROOT / "cases/conical_island.toml"), "--dry-run", "--set",
+             "particles.hsml_factor=9", cwd=tmp_path)
+    assert r.returncode == 2 and "hsml_factor" in r.stderr
