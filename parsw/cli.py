@@ -63,7 +63,7 @@ def main(argv=None):
         from parsw.studies.workprecision import main as workprecision
         return workprecision(argv[1:])
     args = _parser().parse_args(argv)
-    from mpi4py import MPI
+    from parsw.parallel.mpi import MPI
     comm = MPI.COMM_WORLD
     try:
         if args.command == "run":
@@ -201,7 +201,7 @@ def run_case(case_path, out=None, comm=None, restart_path=None, quiet=False, ove
     status: 0; 2 bad input (or an output folder in use); 3 the run went wrong (health.py); 4 the
     wall limit, 128 + n signal n (stop.py), each after a checkpoint."""
     if comm is None:
-        from mpi4py import MPI
+        from parsw.parallel.mpi import MPI
         comm = MPI.COMM_WORLD
     from parsw import config
     from parsw.io.atomic import check_writable

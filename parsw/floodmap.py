@@ -37,7 +37,7 @@ class FloodMap:
 
     def reduced(self, comm):
         """Collective: the maps over all ranks (NaN where never wet)."""
-        from mpi4py import MPI
+        from parsw.parallel.mpi import MPI
         out = []
         for a in (self.max_depth, self.max_eta):
             g = np.empty_like(a)

@@ -143,7 +143,7 @@ class Redistribution:
 
     def __call__(self, p):
         """The new particles of this rank (collective; before rebalancing)."""
-        from mpi4py import MPI
+        from parsw.parallel.mpi import MPI
         dom = self.domain
         case = self.case
         local = self._local(p)

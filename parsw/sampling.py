@@ -69,7 +69,7 @@ def interpolate_global(case, comm, parts, px, py, eta=None, bed_points=None):
     """Depth and velocity at points from the particles of all ranks (collective). With the
     particles' surface elevations `eta`, also the surface at the points: Shepard-interpolated
     (sum w eta W / S, smooth across sloping beds) where S >= 1/2, else bed + depth."""
-    from mpi4py import MPI
+    from parsw.parallel.mpi import MPI
     sums = local_sums(case, parts, px, py, eta)
     total = np.empty_like(sums)
     comm.Allreduce(sums, total, op=MPI.SUM)

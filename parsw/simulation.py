@@ -19,7 +19,7 @@ from parsw.scenes import initial_particles, rest_level, rest_particles
 def make_domain(case, x_all, comm=None, edges=None):
     """Strips balanced on the initial particle count (or the given edges), with the case's
     boundaries."""
-    from mpi4py import MPI
+    from parsw.parallel.mpi import MPI
     comm = MPI.COMM_WORLD.Dup() if comm is None else comm
     if edges is None:
         edges = balanced_edges(x_all, comm.Get_size())
@@ -95,7 +95,7 @@ class Simulation:
     def _rest_raster(self, level, values_of):
         """A raster over the full initial lattice of values_of(rest particles of this rank),
         assembled over all ranks (0 at nodes dry at rest)."""
-        from mpi4py import MPI
+        from parsw.parallel.mpi import MPI
         from parsw.bathymetry import Raster
         rest = rest_particles(self.case, level)
         mine = owner_of(rest.x, self.domain.edges) == self.domain.rank

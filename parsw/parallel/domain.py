@@ -4,7 +4,7 @@ plans, migrates particles between strips and does the global reductions.
 A serial run is a 1-rank communicator on the same code path: it has no neighbour strips, and
 its ghosts are only the boundary images."""
 import numpy as np
-from mpi4py import MPI
+from parsw.parallel.mpi import MPI
 
 from parsw.obstacles import mirror
 from parsw.parallel.halo import GhostPlan

@@ -101,7 +101,7 @@ def _rss_mb():
 def cold_compile_seconds():
     """Seconds to import parsw and JIT-compile every kernel of a small run, empty Numba cache."""
     code = ("import time; t=time.perf_counter(); from parsw.studies.bench import bench_case; "
-            "from parsw.simulation import Simulation; from mpi4py import MPI; "
+            "from parsw.simulation import Simulation; from parsw.parallel.mpi import MPI; "
             "s=Simulation(bench_case(2000,'variational'), comm=MPI.COMM_SELF); s.advance(s.time_step()); "
             "s=Simulation(bench_case(2000,'vila'), comm=MPI.COMM_SELF); s.advance(s.time_step()); "
             "print(time.perf_counter()-t)")
@@ -146,7 +146,7 @@ def force_candidates(sim):
 
 def output_cost(sim, comm, repeats=3):
     """Seconds to write one snapshot and one checkpoint of sim (best of `repeats`, all ranks)."""
-    from mpi4py import MPI
+    from parsw.parallel.mpi import MPI
     from parsw.io.checkpoint import write_checkpoint
     from parsw.io.snapshots import Snapshots
     d = tempfile.mkdtemp(prefix="parsw-bench-") if comm.Get_rank() == 0 else None
@@ -173,7 +173,7 @@ def bench(args, comm):
     from parsw.simulation import Simulation
     rank, size = comm.Get_rank(), comm.Get_size()
     say = print if rank == 0 else (lambda *a, **k: None)
-    mpi = __import__("mpi4py").MPI
+    from parsw.parallel.mpi import MPI as mpi
     t0 = time.perf_counter()
     warm = Simulation(bench_case(2000, args.momentum, args.integrator, args.cfl), comm=comm.Dup())
     warm.advance(warm.time_step())

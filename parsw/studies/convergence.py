@@ -11,7 +11,7 @@ import time
 
 
 def main(argv=None):
-    from mpi4py import MPI
+    from parsw.parallel.mpi import MPI
     from parsw import config
     from parsw.scenes.dam_break import l1 as dam_break_l1
     from parsw.simulation import Simulation

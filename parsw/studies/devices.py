@@ -41,7 +41,7 @@ def gauge_errors(names, t, vals, measured, shift, which, level):
 
 
 def main(argv=None):
-    from mpi4py import MPI
+    from parsw.parallel.mpi import MPI
     from parsw import config
     from parsw.gauges import Gauges
     from parsw.scenes import scene_of

@@ -234,7 +234,7 @@ def read_peer(path):
 
 def run_one(case, comm, kind):
     """Warm-up (compile), then the timed run. Returns the row (on rank 0; None elsewhere)."""
-    from mpi4py import MPI
+    from parsw.parallel.mpi import MPI
     from parsw.simulation import Simulation
     Simulation(case, comm=comm.Dup()).run(max_steps=2)
     sim = Simulation(case, comm=comm.Dup())
@@ -256,7 +256,7 @@ def run_one(case, comm, kind):
 
 
 def main(argv=None):
-    from mpi4py import MPI
+    from parsw.parallel.mpi import MPI
     from parsw import config
     ap = argparse.ArgumentParser(prog="parsw workprecision", description=__doc__.split("\n\n")[0])
     ap.add_argument("case")
