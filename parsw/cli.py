@@ -301,7 +301,7 @@ def _run(case, out, comm, restart_path, quiet):
     parts = sim.gather()
     if comm.Get_rank() == 0:
         state = out / "final.h5"
-        write_state(state, parts, sim.t, sim.step, case_text)
+        write_state(state, parts, sim.t, sim.step, case_text, bed)
         from parsw.scenes import scene_of
         errors, prof = scene_of(case).errors(case, parts, sim.t, bed)
         png = out / "depth.png"

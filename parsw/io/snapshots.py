@@ -4,7 +4,8 @@
 Each snapshot file holds, under /particles, one row per particle:
   xyz (n, 3)       position (x, y, surface elevation), the XDMF geometry
   velocity (n, 3)  (vx, vy, 0) [m/s]
-  depth, eta, vx, vy, hsml, volume, rank, gid, and `vertex` (0..n-1, the XDMF polyvertex topology)
+  depth, eta, bed, speed, vx, vy, hsml, volume, rank, gid, and `vertex` (0..n-1, the XDMF
+  polyvertex topology)
 with attributes time [s], step, and the case file's text."""
 from pathlib import Path
 
@@ -17,6 +18,8 @@ from parsw.io.parallel_h5 import write_blocks
 SCALARS = {
     "depth": ("water depth h", "m"),
     "eta": ("surface elevation h + bed", "m"),
+    "bed": ("bed elevation b at the particle (0 on a flat bed)", "m"),
+    "speed": ("|v|", "m/s"),
     "hsml": ("smoothing length l", "m"),
     "volume": ("water volume of the particle", "m^3"),
     "rank": ("owning MPI rank", "-"),
@@ -34,6 +37,8 @@ def particle_blocks(p, rank, bed=None):
         "particles/velocity": np.column_stack([p.vx, p.vy, np.zeros(n)]),
         "particles/depth": p.depth, "particles/eta": eta, "particles/vx": p.vx,
         "particles/vy": p.vy, "particles/hsml": p.hsml, "particles/volume": p.volume,
+        "particles/bed": np.ascontiguousarray(b, dtype=np.float64),
+        "particles/speed": np.hypot(p.vx, p.vy),
         "particles/rank": np.full(n, rank, dtype=np.int32), "particles/gid": p.gid,
     }
 

@@ -55,9 +55,24 @@ def test_snapshots_open_in_an_independent_xdmf_reader(full_run):
     assert np.array_equal(m.point_data["volume"][order], final["volume"])
     assert np.array_equal(m.point_data["hsml"][order], final["hsml"])
     assert set(np.unique(m.point_data["rank"])) == {0}
-    for k in ("depth", "eta", "velocity", "rank", "gid"):
+    assert np.array_equal(m.point_data["speed"][order], np.hypot(final["vx"], final["vy"]))
+    assert np.allclose(m.point_data["bed"], 0.0)                  # a flat bed
+    assert np.array_equal(m.point_data["eta"], m.point_data["depth"] + m.point_data["bed"])
+    for k in ("depth", "eta", "bed", "speed", "velocity", "rank", "gid"):
         assert last[k].shape[0] == n
     assert not list(out.rglob(".*tmp*"))
+
+
+def test_final_state_opens_through_its_xdmf_index(full_run):
+    case, out = full_run
+    final, _ = read_state(out / "final.h5")
+    m = meshio.read(out / "final.xdmf")
+    n = final["gid"].size
+    assert m.points.shape == (n, 3) and len(m.cells[0].data) == n
+    assert np.array_equal(m.points[:, 0], final["x"]) and np.array_equal(m.points[:, 2], final["depth"])
+    assert "vertex" not in final and "xyz" not in final          # read_state gives the fields
+    for k in ("vx", "vy", "depth", "hsml", "volume", "gid"):
+        assert np.array_equal(m.point_data[k], final[k]), k
 
 
 def test_gauges_read_the_interpolated_particles(full_run):
