@@ -133,8 +133,11 @@ SCHEMA = {
         "checkpoint_every": (nonneg, 0.0, "simulated time between checkpoints [s]; 0: none"),
         "checkpoint_keep": (int_in(1, 1000), 2, "how many of the latest checkpoints are kept"),
         "gauge_every": (nonneg, 0.0, "simulated time between gauge samples [s]; 0: every step"),
-        "flood_map": (boolean, True, "accumulate the maximum depth and surface elevation on a raster"),
+        "flood_map": (boolean, True, "flood maps on a raster: maximum depth, surface elevation, "
+                      "speed, depth x speed, and the arrival time"),
         "flood_cell": (nonneg, 0.0, "flood-map raster cell [m]; 0: twice the particle spacing"),
+        "arrival_depth": (positive, 0.01, "flood map: the arrival time of a cell is the first time "
+                          "its depth exceeds this [m]"),
         "progress_every": (positive, 5.0, "wall seconds between progress reports"),
         "checkpoint_on_signal": (boolean, True, "on SIGTERM / SIGINT (and run.wall_limit) write a "
                                  "checkpoint before stopping"),

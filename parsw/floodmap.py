@@ -1,9 +1,12 @@
-"""The flood map: maximum depth and maximum surface elevation reached on a raster over the domain.
+"""The flood map: the maxima reached on a raster over the domain of the depth, the surface
+elevation, the speed and the depth x speed (the hazard product, m^2/s), and the arrival time (the
+first time the depth there exceeded `output.arrival_depth`).
 
 Every step each rank raises the cells under its own particles (kernels/raster.py); the ranks'
-maxima are combined only when the map is written (a maximum of maxima), so the map costs one pass
-over the particles per step and no communication. Cells never wet read NODATA (-9999) in the ESRI
-ASCII grids and NaN in flood.h5."""
+maxima are combined only when the map is written (a maximum of maxima; the arrival is kept as the
+maximum of -t, so that it reduces the same way), so the map costs one pass over the particles per
+step and no communication. Cells never wet read NODATA (-9999) in the ESRI ASCII grids and NaN in
+flood.h5."""
 from pathlib import Path
 
 import numpy as np
@@ -11,6 +14,15 @@ import numpy as np
 from parsw.io.atomic import atomic_path
 from parsw.io.raster import write_esri_ascii
 from parsw.kernels.raster import raster_max
+
+# layer -> (meaning, unit); arrival_time is kept as the maximum of -t
+LAYERS = {
+    "max_depth": ("largest depth reached", "m"),
+    "max_eta": ("highest surface elevation reached", "m"),
+    "max_speed": ("largest depth-averaged speed |v| reached", "m/s"),
+    "max_depth_speed": ("largest depth x speed reached (hazard)", "m^2/s"),
+    "arrival_time": ("first time the depth exceeded output.arrival_depth", "s"),
+}
 
 
 class FloodMap:
@@ -26,49 +38,64 @@ class FloodMap:
         else:                      # a channel: one row of cells centred on y = 0
             self.y0 = -0.5 * self.cell
             self.ny = 1
-        self.max_depth = np.full((self.nx, self.ny), -np.inf)
-        self.max_eta = np.full((self.nx, self.ny), -np.inf)
+        self.arrival_depth = case.output.arrival_depth
+        self.layers = np.full((len(LAYERS), self.nx, self.ny), -np.inf)
 
-    def update(self, p, bed=None):
+    def update(self, p, bed=None, t=0.0):
         eta = p.depth if bed is None else p.depth + bed
+        speed = np.hypot(p.vx, p.vy)
+        arrived = np.where(p.depth > self.arrival_depth, -t, -np.inf)
+        values = np.stack([p.depth, eta, speed, p.depth * speed, arrived])
         spacing = np.sqrt(p.volume / p.depth) if self.dim == 2 else p.volume / p.depth
-        raster_max(p.x, p.y, p.depth, eta, 0.5 * spacing, p.n, self.x0, self.y0, self.cell,
-                   self.nx, self.ny, self.max_depth, self.max_eta)
+        raster_max(p.x, p.y, values, 0.5 * spacing, p.n, self.x0, self.y0, self.cell,
+                   self.nx, self.ny, self.layers)
+
+    def reduced_layers(self, comm):
+        """Collective: the layers' maxima over all ranks, as kept (-inf where never wet, the
+        arrival as -t): what a checkpoint stores, so that any rank count restarts."""
+        from parsw.parallel.mpi import MPI
+        g = np.empty_like(self.layers)
+        comm.Allreduce(self.layers, g, op=MPI.MAX)
+        return g
 
     def reduced(self, comm):
-        """Collective: the maps over all ranks (NaN where never wet)."""
-        from parsw.parallel.mpi import MPI
-        out = []
-        for a in (self.max_depth, self.max_eta):
-            g = np.empty_like(a)
-            comm.Allreduce(a, g, op=MPI.MAX)
-            out.append(np.where(np.isfinite(g), g, np.nan))
-        return out
+        """Collective: the maps over all ranks, {name: (nx, ny) array}, NaN where never wet
+        (never arrived)."""
+        g = self.reduced_layers(comm)
+        g = np.where(np.isfinite(g), g, np.nan)
+        maps = dict(zip(LAYERS, g))
+        maps["arrival_time"] = -maps["arrival_time"]
+        return maps
 
     def write(self, out, maps):
-        """flood_max_depth.asc, flood_max_eta.asc and flood.h5 (rank 0)."""
+        """flood_<layer>.asc for every layer and flood.h5 (rank 0)."""
         import h5py
         out = Path(out)
         paths = []
-        for name, a in zip(("max_depth", "max_eta"), maps):
+        for name, a in maps.items():
             p = out / f"flood_{name}.asc"
             write_esri_ascii(p, a, self.x0, self.y0, self.cell)
             paths.append(p)
         h5 = out / "flood.h5"
         with atomic_path(h5) as tmp:
             with h5py.File(tmp, "w") as f:
-                for name, a in zip(("max_depth", "max_eta"), maps):
+                for name, a in maps.items():
                     d = f.create_dataset(name, data=a.T)      # rows along y, columns along x
-                    d.attrs["unit"] = "m"
+                    d.attrs["unit"] = LAYERS[name][1]
+                    d.attrs["meaning"] = LAYERS[name][0]
                 f.attrs["x0"] = self.x0
                 f.attrs["y0"] = self.y0
                 f.attrs["cell"] = self.cell
+                f.attrs["arrival_depth"] = self.arrival_depth
         paths.append(h5)
         return paths
 
     def state(self):
-        return dict(max_depth=self.max_depth, max_eta=self.max_eta)
+        """The per-rank layers as flat arrays (a checkpoint's output/flood_<layer>)."""
+        return dict(zip(LAYERS, self.layers.copy()))
 
     def restore(self, st):
-        self.max_depth = np.array(st["max_depth"], dtype=float)
-        self.max_eta = np.array(st["max_eta"], dtype=float)
+        """Layers of a checkpoint; those it lacks (written before they existed) start empty."""
+        for k, name in enumerate(LAYERS):
+            if name in st:
+                self.layers[k] = np.array(st[name], dtype=float)

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from parsw.floodmap import FloodMap
+from parsw.floodmap import LAYERS, FloodMap
 from parsw.gauges import Gauges
 from parsw.io.checkpoint import write_checkpoint
 from parsw.io.snapshots import Snapshots
@@ -56,7 +56,7 @@ class Output:
     def _observe(self, sim):
         if self.flood is not None:
             p = sim.state
-            self.flood.update(p, None if self.bed is None else self.bed(p.x, p.y))
+            self.flood.update(p, None if self.bed is None else self.bed(p.x, p.y), sim.t)
         self.gauges.sample(sim)
         if self.snapshots is not None and sim.t >= self.next_snap - TOL * max(1.0, self.next_snap):
             self._snapshot(sim)
@@ -92,9 +92,8 @@ class Output:
         path = folder / f"ckpt_{sim.step:09d}.h5"
         st = self.state()
         if self.flood is not None:    # the maxima over all ranks, so any rank count can restart
-            md, me = self.flood.reduced(self.comm)
-            st["arrays"]["flood_max_depth"] = np.where(np.isnan(md), -np.inf, md)
-            st["arrays"]["flood_max_eta"] = np.where(np.isnan(me), -np.inf, me)
+            st["arrays"].update({f"flood_{k}": v for k, v in
+                                 zip(LAYERS, self.flood.reduced_layers(self.comm))})
         t0 = time.perf_counter()
         write_checkpoint(path, sim, self.case_text, st, self.parallel)
         self.checkpoint_s += time.perf_counter() - t0
@@ -125,7 +124,7 @@ class Output:
         if self.flood is not None and "flood_max_depth" in a:
             # the maxima so far live on rank 0; the others start empty (a max of maxima)
             if self.comm.Get_rank() == 0:
-                self.flood.restore(dict(max_depth=a["flood_max_depth"], max_eta=a["flood_max_eta"]))
+                self.flood.restore({k: a[f"flood_{k}"] for k in LAYERS if f"flood_{k}" in a})
 
     # -- the end of the run -------------------------------------------------------------------
     def finish(self, sim):

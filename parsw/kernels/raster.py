@@ -5,13 +5,14 @@ from parsw.kernels import njit
 
 
 @njit
-def raster_max(x, y, value_a, value_b, radius, n, x0, y0, cell, nx, ny, out_a, out_b):
-    """out_a[c] = max(out_a[c], value_a[i]) (same for b) over the cells c whose centre lies within
-    radius[i] of particle i, and the cell holding particle i.
+def raster_max(x, y, values, radius, n, x0, y0, cell, nx, ny, out):
+    """out[k, c] = max(out[k, c], values[k, i]) for every layer k over the cells c whose centre
+    lies within radius[i] of particle i, and the cell holding particle i.
 
     radius is the particle's footprint (half its spacing, sqrt(m/h)/2 in 2D), so that a wet area
     sampled by particles sparser than the raster still maps without holes. Raster cell (ix, iy)
-    covers [x0 + ix cell, x0 + (ix + 1) cell) x [y0 + iy cell, ...); out arrays are (nx, ny)."""
+    covers [x0 + ix cell, x0 + (ix + 1) cell) x [y0 + iy cell, ...); out is (K, nx, ny)."""
+    nk = values.shape[0]
     for i in range(n):
         fx = (x[i] - x0) / cell
         fy = (y[i] - y0) / cell
@@ -27,10 +28,9 @@ def raster_max(x, y, value_a, value_b, radius, n, x0, y0, cell, nx, ny, out_a, o
                 dx = ix + 0.5 - fx
                 dy = iy + 0.5 - fy
                 if dx * dx + dy * dy <= r * r or (ix == cx and iy == cy):
-                    if value_a[i] > out_a[ix, iy]:
-                        out_a[ix, iy] = value_a[i]
-                    if value_b[i] > out_b[ix, iy]:
-                        out_b[ix, iy] = value_b[i]
+                    for k in range(nk):
+                        if values[k, i] > out[k, ix, iy]:
+                            out[k, ix, iy] = values[k, i]
 
 
 @njit

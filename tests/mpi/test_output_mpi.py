@@ -66,9 +66,11 @@ def test_gauges_and_flood_map_equal_one_rank(runs):
                 assert np.allclose(fp[g][q][...], fs[g][q][...], rtol=1e-10, atol=1e-10), (g, q)
         assert np.max(fp["front/depth"][...]) > 1.0
     with h5py.File(d / "par" / "flood.h5") as fp, h5py.File(d / "ser" / "flood.h5") as fs:
-        a, b = fp["max_depth"][...], fs["max_depth"][...]
-        assert np.array_equal(np.isnan(a), np.isnan(b))
-        assert np.allclose(a[~np.isnan(a)], b[~np.isnan(b)], rtol=1e-10)
+        assert set(fp) == set(fs) and "arrival_time" in fp
+        for name in fs:               # every layer, the arrival time included (a max of -t)
+            a, b = fp[name][...], fs[name][...]
+            assert np.array_equal(np.isnan(a), np.isnan(b)), name
+            assert np.allclose(a[~np.isnan(a)], b[~np.isnan(b)], rtol=1e-10, atol=1e-12), name
     assert read_esri_ascii(d / "par" / "flood_max_depth.asc")[0].shape == (100, 3)
 
 

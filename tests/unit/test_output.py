@@ -141,6 +141,32 @@ def _finals_equal(a, b):
         assert np.array_equal(fa[k], fb[k]), k
 
 
+def test_flood_map_speed_hazard_and_arrival(full_run):
+    # Ritter below the dam at t <= 10 s: the front arrives at x when 2 c0 t = x - 1000 (a cell
+    # reads the first time its depth exceeded 1 cm, a little after the tip), upstream cells are
+    # wet from t = 0; speed and depth x speed are the maxima of the particles' own values
+    case_path, out = full_run
+    arr, x0, _, cell = read_esri_ascii(out / "flood_arrival_time.asc")
+    sp, *_ = read_esri_ascii(out / "flood_max_speed.asc")
+    hz, *_ = read_esri_ascii(out / "flood_max_depth_speed.asc")
+    d, *_ = read_esri_ascii(out / "flood_max_depth.asc")
+    xc = x0 + (np.arange(arr.shape[0]) + 0.5) * cell
+    assert np.array_equal(np.isnan(arr), np.isnan(d))             # wet once = arrived
+    assert np.all(arr[xc < 900] == 0.0)                            # the reservoir: at t = 0
+    c0 = np.sqrt(9.81 * 10.0)
+    front = (xc > 1000) & np.isfinite(arr).all(axis=1)
+    assert front.sum() >= 5                                         # measured 7 cells by 10 s
+    tip = (xc[front] - 0.5 * cell - 1000.0) / (2 * c0)              # the exact tip's arrival
+    first = arr[front].min(axis=1)
+    assert np.all(first >= tip) and np.all(first <= 10.0)          # not before the exact tip
+    assert np.all(np.diff(first) >= 0) and first[-1] > first[0] + 5.0    # later downstream
+    assert np.nanmax(sp) < 2.5 * c0 and np.nanmax(sp) > c0         # the front runs at ~2 c0
+    assert np.all(hz[np.isfinite(hz)] <= (d * sp)[np.isfinite(hz)] * (1 + 1e-5) + 1e-6)
+    with h5py.File(out / "flood.h5") as f:
+        assert set(f) == {"max_depth", "max_eta", "max_speed", "max_depth_speed", "arrival_time"}
+        assert f["arrival_time"].attrs["unit"] == "s"
+
+
 def test_restart_continues_bit_for_bit(full_run, tmp_path):
     case, out = full_run
     ckpts = sorted((out / "checkpoints").glob("ckpt_*.h5"))
