@@ -135,7 +135,8 @@ SCHEMA = {
         "gauge_every": (nonneg, 0.0, "simulated time between gauge samples [s]; 0: every step"),
         "flood_map": (boolean, True, "flood maps on a raster: maximum depth, surface elevation, "
                       "speed, depth x speed, and the arrival time"),
-        "flood_cell": (nonneg, 0.0, "flood-map raster cell [m]; 0: twice the particle spacing"),
+        "flood_cell": (nonneg, 0.0, "flood-map raster cell [m]; 0: the DEM's own grid (with its .prj) over a "
+                       "DEM, else twice the particle spacing"),
         "arrival_depth": (positive, 0.01, "flood map: the arrival time of a cell is the first time "
                           "its depth exceeds this [m]"),
         "progress_every": (positive, 5.0, "wall seconds between progress reports"),

@@ -6,7 +6,11 @@ Every step each rank raises the cells under its own particles (kernels/raster.py
 maxima are combined only when the map is written (a maximum of maxima; the arrival is kept as the
 maximum of -t, so that it reduces the same way), so the map costs one pass over the particles per
 step and no communication. Cells never wet read NODATA (-9999) in the ESRI ASCII grids and NaN in
-flood.h5."""
+flood.h5.
+
+The raster is the DEM's own grid where the bed is a DEM (same cell and alignment, over the
+domain, the DEM's .prj beside every grid), else cells of output.flood_cell (default twice the
+particle spacing) from the domain's corner."""
 from pathlib import Path
 
 import numpy as np
@@ -25,16 +29,38 @@ LAYERS = {
 }
 
 
+def _dem_grid(case):
+    """(x_llcorner, y_llcorner, cell, .prj text or None) of the case's DEM, or None without one."""
+    if not case.bed.dem:
+        return None
+    from parsw.bathymetry import read_dem
+    path = Path(case.bed.dem)
+    if not path.is_absolute():
+        path = Path(case.path).parent / path
+    r = read_dem(path)
+    prj = path.with_suffix(".prj")
+    return (r.x0 - 0.5 * r.cell, r.y0 - 0.5 * r.cy, r.cell,
+            prj.read_text() if prj.is_file() else None)
+
+
 class FloodMap:
     def __init__(self, case):
         d = case.domain
         self.dim = case.case.dim
-        self.cell = case.output.flood_cell or 2.0 * case.particles.spacing
-        self.x0 = d.x[0]
-        self.nx = max(1, int(np.ceil((d.x[1] - d.x[0]) / self.cell - 1e-9)))
+        self.prj = None            # the DEM's projection (.prj text), written beside each grid
+        dem = _dem_grid(case) if not case.output.flood_cell else None
+        if dem is not None:        # the DEM's own cells over the domain, and its CRS
+            xll, yll, self.cell, self.prj = dem
+            x_lo, y_lo = xll, yll
+        else:
+            self.cell = case.output.flood_cell or 2.0 * case.particles.spacing
+            x_lo, y_lo = d.x[0], (d.y[0] if self.dim == 2 else None)
+        # the first cell edge at or below the domain's low edge, on the grid through (x_lo, y_lo)
+        self.x0 = x_lo + self.cell * np.floor((d.x[0] - x_lo) / self.cell + 1e-9)
+        self.nx = max(1, int(np.ceil((d.x[1] - self.x0) / self.cell - 1e-9)))
         if self.dim == 2:
-            self.y0 = d.y[0]
-            self.ny = max(1, int(np.ceil((d.y[1] - d.y[0]) / self.cell - 1e-9)))
+            self.y0 = y_lo + self.cell * np.floor((d.y[0] - y_lo) / self.cell + 1e-9)
+            self.ny = max(1, int(np.ceil((d.y[1] - self.y0) / self.cell - 1e-9)))
         else:                      # a channel: one row of cells centred on y = 0
             self.y0 = -0.5 * self.cell
             self.ny = 1
@@ -76,6 +102,9 @@ class FloodMap:
             p = out / f"flood_{name}.asc"
             write_esri_ascii(p, a, self.x0, self.y0, self.cell)
             paths.append(p)
+            if self.prj is not None:
+                with atomic_path(p.with_suffix(".prj")) as tmp:
+                    Path(tmp).write_text(self.prj)
         h5 = out / "flood.h5"
         with atomic_path(h5) as tmp:
             with h5py.File(tmp, "w") as f:

@@ -1,0 +1,52 @@
+"""GIS-ready flood maps: over a DEM the rasters take the DEM's own grid (same cell and alignment,
+over the domain) and carry its CRS (.prj beside every grid); read back with rasterio, their
+transform lies on the DEM's and their CRS is the DEM's."""
+import numpy as np
+import pytest
+
+from parsw.cli import run_case
+
+rasterio = pytest.importorskip("rasterio")
+
+# EPSG:32654 (WGS 84 / UTM zone 54N) in the ESRI WKT form GDAL writes beside .asc grids
+PRJ = ('PROJCS["WGS_1984_UTM_Zone_54N",GEOGCS["GCS_WGS_1984",DATUM["D_WGS_1984",SPHEROID['
+       '"WGS_1984",6378137.0,298.257223563]],PRIMEM["Greenwich",0.0],UNIT["Degree",'
+       '0.0174532925199433]],PROJECTION["Transverse_Mercator"],PARAMETER["False_Easting",'
+       '500000.0],PARAMETER["False_Northing",0.0],PARAMETER["Central_Meridian",141.0],'
+       'PARAMETER["Scale_Factor",0.9996],PARAMETER["Latitude_Of_Origin",0.0],UNIT["Meter",1.0]]')
+
+
+def test_flood_rasters_take_the_dem_grid_and_crs(tmp_path):
+    # a 2 m DEM from (1000, 2000): a bowl; the domain starts 3 m into it (off the DEM's cells)
+    nx, ny, cell = 40, 30, 2.0
+    xc = 1000.0 + (np.arange(nx) + 0.5) * cell
+    yc = 2000.0 + (np.arange(ny) + 0.5) * cell
+    X, Y = np.meshgrid(xc, yc, indexing="ij")
+    z = 0.002 * ((X - 1040.0) ** 2 + (Y - 2030.0) ** 2)
+    rows = "\n".join(" ".join(f"{v:.4f}" for v in z[:, j]) for j in range(ny - 1, -1, -1))
+    (tmp_path / "bowl.asc").write_text(f"ncols {nx}\nnrows {ny}\nxllcorner 1000\nyllcorner 2000\n"
+                                       f"cellsize {cell}\nNODATA_value -9999\n{rows}\n")
+    (tmp_path / "bowl.prj").write_text(PRJ)
+    (tmp_path / "lake.toml").write_text(
+        '[case]\ndim = 2\nscene = "lake"\n[domain]\nx = [1003.0, 1077.0]\ny = [2003.0, 2057.0]\n'
+        'y_sides = "wall"\n[lake]\neta = 0.6\n[bed]\ndem = "bowl.asc"\n[particles]\nspacing = 1.0\n'
+        '[run]\nt_end = 0.2\n')
+    out = tmp_path / "out"
+    assert run_case(tmp_path / "lake.toml", out, quiet=True) == 0
+    with rasterio.open(tmp_path / "bowl.asc") as dem:
+        dem_t, dem_crs = dem.transform, dem.crs
+    for name in ("max_depth", "max_speed", "arrival_time"):
+        assert (out / f"flood_{name}.prj").read_text() == PRJ
+        with rasterio.open(out / f"flood_{name}.asc") as r:
+            t = r.transform
+            assert r.crs == dem_crs
+            assert t.a == dem_t.a and t.e == dem_t.e                       # the DEM's cell
+            assert ((t.c - dem_t.c) / cell) == pytest.approx(round((t.c - dem_t.c) / cell))
+            assert ((t.f - dem_t.f) / cell) == pytest.approx(round((t.f - dem_t.f) / cell))
+            # over the domain: its edges inside the first and last cells
+            assert t.c <= 1003.0 < t.c + cell and t.c + r.width * cell >= 1077.0
+            top = t.f
+            assert top >= 2057.0 > top - cell and top - r.height * cell <= 2003.0
+            if name == "max_depth":
+                a = r.read(1, masked=True)
+                assert a.count() > 100 and float(a.max()) == pytest.approx(0.6, abs=0.05)
