@@ -167,13 +167,59 @@ class Domain:
         every = self.rebalance_every
         return self.size > 1 and (redistributed or bool(every and step % every == 0))
 
+    def kth_smallest(self, xs, k, bins=256, few=64):
+        """The k-th smallest (0-based) of the values spread over all ranks (xs: this rank's,
+        sorted), without gathering them: histogram refinement, one Allreduce of `bins` counts a
+        round, until at most `few` values are left in the bracket (or the bracket cannot narrow:
+        tied values), which are then gathered. Collective; exact (the same value as sorting all
+        of them)."""
+        lo = self.min(xs[0] if xs.size else np.inf)
+        hi = np.nextafter(self.max(xs[-1] if xs.size else -np.inf), np.inf)
+        base = 0                                   # values below lo
+        while True:
+            i0, i1 = np.searchsorted(xs, [lo, hi])
+            n_in = self.sum(int(i1 - i0))
+            if n_in <= few or not hi > lo:
+                pts = np.sort(np.concatenate(self.comm.allgather(xs[i0:i1])))
+                return float(pts[k - base])
+            edges = np.linspace(lo, hi, bins + 1)
+            edges[-1] = hi
+            below = np.searchsorted(xs, edges).astype(np.int64)     # this rank's values < edge
+            total = np.empty_like(below)
+            self.comm.Allreduce(below, total, op=MPI.SUM)
+            j = int(np.searchsorted(total, k, side="right")) - 1    # total[j] <= k < total[j+1]
+            j = min(max(j, 0), bins - 1)
+            base = int(total[j])
+            if edges[j] == lo and edges[j + 1] == hi:     # no narrower in floating point: a tie
+                few = n_in
+            lo, hi = edges[j], edges[j + 1]
+
+    def balanced_edges(self, x):
+        """Edges giving every rank the same number of the points x over all ranks, as
+        strips.balanced_edges of all of them (half-way between the sorted points at the count
+        quantiles), from O(bins) reductions instead of gathering every coordinate. Collective."""
+        xs = np.sort(np.asarray(x, dtype=np.float64))
+        n = self.sum(int(xs.size))
+        edges = np.empty(self.size + 1)
+        edges[0], edges[-1] = -np.inf, np.inf
+        for r in range(1, self.size):
+            k = (r * n) // self.size
+            if n == 0:
+                edges[r] = 0.0
+            elif k <= 0:
+                edges[r] = self.kth_smallest(xs, 0)
+            elif k >= n:
+                edges[r] = np.nextafter(self.kth_smallest(xs, n - 1), np.inf)
+            else:
+                edges[r] = 0.5 * (self.kth_smallest(xs, k - 1) + self.kth_smallest(xs, k))
+        return edges
+
     def rebalance(self, fields, x):
         """Move the strip edges so that every rank owns the same number of particles (the
-        quantiles of all x) and send every particle to its new owner, however far. Collective;
-        returns this rank's new fields dict (received blocks in source-rank order)."""
-        from parsw.parallel.strips import balanced_edges
-        everything = np.concatenate(self.comm.allgather(np.asarray(x, dtype=np.float64)))
-        self.edges = balanced_edges(everything, self.size)
+        quantiles of all x, found by reductions: balanced_edges) and send every particle to its
+        new owner, however far. Collective; returns this rank's new fields dict (received blocks
+        in source-rank order)."""
+        self.edges = self.balanced_edges(x)
         owner = owner_of(x, self.edges)
         send = [{k: v[owner == r] for k, v in fields.items()} for r in range(self.size)]
         recv = self.comm.alltoall(send)

@@ -296,3 +296,19 @@ def test_periodic_x_ring_equals_one_rank(dim, spacing):
         assert gp["x"].min() >= 0.0 and gp["x"].max() < 80.0
         for k in ("x", "y", "vx", "vy", "depth"):
             assert np.max(np.abs(gp[k] - gs[k])) < 1e-10 * max(1.0, np.max(np.abs(gs[k]))), k
+
+
+def test_rebalancing_edges_from_reductions_equal_the_gathered_quantiles():
+    # random, clustered and tied values spread unevenly over the ranks: the histogram refinement
+    # gives exactly the edges of sorting all of them (strips.balanced_edges), gathering no x
+    from parsw.parallel.domain import Domain
+    from parsw.parallel.strips import balanced_edges
+    comm = MPI.COMM_WORLD
+    dom = Domain(np.linspace(0.0, 1.0, comm.Get_size() + 1), comm=comm.Dup())
+    rng = np.random.default_rng(7 + comm.rank)
+    for x in (rng.uniform(0, 1, 1000 * (comm.rank + 1)),
+              np.concatenate([rng.normal(0.5, 1e-9, 300), rng.uniform(0, 100, 50 * comm.rank)]),
+              np.repeat(np.arange(5.0), 40 + comm.rank),
+              np.empty(0) if comm.rank == 0 else rng.uniform(-5, 5, 77)):
+        everything = np.concatenate(comm.allgather(x))
+        assert np.array_equal(dom.balanced_edges(x), balanced_edges(everything, comm.Get_size()))
