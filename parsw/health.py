@@ -40,6 +40,11 @@ def describe(p, i):
             f"{p.hsml[i]:.4g} m")
 
 
+def _lor():
+    from parsw.parallel.mpi import MPI
+    return MPI.LOR
+
+
 def _agree(comm, local):
     """The first rank's non-None `local` (what, particle text), or None on every rank."""
     found = comm.allgather(local)
@@ -63,6 +68,8 @@ def check_state(p, comm, step, t):
                 local = (f"{name} = {a.min():.4g} <= 0", "non-positive",
                          describe(p, int(np.argmin(a))))
                 break
+    if not bool(comm.allreduce(local is not None, op=_lor())):     # the usual step: one flag
+        return
     fault = _agree(comm, local)
     if fault is not None:
         what, cause, who = fault

@@ -162,6 +162,8 @@ class Simulation:
             self.dt_first = dt
             dm = self.case.run.dt_min
             self.dt_min = dm if dm is not None else health.DT_MIN_FRACTION * dt
+        if dt >= self.dt_min:              # dt is global: every rank returns here, or none
+            return
         health.check_step(dt, self.dt_min, self.dt_first, self.state, self._cfl_lengths(),
                           self.case.numerics.gravity, self.domain.comm, self.step, self.t)
 

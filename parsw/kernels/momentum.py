@@ -191,7 +191,8 @@ def _invert(axx, axy, ayx, ayy, dim, out_b, i):
 
 
 @njit
-def renormalise(x, y, vx, vy, vol, depth, sup, grid, num, n_owned, want_grad, out_b, out_g):
+def _renormalise(x, y, vx, vy, vol, depth, sup, grid, num, n_owned, want_grad, out_b, out_g,
+                 out_dh):
     """One gather sweep over each owned particle's support for both
 
         B_i = [sum_j w_j grad_i W(x_ij, l_i) (x) (x_j - x_i)]^-1   (row-major bxx, bxy, byx, byy)
@@ -199,7 +200,10 @@ def renormalise(x, y, vx, vy, vol, depth, sup, grid, num, n_owned, want_grad, ou
 
     (w_j = m_j / h_j; G_ab = dv_a/dx_b, rows gxx, gxy, gyx, gyy, only when want_grad). B makes
     sum_j w_j (f_j - f_i) B_i grad_i W_ij exact for linear f, so G is exact for linear v
-    (physics.md 3 and 7). In 1D byy = 1; B falls back to I where ill conditioned (_invert)."""
+    (physics.md 3 and 7). In 1D byy = 1; B falls back to I where ill conditioned (_invert).
+    Where out_dh has rows, also the renormalised depth gradient
+        dh_i = B_i sum_j w_j (h_j - h_i) grad_i W_ij   (rows dh/dx, dh/dy)."""
+    want_dh = out_dh.shape[0] > 0
     kind, dim = num.kind, num.dim
     hsml = sup.hsml
     inv_l, dscale = _grad_factors(hsml, kind, dim, n_owned)
@@ -218,6 +222,8 @@ def renormalise(x, y, vx, vy, vol, depth, sup, grid, num, n_owned, want_grad, ou
         dxy = 0.0
         dyx = 0.0
         dyy = 0.0
+        hx = 0.0
+        hy = 0.0
         for cx in range(cx0, cx1 + 1):
             for kk in range(start[cx * ny + cy0], start[cx * ny + cy1 + 1]):
                 j = index[kk]
@@ -247,6 +253,10 @@ def renormalise(x, y, vx, vy, vol, depth, sup, grid, num, n_owned, want_grad, ou
                     dxy += du * gy
                     dyx += dv * gx
                     dyy += dv * gy
+                if want_dh:
+                    dh = depth[j] - depth[i]
+                    hx += dh * gx
+                    hy += dh * gy
         _invert(axx, axy, ayx, ayy, dim, out_b, i)
         if want_grad:
             b0, b1, b2, b3 = out_b[i, 0], out_b[i, 1], out_b[i, 2], out_b[i, 3]
@@ -254,6 +264,17 @@ def renormalise(x, y, vx, vy, vol, depth, sup, grid, num, n_owned, want_grad, ou
             out_g[i, 1] = dxx * b2 + dxy * b3
             out_g[i, 2] = dyx * b0 + dyy * b1
             out_g[i, 3] = dyx * b2 + dyy * b3
+        if want_dh:
+            out_dh[i, 0] = out_b[i, 0] * hx + out_b[i, 1] * hy
+            out_dh[i, 1] = out_b[i, 2] * hx + out_b[i, 3] * hy
+
+
+@njit
+def renormalise(x, y, vx, vy, vol, depth, sup, grid, num, n_owned, want_grad, out_b, out_g):
+    """B and (when want_grad) the velocity gradient G of the owned particles in one sweep
+    (_renormalise's formulas)."""
+    _renormalise(x, y, vx, vy, vol, depth, sup, grid, num, n_owned, want_grad, out_b, out_g,
+                 np.empty((0, 2)))
 
 
 @njit
@@ -410,67 +431,9 @@ def accel_eta(x, y, vx, vy, vol, depth, eta, bmat, vswitch, sup, grid, num, n_ow
 
 @njit
 def renormalise_dh(x, y, vx, vy, vol, depth, sup, grid, num, n_owned, out_b, out_g, out_dh):
-    """renormalise (B and the velocity gradient G) plus the renormalised depth gradient
-        dh_i = B_i sum_j w_j (h_j - h_i) grad_i W_ij   (rows dh/dx, dh/dy)
-    in the same sweep, for the MUSCL reconstruction of accel_vila_muscl."""
-    kind, dim = num.kind, num.dim
-    hsml = sup.hsml
-    inv_l, dscale = _grad_factors(hsml, kind, dim, n_owned)
-    ny, start, index = grid.ny, grid.start, grid.index
-    bx, by, minv, aniso = sup.bx, sup.by, sup.minv, sup.aniso
-    for i in range(n_owned):
-        li = hsml[i]
-        bxi = bx[i]
-        byi = by[i]
-        cx0, cx1, cy0, cy1 = box_cells(grid, x[i], y[i], bxi, byi)
-        axx = 0.0
-        axy = 0.0
-        ayx = 0.0
-        ayy = 0.0
-        dxx = 0.0
-        dxy = 0.0
-        dyx = 0.0
-        dyy = 0.0
-        hx = 0.0
-        hy = 0.0
-        for cx in range(cx0, cx1 + 1):
-            for kk in range(start[cx * ny + cy0], start[cx * ny + cy1 + 1]):
-                j = index[kk]
-                if j == i:
-                    continue
-                dx = x[i] - x[j]
-                if abs(dx) >= bxi:
-                    continue
-                dy = y[i] - y[j]
-                if abs(dy) >= byi:
-                    continue
-                r, ex, ey = stretch(dx, dy, minv, i, aniso)
-                if r >= 2.0 * li or r == 0.0:
-                    continue
-                gw = dscale[i] * kernel_df(kind, dim, r * inv_l[i]) / r * vol[j] / depth[j]
-                gx = gw * ex
-                gy = gw * ey
-                axx -= gx * dx
-                axy -= gx * dy
-                ayx -= gy * dx
-                ayy -= gy * dy
-                du = vx[j] - vx[i]
-                dv = vy[j] - vy[i]
-                dh = depth[j] - depth[i]
-                dxx += du * gx
-                dxy += du * gy
-                dyx += dv * gx
-                dyy += dv * gy
-                hx += dh * gx
-                hy += dh * gy
-        _invert(axx, axy, ayx, ayy, dim, out_b, i)
-        b0, b1, b2, b3 = out_b[i, 0], out_b[i, 1], out_b[i, 2], out_b[i, 3]
-        out_g[i, 0] = dxx * b0 + dxy * b1
-        out_g[i, 1] = dxx * b2 + dxy * b3
-        out_g[i, 2] = dyx * b0 + dyy * b1
-        out_g[i, 3] = dyx * b2 + dyy * b3
-        out_dh[i, 0] = b0 * hx + b1 * hy
-        out_dh[i, 1] = b2 * hx + b3 * hy
+    """B, the velocity gradient G and the renormalised depth gradient dh of the owned particles
+    in one sweep (_renormalise's formulas), for the MUSCL reconstruction of accel_vila_muscl."""
+    _renormalise(x, y, vx, vy, vol, depth, sup, grid, num, n_owned, True, out_b, out_g, out_dh)
 
 
 @njit
