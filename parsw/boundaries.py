@@ -1,11 +1,45 @@
 """Boundaries: the sides of the domain and the interior obstacles. Each side is one object of a
-small set of kinds (Wall, Open, Periodic), owning what that kind of side does: the boundary images
-it adds to the ghosts (Domain.ghost_plan asks it) and what it does to particles after a step
-(reflection off a wall, the periodic wrap). `Boundaries.confine` is that after-step work for all
-sides and obstacles.
+small set of kinds, owning everything that kind of side does: the images or buffer particles it
+adds to the ghosts (Domain.ghost_plan asks it), what it does to particles after a step
+(reflection off a wall, the periodic wrap, particles entering from a buffer or leaving through
+an open side), how it reads in sampling (walls: mirror images) and its share of the volume
+ledger.
 
-Sides come from `[domain] x_lo, x_hi` and, in 2D, `y_sides` (both y sides)."""
+  wall      reflecting: mirror images within reach, particles kept a quarter spacing off it
+  periodic  with its partner side: images shifted by the period, particles wrap
+  open      water runs on past the side (a truncated kernel); particles beyond it stay
+  inflow    a discharge Q(t) [m^3/s; 1D: q(t), m^2/s] enters (optionally with an imposed depth:
+            supercritical inflow)
+  stage     the surface elevation eta(t) is imposed, the velocity from the outgoing Riemann
+            invariant (water enters or leaves as the stage says)
+  wave      an incident wave eta(t) over still water at `level` enters; what comes back leaves
+            without reflection, and after the series ends the side goes on absorbing
+  outflow   water leaves: transmissive (the interior state copied), or at a fixed stage, or
+            absorbing towards still water at `level`
+
+The last four are buffer sides (physics.md 6, after Vacondio et al. 2012): a buffer zone a
+kernel support deep outside the side holds rows of particles on the case's lattice carrying the
+imposed state (depth h_B, normal and tangential velocity), so that the fluid next to the side has
+full kernel support. The rows move with the imposed normal velocity; a row that crosses the side
+becomes fluid particles (booked as volume in) and a new row appears behind; fluid particles that
+cross the side outwards are removed (booked as volume out). The unimposed variable comes from the
+Riemann invariant carried by the outgoing characteristic, R- = v_n - 2 sqrt(g h) (v_n the
+inward normal velocity), read from the fluid a kernel support inside the side:
+  imposed v_n:  sqrt(h_B) = sqrt(h_I) + (v_n - v_I) / (2 sqrt g)
+  imposed h_B:  v_n = v_I + 2 sqrt(g) (sqrt(h_B) - sqrt(h_I))
+  incident wave over still depth d: R+ = 4 sqrt(g (d + eta)) - 2 sqrt(g d) (a simple wave into
+            still water), h_B = ((R+ - R-) / 4)^2 / g, v_n = (R+ + R-) / 2
+  supercritical outflow (v_I < -sqrt(g h_I)): everything copied from the interior.
+The interior depth is the interior surface elevation over the bed at the side, h_I = eta_I - b,
+so still water over a sloping bed reads as still. The buffer state is one per lattice column
+along the side, updated once per step from global sums (the same on every rank), so buffer rows
+and entering particles are the same whatever the strips.
+
+Sides come from `[domain] x_lo, x_hi` and, in 2D, `y_lo, y_hi` (or `y_sides` for both); the
+buffer sides' values from `[boundary.<side>]` tables (parsw/config.py)."""
 import numpy as np
+
+SKIN = 0.1          # as physics.SKIN: the buffer is deep enough for l up to 2 l0 (1 + SKIN)
 
 
 class Side:
@@ -87,7 +121,267 @@ class Periodic(Side):
             setattr(p, pos, self.lo + np.mod(getattr(p, pos) - self.lo, self.period))
 
 
-SIDE_KINDS = {"wall": Wall, "open": Open, "periodic": Periodic}
+class Buffer:
+    """Buffer particles a rank adds to its local arrays (after the ghosts from the neighbour
+    strips, before the boundary images: walls image buffers at corners). x, y and `values`:
+    name -> array (n,) or (n, k) of every field the physics gathers (GhostPlan.gather)."""
+
+    def __init__(self, x, y, values):
+        self.x, self.y, self.values = x, y, values
+
+    @property
+    def n(self):
+        return self.x.size
+
+    @staticmethod
+    def join(parts):
+        parts = [b for b in parts if b.n]
+        if not parts:
+            return None
+        if len(parts) == 1:
+            return parts[0]
+        return Buffer(np.concatenate([b.x for b in parts]), np.concatenate([b.y for b in parts]),
+                      {k: np.concatenate([b.values[k] for b in parts]) for k in parts[0].values})
+
+
+class BufferSide(Side):
+    """A side with a buffer zone (module docstring). Subclasses define `target`, the buffer
+    state from the time and the interior state next to the side."""
+    kind = None
+    creates = True          # rows crossing the side become fluid
+
+    def __init__(self, axis, end, at, params):
+        super().__init__(axis, end, at)
+        self.inward = 1.0 if end == 0 else -1.0
+        self.params = params
+        self.tang = None
+
+    # ------------------------------------------------------------------ set-up
+    def bind(self, case, bed):
+        """Lattice columns along the side, the bed under them, the buffer depth in rows."""
+        from parsw.kernels.smoothing import KERNEL_IDS
+        from parsw.lattice import axes, initial_hsml, lattice_sum, spacing
+        xs, ys, dx, dy = axes(case)
+        self.dim = case.case.dim
+        if self.axis == 0:
+            self.tang = ys.copy()
+            self.dn, self.width_t = dx, (dy if self.dim == 2 else 1.0)
+        else:
+            self.tang = xs.copy()
+            self.dn, self.width_t = dy, dx
+        dxs, dys = spacing(case)
+        self.area = dxs * dys if self.dim == 2 else dxs
+        self.l0 = initial_hsml(case)
+        self.norm = lattice_sum(KERNEL_IDS[case.numerics.kernel], self.dim, self.l0, dxs, dys)
+        self.g = case.numerics.gravity
+        self.wet = case.particles.wet_depth
+        self.rows = int(np.ceil(2.0 * (1.0 + SKIN) * 2.0 * self.l0 / self.dn)) + 1
+        px, py = self.points(self.at)
+        self.b = np.zeros(self.tang.size) if bed.flat else bed.at(px, py, corrected=False)[0]
+        # the interior is read a kernel support (and half a spacing) inside the side
+        self.probe = self.at + self.inward * (2.0 * self.l0 + 0.5 * self.dn)
+        n = self.tang.size
+        self.phase = np.zeros(n)
+        self.h, self.vn, self.vt = np.zeros(n), np.zeros(n), np.zeros(n)
+
+    def points(self, s):
+        """(x, y) of the columns at normal coordinate s (a number or an (k, n) array)."""
+        s = np.asarray(s, dtype=float)
+        t = np.broadcast_to(self.tang, np.broadcast_shapes(s.shape, self.tang.shape))
+        s = np.broadcast_to(s, t.shape)
+        return (s, t) if self.axis == 0 else (t, s)
+
+    # ------------------------------------------------------------------ state
+    def rest(self, level):
+        """The still state at surface `level` (well-balancing sees a lake through the side)."""
+        self.h = np.maximum(level - self.b, 0.0)
+        self.vn = np.zeros_like(self.h)
+        self.vt = np.zeros_like(self.h)
+
+    def set_state(self, h, vn, vt):
+        dry = h <= self.wet
+        self.h = np.where(dry, 0.0, h)
+        self.vn = np.where(dry, 0.0, vn)
+        self.vt = np.where(dry, 0.0, vt)
+
+    def target(self, t, hi, vi, ti):
+        """(h_B, v_n, v_t) per column at time t from the interior depth h_I, inward normal and
+        tangential velocities."""
+        raise NotImplementedError
+
+    # the Riemann-invariant pieces, per column (arrays)
+    def _with_depth(self, h, hi, vi, ti):
+        """Imposed depth: v_n from R-; supercritical outflow copies the interior."""
+        sg = np.sqrt(self.g)
+        vn = vi + 2.0 * sg * (np.sqrt(h) - np.sqrt(hi))
+        sup = vi < -np.sqrt(self.g * hi)
+        return (np.where(sup, hi, h), np.where(sup, vi, vn),
+                np.where(sup | (vn < 0.0), ti, 0.0))
+
+    def _absorbing(self, level, eta, hi, vi, ti):
+        """An incident simple wave eta over still water at `level`, R- from the interior."""
+        g = self.g
+        d = np.maximum(level - self.b, 0.0)
+        rp = 4.0 * np.sqrt(g * np.maximum(d + eta, 0.0)) - 2.0 * np.sqrt(g * d)
+        rm = vi - 2.0 * np.sqrt(g * hi)
+        c = np.maximum(0.25 * (rp - rm), 0.0)
+        h, vn = c * c / g, 0.5 * (rp + rm)
+        sup = vi < -np.sqrt(g * hi)
+        return (np.where(sup, hi, h), np.where(sup, vi, vn),
+                np.where(sup | (vn < 0.0), ti, 0.0))
+
+    # ------------------------------------------------------------------ particles
+    def _row_positions(self, k):
+        """Normal coordinate of buffer row k (0: the one next to the side) of every column."""
+        return self.at - self.inward * ((k + 1) * self.dn - self.phase)
+
+    def buffer(self, lo, hi, width):
+        """The buffer rows of the columns this rank needs: along x sides all of them (the caller
+        asks only on the end strip), along y sides those with x in [lo - width, hi + width)."""
+        cols = np.flatnonzero(self.h > 0.0)
+        if self.axis == 1:
+            t = self.tang[cols]
+            cols = cols[(t >= lo - width) & (t < hi + width)]
+        if cols.size == 0:
+            return None
+        k = np.arange(self.rows)[:, None]
+        s = self.at - self.inward * ((k + 1) * self.dn - self.phase[cols][None, :])
+        t = np.broadcast_to(self.tang[cols][None, :], s.shape)
+        h = np.broadcast_to(self.h[cols][None, :], s.shape).ravel()
+        vn = np.broadcast_to(self.vn[cols][None, :], s.shape).ravel() * self.inward
+        vt = np.broadcast_to(self.vt[cols][None, :], s.shape).ravel()
+        b = np.broadcast_to(self.b[cols][None, :], s.shape).ravel()
+        s, t = s.ravel(), t.ravel()
+        x, y = (s, t) if self.axis == 0 else (t, s)
+        vx, vy = (vn, vt) if self.axis == 0 else (vt, vn)
+        if self.dim == 1:
+            vy = np.zeros_like(vx)
+        n = x.size
+        d = self.dim
+        one, zero = np.ones(n), np.zeros(n)
+        values = {
+            "volume": self.area * h / self.norm, "hsml_coef": self.l0 * h ** (1.0 / d),
+            "vx": vx, "vy": vy, "depth": h.copy(), "hsml": np.full(n, self.l0),
+            "alpha": d * h, "eta": h + b, "metric": np.column_stack([one, zero, one]),
+            "switch": one, "renorm": np.column_stack([one, zero, zero, one]),
+            "grad": np.zeros((n, 4)), "dhx": zero, "dhy": zero,
+        }
+        return Buffer(np.ascontiguousarray(x), np.ascontiguousarray(y), values)
+
+    def advance(self, dt):
+        """Move the rows by v_n dt. Returns (columns, normal coordinates) of the particles that
+        crossed into the domain (the same on every rank)."""
+        wet = self.h > 0.0
+        phase = self.phase + np.where(wet, self.vn * dt, 0.0)
+        cols, where = [], []
+        if self.creates:
+            while True:
+                over = np.flatnonzero(phase >= self.dn)
+                if over.size == 0:
+                    break
+                phase[over] -= self.dn
+                cols.append(over)
+                where.append(self.at + self.inward * phase[over])
+        self.phase = np.mod(phase, self.dn)
+        if not cols:
+            return np.empty(0, np.int64), np.empty(0)
+        return np.concatenate(cols), np.concatenate(where)
+
+    def outside(self, x, y):
+        """Mask of particles that crossed the side outwards."""
+        c = x if self.axis == 0 else y
+        return (c < self.at) if self.end == 0 else (c > self.at)
+
+    def state(self):
+        return dict(phase=self.phase.tolist(), h=self.h.tolist(), vn=self.vn.tolist(),
+                    vt=self.vt.tolist())
+
+    def restore(self, s):
+        for k in ("phase", "h", "vn", "vt"):
+            a = np.asarray(s[k], dtype=float)
+            if a.shape != self.tang.shape:
+                raise ValueError(f"boundary state {k}: {a.shape[0]} columns, expected "
+                                 f"{self.tang.size}")
+            setattr(self, k, a)
+
+
+class Inflow(BufferSide):
+    """A discharge Q(t) over the side (2D, m^3/s; 1D: q(t), m^2/s) at one normal velocity V
+    for all columns: sum_j h_j(V) V w_j = Q with h_j from the outgoing invariant (subcritical),
+    or the imposed `depth` (supercritical: both given)."""
+    kind = "inflow"
+
+    def target(self, t, hi, vi, ti):
+        q = max(self.params["discharge"](t), 0.0)
+        w = self.width_t
+        depth = self.params.get("depth")
+        if depth is not None:
+            h = np.full(hi.size, max(depth(t), 0.0))
+            total = float((h * w).sum())
+            v = q / total if total > 0.0 else 0.0
+            return h, np.full(hi.size, v), np.zeros(hi.size)
+        sg2 = 2.0 * np.sqrt(self.g)
+
+        def depths(v):
+            r = np.sqrt(hi) + (v - vi) / sg2
+            return np.where(r > 0.0, r * r, 0.0)
+
+        def flux(v):
+            return float((depths(v) * v * w).sum())
+
+        if q <= 0.0:
+            return np.zeros(hi.size), np.zeros(hi.size), np.zeros(hi.size)
+        lo, up = 0.0, max(1e-3, float(np.max(np.abs(vi), initial=0.0)))
+        while flux(up) < q:
+            up *= 2.0
+        for _ in range(200):                  # bisection: the flux grows with V
+            mid = 0.5 * (lo + up)
+            if flux(mid) < q:
+                lo = mid
+            else:
+                up = mid
+            if up - lo <= 1e-15 * up:
+                break
+        v = 0.5 * (lo + up)
+        return depths(v), np.full(hi.size, v), np.zeros(hi.size)
+
+
+class Stage(BufferSide):
+    """The surface elevation eta(t) imposed; v_n from the outgoing invariant."""
+    kind = "stage"
+
+    def target(self, t, hi, vi, ti):
+        h = np.maximum(self.params["stage"](t) - self.b, 0.0)
+        return self._with_depth(h, hi, vi, ti)
+
+
+class Wave(BufferSide):
+    """An incident wave eta(t) (relative to `level`) entering, non-reflecting for what leaves;
+    after the series ends, absorbing (eta = 0)."""
+    kind = "wave"
+
+    def target(self, t, hi, vi, ti):
+        s = self.params["wave"]
+        eta = s(t) if t <= s.end else 0.0
+        return self._absorbing(self.params.get("level", 0.0), eta, hi, vi, ti)
+
+
+class Outflow(BufferSide):
+    """Water leaves: transmissive (the interior state copied), at a fixed `stage`, or absorbing
+    towards still water at `level`."""
+    kind = "outflow"
+
+    def target(self, t, hi, vi, ti):
+        if "stage" in self.params:
+            return self._with_depth(np.maximum(self.params["stage"](t) - self.b, 0.0), hi, vi, ti)
+        if "level" in self.params:
+            return self._absorbing(self.params["level"], 0.0, hi, vi, ti)
+        return hi.copy(), vi.copy(), ti.copy()
+
+
+SIDE_KINDS = {"wall": Wall, "open": Open, "periodic": Periodic, "inflow": Inflow,
+              "stage": Stage, "wave": Wave, "outflow": Outflow}
+BUFFER_KINDS = tuple(k for k, c in SIDE_KINDS.items() if issubclass(c, BufferSide))
 
 
 class Boundaries:
@@ -98,10 +392,16 @@ class Boundaries:
         self.x_lo, self.x_hi, self.y_lo, self.y_hi = x_lo, x_hi, y_lo, y_hi
         self.obstacles = obstacles
         self.gap = gap
+        self.case = None
 
     @property
     def sides(self):
         return [s for s in (self.x_lo, self.x_hi, self.y_lo, self.y_hi) if s is not None]
+
+    @property
+    def buffers(self):
+        """The buffer sides, in side order."""
+        return [s for s in self.sides if isinstance(s, BufferSide)]
 
     @property
     def x_period(self):
@@ -111,6 +411,13 @@ class Boundaries:
     @property
     def y_range(self):
         return (self.y_lo.at, self.y_hi.at) if self.y_lo is not None else (0.0, 0.0)
+
+    @staticmethod
+    def _holds(side, rank, size):
+        """Whether this rank holds an x side (the end strips), or any y side."""
+        if side.axis == 1:
+            return True
+        return rank == 0 if side.end == 0 else rank == size - 1
 
     def image_groups(self, rank, size, width):
         """The boundary image groups this rank adds to its ghosts, in order: the x sides it holds
@@ -139,9 +446,158 @@ class Boundaries:
             if side is not None:
                 side.wrap(p)
 
+    # ------------------------------------------------------------------ buffer sides
+    def bind(self, case, bed):
+        """Set up the buffer sides over the case's lattice and bed (Simulation, once)."""
+        self.case = case
+        for s in self.buffers:
+            s.bind(case, bed)
+
+    def rest(self, level):
+        for s in self.buffers:
+            s.rest(level)
+
+    def buffer_rows(self, rank, size, lo, hi, width):
+        """The buffer particles this rank adds to its local arrays (Buffer or None); lo, hi: its
+        strip (finite ends for the end strips)."""
+        if not self.buffers:
+            return None
+        return Buffer.join([b for s in self.buffers if self._holds(s, rank, size)
+                            and (b := s.buffer(lo, hi, width)) is not None])
+
+    def update(self, p, eta, bed_at, t, comm):
+        """The buffer state of every buffer side at time t from the fluid next to it (collective:
+        one sum of interpolation sums over the ranks, the result broadcast from rank 0 so that
+        every rank holds the same state). eta: the surface elevation of the owned particles;
+        bed_at(x, y): the (corrected) bed elevation."""
+        sides = self.buffers
+        if not sides:
+            return
+        from parsw.sampling import interpolate_global
+        pts = [s.points(s.probe) for s in sides]
+        px = np.concatenate([a for a, _ in pts])
+        py = np.concatenate([b for _, b in pts])
+        h, u, v, e = interpolate_global(self.case, comm, p, px, py, eta, bed_at(px, py))
+        states, k = [], 0
+        for s in sides:
+            n = s.tang.size
+            sl = slice(k, k + n)
+            k += n
+            wet = h[sl] > s.wet
+            hi = np.where(wet, np.maximum(e[sl] - s.b, 0.0), 0.0)
+            un, ut = (u[sl], v[sl]) if s.axis == 0 else (v[sl], u[sl])
+            vi = np.where(wet, s.inward * un, 0.0)
+            ti = np.where(wet, ut, 0.0) if s.dim == 2 else np.zeros(n)
+            states.append(np.column_stack(s.target(t, hi, vi, ti)))
+        flat = np.ascontiguousarray(np.concatenate(states))
+        comm.Bcast(flat, root=0)
+        k = 0
+        for s in sides:
+            n = s.tang.size
+            s.set_state(flat[k:k + n, 0], flat[k:k + n, 1], flat[k:k + n, 2])
+            k += n
+
+    def exchange(self, fields, dt, rank, size, edges, next_gid):
+        """Water through the buffer sides over a step of dt: owned particles (the dict of
+        fields that migrates) that crossed a buffer side outwards are removed, buffer rows that
+        crossed it inwards become particles on the rank that owns their place (global ids from
+        next_gid on, in side and column order: the same whatever the strips). Returns (fields,
+        particles created over all ranks, volume in, volume out) (the volumes this rank's)."""
+        from parsw.parallel.strips import owner_of
+        sides = self.buffers
+        x, y = fields["x"], fields["y"]
+        gone = np.zeros(x.size, bool)
+        for s in sides:
+            gone |= s.outside(x, y)
+        v_out = float(fields["volume"][gone].sum())
+        if gone.any():
+            keep = ~gone
+            fields = {k: a[keep] for k, a in fields.items()}
+        new, n_created = [], 0
+        for s in sides:
+            cols, where = s.advance(dt)
+            if cols.size == 0:
+                continue
+            order = np.arange(n_created, n_created + cols.size)
+            n_created += cols.size
+            if s.axis == 0:
+                mine = np.full(cols.size, self._holds(s, rank, size))
+                nx, ny = where, s.tang[cols]
+            else:
+                nx, ny = s.tang[cols], where
+                mine = owner_of(nx, edges) == rank
+            if mine.any():
+                new.append((s, cols[mine], nx[mine], ny[mine], next_gid + order[mine]))
+        v_in = 0.0
+        if new:
+            add = {k: [] for k in fields}
+            for s, cols, nx, ny, gid in new:
+                h = s.h[cols]
+                vn, vt = s.vn[cols] * s.inward, s.vt[cols]
+                vx, vy = (vn, vt) if s.axis == 0 else (vt, vn)
+                n = cols.size
+                d = s.dim
+                vol = s.area * h / s.norm
+                v_in += float(vol.sum())
+                row = dict(x=nx, y=ny if d == 2 else np.zeros(n), vx=vx,
+                           vy=vy if d == 2 else np.zeros(n), volume=vol,
+                           hsml_coef=s.l0 * h ** (1.0 / d), depth=h.copy(),
+                           hsml=np.full(n, s.l0), alpha=d * h, mxx=np.ones(n), mxy=np.zeros(n),
+                           myy=np.ones(n), gid=gid.astype(np.int64))
+                for k, a in fields.items():
+                    if k in row:
+                        add[k].append(row[k])
+                    else:        # carried stage data (accelerations, rates): 0 for new particles
+                        add[k].append(np.zeros((n,) + a.shape[1:], a.dtype))
+            fields = {k: np.concatenate([fields[k]] + add[k]).astype(fields[k].dtype)
+                      for k in fields}
+        return fields, n_created, v_in, v_out
+
+    def state(self):
+        """The buffer sides' state (JSON-able; a checkpoint carries it)."""
+        return {s.name: s.state() for s in self.buffers}
+
+    def restore(self, state):
+        for s in self.buffers:
+            if s.name not in state:
+                raise ValueError(f"no state for the {s.kind} side {s.name}")
+            s.restore(state[s.name])
+
+
+SIDE_NAMES = {(0, 0): "x_lo", (0, 1): "x_hi", (1, 0): "y_lo", (1, 1): "y_hi"}
+
+# [boundary.<side>] keys of each buffer kind: key -> (required, a time series, meaning)
+SIDE_KEYS = {
+    "inflow": {"discharge": (True, True, "discharge Q(t) over the side [m^3/s] (1D: q(t) [m^2/s])"),
+               "depth": (False, True, "imposed depth h(t) [m] as well (supercritical inflow); "
+                         "default: from the outgoing Riemann invariant")},
+    "stage": {"stage": (True, True, "surface elevation eta(t) [m]")},
+    "wave": {"wave": (True, True, "incident wave eta(t) [m] above `level`; after the series "
+                      "ends the side absorbs"),
+             "level": (False, False, "still-water level [m] (default 0)")},
+    "outflow": {"stage": (False, True, "fixed stage eta(t) [m] (default: transmissive)"),
+                "level": (False, False, "absorbing towards still water at this level [m] "
+                          "(default: transmissive)")},
+}
+
+
+def side_values(case, name):
+    """The [boundary.<name>] values of a buffer side: series as parsw.series.Series (files
+    relative to the case file), numbers as floats."""
+    from pathlib import Path
+    from parsw.series import read_series
+    kind = getattr(case.domain, name)
+    out = {}
+    for key, value in case.boundary.get(name, {}).items():
+        _, is_series, _ = SIDE_KEYS[kind][key]
+        out[key] = read_series(value, Path(case.path).parent, f"[boundary.{name}] {key}") \
+            if is_series else float(value)
+    return out
+
 
 def boundaries_of(case):
-    """The Boundaries of a case ([domain] sides, [obstacles], the wall gap)."""
+    """The Boundaries of a case ([domain] sides, [boundary.<side>] values, [obstacles], the
+    wall gap)."""
     from parsw.lattice import wall_gap
     from parsw.obstacles import obstacles_of
     d = case.domain
@@ -149,12 +605,18 @@ def boundaries_of(case):
 
     def side(kind, axis, end, lo, hi):
         if kind == "periodic":
-            return Periodic(axis, end, lo, hi)
-        return SIDE_KINDS[kind](axis, end, (lo, hi)[end])
+            s = Periodic(axis, end, lo, hi)
+        elif kind in BUFFER_KINDS:
+            name = SIDE_NAMES[axis, end]
+            s = SIDE_KINDS[kind](axis, end, (lo, hi)[end], side_values(case, name))
+        else:
+            s = SIDE_KINDS[kind](axis, end, (lo, hi)[end])
+        s.name = SIDE_NAMES[axis, end]
+        return s
 
     x_lo, x_hi = side(d.x_lo, 0, 0, x0, x1), side(d.x_hi, 0, 1, x0, x1)
     y_lo = y_hi = None
     if case.case.dim == 2:
         y0, y1 = d.y
-        y_lo, y_hi = side(d.y_sides, 1, 0, y0, y1), side(d.y_sides, 1, 1, y0, y1)
+        y_lo, y_hi = side(d.y_lo, 1, 0, y0, y1), side(d.y_hi, 1, 1, y0, y1)
     return Boundaries(x_lo, x_hi, y_lo, y_hi, obstacles_of(case), wall_gap(case))

@@ -138,7 +138,7 @@ def dry_run(case, comm):
           if not b.well_balanced else f"on (still water at {level:g} m)" if level is not None
           else f"off (the {case.case.scene} scene has no still-water state)")
     sides = f"x {case.domain.x_lo} / {case.domain.x_hi}" + (
-        f", y {case.domain.y_sides}" if case.case.dim == 2 else "")
+        f", y {case.domain.y_lo} / {case.domain.y_hi}" if case.case.dim == 2 else "")
     lines = [
         f"{case.path}: valid. {case.case.dim}D {case.case.scene}, {n} particles at t = 0 "
         f"(lattice of {nodes} nodes, spacing {case.particles.spacing:g} m)",

@@ -6,10 +6,13 @@ types and impossible values raise CaseError naming the file, the key and what wa
 import dataclasses
 import math
 import tomllib
+
+import numpy as np
 from pathlib import Path
 
 from parsw.checks import (REQUIRED, between, boolean, choice, finite, int_in, nonneg, pair, point,
                           polygon, positive, SAFE, safe_name, string, table_list)
+from parsw.boundaries import BUFFER_KINDS, SIDE_KEYS, SIDE_KINDS
 from parsw.forms import FORMS
 from parsw.kernels.smoothing import KERNEL_IDS
 from parsw.scenes import SCENES
@@ -17,6 +20,12 @@ from parsw.scenes import SCENES
 
 class CaseError(ValueError):
     """A case file is wrong; the message names the file, the key and what was expected."""
+
+
+SIDES = tuple(SIDE_KINDS)
+SIDE_MEANING = ("wall (reflecting), open (water runs on past it), periodic (with its partner), "
+                "inflow (a discharge enters), stage (a surface elevation imposed), wave (an "
+                "incident wave enters, what comes back leaves), outflow (water leaves)")
 
 
 
@@ -32,11 +41,13 @@ SCHEMA = {
     "domain": {
         "x": (pair, REQUIRED, "channel extent along x [m]"),
         "y": (pair, None, "extent along y [m] (2D only)"),
-        "x_lo": (choice("wall", "open", "periodic"), "wall", "low x end: reflecting wall, open (water "
-                 "runs on past it), or periodic (with x_hi periodic: water leaving at x_hi enters here)"),
-        "x_hi": (choice("wall", "open", "periodic"), "wall", "high x end: reflecting wall, open (water "
-                 "runs on past it), or periodic (with x_lo)"),
-        "y_sides": (choice("periodic", "wall"), "periodic", "boundary on both y sides (2D)"),
+        "x_lo": (choice(*SIDES), "wall", "low x end: " + SIDE_MEANING + "; the values of a "
+                 "buffer side in [boundary.x_lo]"),
+        "x_hi": (choice(*SIDES), "wall", "high x end (as x_lo; [boundary.x_hi])"),
+        "y_lo": (choice(*SIDES), None, "low y side (2D; default: y_sides; [boundary.y_lo])"),
+        "y_hi": (choice(*SIDES), None, "high y side (2D; default: y_sides; [boundary.y_hi])"),
+        "y_sides": (choice("periodic", "wall"), "periodic", "shorthand for both y sides (2D) "
+                    "where y_lo / y_hi are not set"),
     },
     "bed": {
         "shapes": (table_list, None, "analytic bed shapes, summed: [{type = \"cone\", ...}, ...] "
@@ -181,12 +192,15 @@ class _CaseMethods:
         raw = {s: dataclasses.asdict(getattr(self, s)) for s in SCHEMA if getattr(self, s) is not None}
         raw["gauges"] = {k: list(v) for k, v in self.gauges.items()}
         raw["obstacles"] = {k: [list(p) for p in v] for k, v in self.obstacles.items()}
+        if self.boundary:
+            raw["boundary"] = {k: dict(v) for k, v in self.boundary.items()}
         return raw
 
 
 Case = dataclasses.make_dataclass(
     "Case", [("path", str)] + [(name, object) for name in SCHEMA]
-    + [("gauges", dict), ("obstacles", dict, dataclasses.field(default_factory=dict))],
+    + [("gauges", dict), ("obstacles", dict, dataclasses.field(default_factory=dict)),
+       ("boundary", dict, dataclasses.field(default_factory=dict))],
     bases=(_CaseMethods,), frozen=True)
 Case.__doc__ = _CaseMethods.__doc__
 
@@ -199,7 +213,7 @@ def from_dict(raw, path="<case>"):
     """Validate a parsed TOML table and build the Case."""
     if not isinstance(raw, dict):
         raise _err(path, "file", "expected a TOML table")
-    known = list(SCHEMA) + list(FREE_SECTIONS)
+    known = list(SCHEMA) + list(FREE_SECTIONS) + ["boundary"]
     for section in raw:
         if section not in known:
             raise _err(path, f"[{section}]", f"unknown section; expected one of {', '.join(known)}")
@@ -238,6 +252,7 @@ def from_dict(raw, path="<case>"):
     _resolve_defaults(values, raw)
     values["gauges"] = _gauges(raw.get("gauges", {}), path, values["case"].dim)
     values["obstacles"] = _obstacles(raw.get("obstacles", {}), path, values["case"].dim)
+    values["boundary"] = _boundary(raw.get("boundary", {}), path, values)
     if values["case"].name is None:         # the file's name, made safe for a folder name
         stem = "".join(ch if ch in SAFE else "_" for ch in Path(path).stem).lstrip(".-") or "case"
         values["case"] = dataclasses.replace(values["case"], name=stem[:64])
@@ -260,6 +275,9 @@ def _resolve_defaults(values, raw):
             _set(values, "particles", wet_depth=fr.dry_depth)
         if raw.get("friction", {}).get("depth_floor") is None:
             _set(values, "friction", depth_floor=fr.dry_depth)
+    d = values["domain"]
+    if values["case"].dim == 2:
+        _set(values, "domain", y_lo=d.y_lo or d.y_sides, y_hi=d.y_hi or d.y_sides)
     scene = SCENES[values["case"].scene]
     proto = _Proto(values)
     for key, value in scene.defaults(proto).items():
@@ -319,6 +337,77 @@ def _obstacles(table, path, dim):
     return out
 
 
+def _boundary(table, path, values):
+    """The [boundary.<side>] tables: one per buffer side (inflow, stage, wave, outflow), with the
+    keys of its kind (boundaries.SIDE_KEYS); the raw values (series are read and checked in
+    _check_sides)."""
+    if not isinstance(table, dict):
+        raise _err(path, "[boundary]", "expected tables [boundary.x_lo], [boundary.x_hi], ...")
+    d = values["domain"]
+    dim = values["case"].dim
+    names = ("x_lo", "x_hi") + (("y_lo", "y_hi") if dim == 2 else ())
+    out = {}
+    for name, sub in table.items():
+        if name not in names:
+            raise _err(path, f"[boundary.{name}]", f"unknown side; expected one of {', '.join(names)}")
+        kind = getattr(d, name)
+        if kind not in BUFFER_KINDS:
+            raise _err(path, f"[boundary.{name}]", f"the side is a {kind} (no values); expected "
+                       f"[domain] {name} = one of {', '.join(BUFFER_KINDS)} for a table here")
+        if not isinstance(sub, dict):
+            raise _err(path, f"[boundary.{name}]", "expected a table")
+        keys = SIDE_KEYS[kind]
+        for key in sub:
+            if key not in keys:
+                raise _err(path, f"[boundary.{name}] {key}", f"unknown key for a {kind} side; "
+                           f"expected one of {', '.join(keys)}")
+        out[name] = dict(sub)
+    for name in names:
+        kind = getattr(d, name)
+        if kind in BUFFER_KINDS:
+            for key, (required, _, meaning) in SIDE_KEYS[kind].items():
+                if required and key not in out.get(name, {}):
+                    raise _err(path, f"[boundary.{name}] {key}", f"missing; a {kind} side needs "
+                               f"it ({meaning})")
+    return out
+
+
+def _check_sides(c):
+    """Side kinds that fit together, and buffer-side values that can be used over the run."""
+    from parsw.series import SeriesError, check_covers, read_series
+    p = c.path
+    if c.case.dim == 1 and (c.domain.y_lo is not None or c.domain.y_hi is not None):
+        raise _err(p, "[domain] y_lo / y_hi", "a 1D case has no y sides; remove the keys")
+    if c.case.dim == 2 and (c.domain.y_lo == "periodic") != (c.domain.y_hi == "periodic"):
+        raise _err(p, f"[domain] y_lo = {c.domain.y_lo!r}, y_hi = {c.domain.y_hi!r}",
+                   "expected both periodic or neither (a periodic pair of sides)")
+    for name, sub in c.boundary.items():
+        kind = getattr(c.domain, name)
+        for key, value in sub.items():
+            required, is_series, meaning = SIDE_KEYS[kind][key]
+            where = f"[boundary.{name}] {key}"
+            if not is_series:
+                if not finite(value):
+                    raise _err(p, f"{where} = {value!r}", f"expected a finite number ({meaning})")
+                continue
+            try:
+                s = read_series(value, Path(p).parent, where)
+                if kind == "wave":
+                    if s.start > 0.0:
+                        raise SeriesError(f"{where}: the series starts at t = {s.start:g} s; "
+                                          "expected it to start at 0 or before")
+                else:
+                    check_covers(s, c.run.t_end, where)
+                if key in ("discharge", "depth") and np.min(s.v) < 0.0:
+                    raise SeriesError(f"{where}: a negative value ({np.min(s.v):g}); expected "
+                                      f"values >= 0 ({meaning})")
+            except SeriesError as e:
+                raise CaseError(f"{p}: {e}") from None
+        if kind == "outflow" and "stage" in sub and "level" in sub:
+            raise _err(p, f"[boundary.{name}]", "stage and level both given; expected one "
+                       "(fixed stage, or absorbing towards still water at level)")
+
+
 def _check_consistency(c):
     """Checks across keys: a domain that exists, water inside it, a lattice that fits."""
     p = c.path
@@ -345,6 +434,7 @@ def _check_consistency(c):
                        f"expected at most half the domain width {y1 - y0} m")
     elif c.domain.y is not None:
         raise _err(p, "[domain] y", "a 1D case has no y extent; remove the key or set dim = 2")
+    _check_sides(c)
     SCENES[c.case.scene].check(c, lambda where, msg: _err(p, where, msg))
     from parsw.bathymetry import BedError, check_shape, read_dem
     for k, shape in enumerate(c.bed.shapes or []):

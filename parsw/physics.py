@@ -122,8 +122,9 @@ class ShallowWater:
         while True:
             t0 = time.perf_counter()
             reach = min(self.lmax * (1.0 + SKIN), self.cap)
-            plan, xl, yl, ml, cl = dom.ghost_plan(p.x, p.y, 2.0 * reach, drift, (p.volume, "s"),
-                                                 (p.hsml_coef, "s"))
+            plan, xl, yl, ml, cl = dom.ghost_plan(p.x, p.y, 2.0 * reach, drift,
+                                                  (p.volume, "s", "volume"),
+                                                  (p.hsml_coef, "s", "hsml_coef"))
             grid = make_grid(xl, yl, cell)
             t1 = time.perf_counter()
             worst, nfail, nheld, iters = solve_depth(xl, yl, ml, cl, guess, p.n, self.kind, self.dim,
@@ -154,12 +155,13 @@ class ShallowWater:
         plan, xl, yl, ml, grid = self.solve(p, dt)
         t0 = time.perf_counter()
         form = self.form
-        fields = [(p.vx, "vx"), (p.vy, "vy"), (p.depth, "s"), (p.hsml, "s"), (p.alpha, "s")]
+        fields = [(p.vx, "vx", "vx"), (p.vy, "vy", "vy"), (p.depth, "s", "depth"),
+                  (p.hsml, "s", "hsml"), (p.alpha, "s", "alpha")]
         bed = self.bed.at(p.x, p.y) if (self.has_bed or form.surface) else None
         if form.surface:
-            fields.append((p.depth + bed[0], "s"))
+            fields.append((p.depth + bed[0], "s", "eta"))
         if self.aniso:
-            fields.append((p.metric(), "m"))
+            fields.append((p.metric(), "m", "metric"))
         vx, vy, hl, ll, al, *rest = plan.gather(*fields)
         el = rest.pop(0) if form.surface else None
         minv_l = self.shape(rest[0])[0] if self.aniso else self.circle(plan.n_local)[0]
@@ -198,7 +200,7 @@ class ShallowWater:
                 compression = self.dlnh
             else:
                 compression = np.full(p.n, np.inf)
-            (sl,) = plan.gather((self.switch(p, compression), "s"))
+            (sl,) = plan.gather((self.switch(p, compression), "s", "switch"))
             t3 = time.perf_counter()
             ghost_s += t3 - t2
             t2 = t3
@@ -206,10 +208,11 @@ class ShallowWater:
             sl = np.ones(plan.n_local)
         bl = gl = dhl = None
         if form.ghost_b:
-            (bl,) = plan.gather((b, "t"))
+            (bl,) = plan.gather((b, "t", "renorm"))
         if form.reconstruct:
-            gl, dhx, dhy = plan.gather((grad, "t"), (np.ascontiguousarray(dh[:, 0]), "vx"),
-                                       (np.ascontiguousarray(dh[:, 1]), "vy"))
+            gl, dhx, dhy = plan.gather((grad, "t", "grad"),
+                                       (np.ascontiguousarray(dh[:, 0]), "vx", "dhx"),
+                                       (np.ascontiguousarray(dh[:, 1]), "vy", "dhy"))
             dhl = np.column_stack([dhx, dhy])
         if form.ghost_b or form.reconstruct:
             t3 = time.perf_counter()

@@ -74,10 +74,10 @@ class Redistribution:
         reach = 2.0 * lmax * 1.001
         drift = dom.max(ph.drift(p))
         eta = p.depth + ph.bed_at(p.x, p.y)
-        fields = [(p.volume, "s"), (p.depth, "s"), (p.hsml, "s"), (eta, "s"), (p.vx, "vx"),
-                  (p.vy, "vy")]
+        fields = [(p.volume, "s", "volume"), (p.depth, "s", "depth"), (p.hsml, "s", "hsml"),
+                  (eta, "s", "eta"), (p.vx, "vx", "vx"), (p.vy, "vy", "vy")]
         if aniso:
-            fields.append((p.metric(), "m"))
+            fields.append((p.metric(), "m", "metric"))
         plan, xl, yl, ml, hl, ll, el, ul, vl, *rest = dom.ghost_plan(p.x, p.y, reach, drift,
                                                                      *fields)
         if aniso:

@@ -2,7 +2,9 @@
 
 Each rank adds its own particles' share of the sums (kernels/interpolate.py) and a sum over the
 ranks finishes them, so a point reads the same wherever it lies relative to the strips. Periodic
-sides (y, and x when its ends are periodic) are handled by image particles, corners included."""
+sides (y, and x when its ends are periodic) are handled by image particles, corners included, and
+walls by mirror images (normal velocity reversed), as in the physics: a gauge next to a wall reads
+the full depth, not the half-support sum."""
 import numpy as np
 
 from parsw.kernels.anisotropic import inverse_metric
@@ -11,15 +13,33 @@ from parsw.kernels.neighbours import make_grid
 from parsw.kernels.smoothing import KERNEL_IDS
 
 
-def _periodic_images(idx, a, b, lo, hi, cell):
-    """Append the images, shifted by the period hi - lo along coordinate a, of the points within
-    `cell` of either end of [lo, hi): (source indices, a, b) of points and images."""
-    period = hi - lo
-    near_lo = np.flatnonzero(a < lo + cell)
-    near_hi = np.flatnonzero(a > hi - cell)
-    return (np.concatenate([idx, idx[near_lo], idx[near_hi]]),
-            np.concatenate([a, a[near_lo] + period, a[near_hi] - period]),
-            np.concatenate([b, b[near_lo], b[near_hi]]))
+def _images(pts, axis, near, moved, flip):
+    """Append images of the entries `near` of pts = [idx, x, y, sx, sy] (source particle, position,
+    velocity signs): coordinate `axis` replaced by `moved`, the sign of that velocity component
+    flipped when `flip` (a wall)."""
+    out = [np.concatenate([a, a[near]]) for a in pts]
+    n = pts[0].size
+    out[1 + axis][n:] = moved
+    if flip:
+        out[3 + axis][n:] *= -1.0
+    return out
+
+
+def _side_images(pts, axis, kinds, lo, hi, cell):
+    """Periodic images (shifted by the period) or wall images (mirrored) along one axis."""
+    a = pts[1 + axis]
+    if kinds[0] == "periodic":
+        period = hi - lo
+        near_lo, near_hi = np.flatnonzero(a < lo + cell), np.flatnonzero(a > hi - cell)
+        pts = _images(pts, axis, near_lo, a[near_lo] + period, False)
+        return _images(pts, axis, near_hi, a[near_hi] - period, False)
+    for end, kind in enumerate(kinds):
+        if kind == "wall":
+            a = pts[1 + axis]
+            at = (lo, hi)[end]
+            near = np.flatnonzero(a < at + cell) if end == 0 else np.flatnonzero(a > at - cell)
+            pts = _images(pts, axis, near, 2.0 * at - a[near], True)
+    return pts
 
 
 def local_sums(case, parts, px, py, extra=None):
@@ -39,15 +59,19 @@ def local_sums(case, parts, px, py, extra=None):
     else:
         minv, amax = np.empty((0, 3)), np.ones(x.size)
     cell = 2.0 * float((get("hsml") * amax).max())
-    idx = np.arange(x.size)
-    if case.domain.x_lo == "periodic":
-        idx, x, y = _periodic_images(idx, x, y, *case.domain.x, cell)
-    if case.case.dim == 2 and case.domain.y_sides == "periodic":
-        idx, y, x = _periodic_images(idx, y, x, *case.domain.y, cell)
+    d = case.domain
+    pts = [np.arange(x.size), x, y, np.ones(x.size), np.ones(x.size)]
+    pts = _side_images(pts, 0, (d.x_lo, d.x_hi), *d.x, cell)
+    if case.case.dim == 2:
+        pts = _side_images(pts, 1, (d.y_lo, d.y_hi), *d.y, cell)
+    idx, x, y, sx, sy = pts
+    if aniso:                 # a mirror image's kernel is mirrored: M^-1 xy changes sign
+        minv = minv[idx].copy()
+        minv[:, 1] *= sx * sy
     grid = make_grid(x, y, cell)
     point_sums(np.ascontiguousarray(px, dtype=float), np.ascontiguousarray(py, dtype=float), x, y,
-               get("vx")[idx], get("vy")[idx], get("volume")[idx], get("depth")[idx],
-               get("hsml")[idx], minv[idx] if aniso else minv, aniso, KERNEL_IDS[case.numerics.kernel], case.case.dim,
+               sx * get("vx")[idx], sy * get("vy")[idx], get("volume")[idx], get("depth")[idx],
+               get("hsml")[idx], minv, aniso, KERNEL_IDS[case.numerics.kernel], case.case.dim,
                grid, sums, f[idx])
     return sums
 

@@ -50,7 +50,11 @@ class Simulation:
         self.physics = ShallowWater(case, self.domain)
         self.redistribution = Redistribution(case, self.physics, self.domain)
         self.beta_max = self.residual_max = None
+        bnd = self.domain.boundaries
+        bnd.bind(case, self.physics.bed)
         level = rest_level(case)
+        if level is not None:
+            bnd.rest(level)         # buffer sides at rest: well-balancing sees the lake go on
         if level is not None and case.bed.well_balanced:     # (also on restart: fixed rasters)
             # the bed as the particles see it at rest (eta = level exactly at every particle:
             # exact balance for the eta-gradient form, exact surface readings for all forms) ...
@@ -66,13 +70,69 @@ class Simulation:
             self.physics.dlnh = restart["dlnh"]
             self.n_global = self.count()
             self.particle_steps = 0
+            self._restore_water(restart)
             return
         mine = owner_of(allp.x, self.domain.edges) == self.domain.rank
         self.state = allp.subset(np.flatnonzero(mine))
-        self.acc = self.physics.evaluate(self.state)      # depth at t = 0, k1 of the first step
         self.n_global = self.count()
-        self.particle_steps = 0       # sum over steps of the particle count (it changes only
-                                      # at redistributions)
+        if restart is None:
+            self.next_gid = self.n_global             # initial ids 0 .. n - 1
+            self.ledger = dict(initial=self.total("volume"), inflow=0.0, outflow=0.0,
+                               remapped=0.0)
+            self.update_buffers()
+        else:
+            self._restore_water(restart)
+        self.acc = self.physics.evaluate(self.state)      # depth at t = 0, k1 of the first step
+        self.particle_steps = 0       # sum over steps of the particle count (it changes at
+                                      # redistributions and where water enters or leaves)
+
+    # ------------------------------------------------------------------ water through the sides
+    def update_buffers(self):
+        """The buffer sides' state from the fluid next to them (collective; nothing without
+        buffer sides)."""
+        bnd = self.domain.boundaries
+        if bnd.buffers:
+            p, ph = self.state, self.physics
+            bnd.update(p, p.depth + ph.bed_at(p.x, p.y), ph.bed_at, self.t, self.domain.comm)
+
+    def water_state(self):
+        """What a checkpoint carries of the water through the sides (collective): the buffer
+        sides' state, the next global id, the volume ledger as global sums."""
+        led = self.volume_ledger()
+        return dict(sides=self.domain.boundaries.state(), next_gid=int(self.next_gid),
+                    ledger={k: led[k] for k in ("initial", "inflow", "outflow", "remapped")})
+
+    def _restore_water(self, restart):
+        w = restart.get("water")
+        root = self.domain.rank == 0
+        if w is None:              # a checkpoint from before boundaries carried water
+            self.next_gid = self.domain.max(float(self.state.gid.max()) if self.state.n else -1) + 1
+            self.next_gid = int(self.next_gid)
+            v = self.total("volume")
+            self.ledger = dict(initial=v if root else 0.0, inflow=0.0, outflow=0.0, remapped=0.0)
+            self.update_buffers()
+            return
+        self.domain.boundaries.restore(w["sides"])
+        self.next_gid = int(w["next_gid"])
+        self.ledger = {k: (float(v) if root else 0.0) for k, v in w["ledger"].items()}
+
+    def volume_ledger(self):
+        """Collective: the water volume stored now, what entered and left through the sides and
+        what redistribution changed, and the balance stored - (initial + in - out + remapped)
+        relative to initial + in."""
+        led = self.ledger
+        loc = np.array([float(self.state.volume.sum()), led["initial"], led["inflow"],
+                        led["outflow"], led["remapped"]])
+        if self.domain.size > 1:
+            from parsw.parallel.mpi import MPI
+            tot = np.empty_like(loc)
+            self.domain.comm.Allreduce(loc, tot, op=MPI.SUM)
+        else:
+            tot = loc
+        stored, initial, vin, vout, remap = (float(v) for v in tot)
+        scale = max(abs(initial) + abs(vin), 1e-300)
+        return dict(stored=stored, initial=initial, inflow=vin, outflow=vout, remapped=remap,
+                    balance=(stored - (initial + vin - vout + remap)) / scale)
 
     def _balancing_state(self, level):
         """What well-balancing does in this run (printed at the start, in run.json)."""
@@ -178,9 +238,18 @@ class Simulation:
         acc = self.integrator.step(p, ph.evaluate, dt, self.acc)
         ph.post_step(p, dt, grad)
         dom.boundaries.confine(p)
-        carried = dom.migrate(self._carry(p, acc), p.x)
+        carried = self._carry(p, acc)
+        if dom.boundaries.buffers:              # water entering and leaving through the sides
+            carried, created, v_in, v_out = dom.boundaries.exchange(
+                carried, dt, dom.rank, dom.size, dom.edges, self.next_gid)
+            self.next_gid += created
+            self.ledger["inflow"] += v_in
+            self.ledger["outflow"] += v_out
+        carried = dom.migrate(carried, carried["x"])
         p = Particles.from_dict(carried)
         ph.dlnh = carried.get("_dlnh")
+        if dom.boundaries.buffers:
+            self.n_global = dom.sum(p.n)
         self.t += dt
         self.step += 1
         self.particle_steps += self.n_global
@@ -188,6 +257,9 @@ class Simulation:
         if redist:
             p = self.redistribution(p)
             self.n_global = self.redistribution.last["particles_after"]
+            self.next_gid = self.n_global                 # new ids 0 .. n - 1
+            if dom.rank == 0:
+                self.ledger["remapped"] += self.redistribution.last["volume_change"]
             acc = None                          # new particles: evaluate them
             ph.dlnh = None
             carried = self._carry(p, None)
@@ -197,6 +269,7 @@ class Simulation:
             ph.dlnh = carried.get("_dlnh")
             self.rebalances += 1
         self.state = p
+        self.update_buffers()
         if acc is None:
             self.acc = ph.evaluate(p)
         else:

@@ -7,7 +7,8 @@ A checkpoint is one HDF5 file written by all ranks (io/parallel_h5.py), whole or
   /stage/dlnh      d ln h / dt (the next depth solve's first guess)
   /ranks/counts    particles per rank; /ranks/edges the strip edges
   /output/...      the flood-map maxima and gauge records so far
-  attrs: time, step, case (the case file's text), n_ranks, format, schedule (JSON)
+  attrs: time, step, case (the case file's text), n_ranks, format, schedule (JSON), water (JSON:
+         the buffer sides' state, the next global id, the volume ledger)
 Every dataset carries the CRC-32 of each rank's block (io/parallel_h5.py). A restart refuses a
 file whose data does not match them, or that breaks an invariant (a non-finite or non-positive
 field where it must be positive, duplicate global ids, counts that do not add up), naming the
@@ -47,7 +48,8 @@ def write_checkpoint(path, sim, case_text, output_state, parallel=None):
     extra = {"ranks/counts": counts, "ranks/edges": np.asarray(sim.domain.edges, dtype=float)}
     extra.update({f"output/{k}": np.asarray(v) for k, v in output_state.get("arrays", {}).items()})
     attrs = dict(time=sim.t, step=sim.step, case=case_text, n_ranks=comm.Get_size(), format=FORMAT,
-                 schedule=json.dumps(output_state.get("schedule", {})))
+                 schedule=json.dumps(output_state.get("schedule", {})),
+                 water=json.dumps(sim.water_state()))
     write_blocks(path, comm, blocks, attrs=attrs, extra=extra, parallel=parallel)
 
 
@@ -177,4 +179,5 @@ def read_checkpoint(path, comm):
         return dict(fields=fields, ax=ax, ay=ay, grad=grad, dlnh=dlnh,
                     edges=f["ranks/edges"][...] if same else None,
                     time=float(f.attrs["time"]), step=int(f.attrs["step"]), output=out,
-                    schedule=json.loads(str(f.attrs["schedule"])))
+                    schedule=json.loads(str(f.attrs["schedule"])),
+                    water=json.loads(str(f.attrs["water"])) if "water" in f.attrs else None)

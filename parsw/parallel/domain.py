@@ -92,7 +92,8 @@ class Domain:
         """Plan the ghosts of the owned particles at (x, y): every particle of another strip or
         boundary image within the interaction range of an owned one. reach: this rank's
         2 (1 + skin) l_max; drift: how far any owned particle may be outside its strip.
-        Returns (plan, x_local, y_local, *extra_local) where extra are (array, kind) pairs."""
+        Returns (plan, x_local, y_local, *extra_local) where extra are (array, kind) pairs or
+        (array, kind, name) triples (halo.GhostPlan.gather)."""
         widths = self.edge_widths(reach, drift)
         if self.ring:               # widths[k] is the edge left of strip k (0: the seam)
             w_left, w_right = widths[self.rank], widths[(self.rank + 1) % self.size]
@@ -118,7 +119,9 @@ class Domain:
                 plan.shift_left = -period
             if self.rank == self.size - 1:
                 plan.shift_right = period
-        xl, yl = plan.gather((x, "px"), (y, "py"))
+        if self.boundaries.buffers:      # buffer particles of the buffer sides this rank holds
+            plan.buffer = self.boundaries.buffer_rows(self.rank, self.size, lo, hi, width)
+        xl, yl = plan.gather((x, "px", "x"), (y, "py", "y"))
         groups = self.boundaries.image_groups(self.rank, self.size, width)
         # both sides of an axis select from the same particles (those before that axis' images):
         # an image made across one side must not be imaged back across the other

@@ -1,7 +1,9 @@
 """Ghost particles: the plan is built from positions once per RK stage and applied to any fields.
 
 Layout rule: owned particles first, then ghosts: first those received from the left and the right
-strip, then images made locally by the boundaries (mirror images at walls, shifted copies across
+strip, then the buffer particles of the buffer sides this rank holds (parsw/boundaries.py; their
+values by field name: a field is gathered as (array, kind, name) where a buffer is present), then
+images made locally by the boundaries (mirror images at walls, shifted copies across
 periodic sides), in the order the boundaries are listed, so corners get images of images.
 
 A field is gathered with a *kind* that says how boundaries transform it:
@@ -38,6 +40,11 @@ class GhostPlan:
         self.images = []          # list of (axis, kind, offset, src) applied in order
         self.shift_left = 0.0     # added to the x of rows from the left (periodic x, rank 0: -L)
         self.shift_right = 0.0    # ... from the right (periodic x, last rank: +L)
+        self.buffer = None        # boundaries.Buffer rows after the halo, or None
+
+    @property
+    def n_buffer(self):
+        return 0 if self.buffer is None else self.buffer.n
 
     @property
     def n_halo(self):
@@ -49,7 +56,7 @@ class GhostPlan:
 
     @property
     def n_local(self):
-        return self.n_owned + self.n_halo + self.n_images
+        return self.n_owned + self.n_halo + self.n_buffer + self.n_images
 
     def exchange(self, cols):
         """Send rows of the owned (n_owned, k) matrix to the neighbours; return the received rows
@@ -77,8 +84,11 @@ class GhostPlan:
         return np.concatenate([from_left, from_right])
 
     def gather(self, *fields):
-        """fields: (array over owned [n] or [n, 4], kind) pairs. Returns the arrays over owned +
-        ghosts, in the same order."""
+        """fields: (array over owned [n] or [n, 4], kind) pairs, or (array, kind, name) triples
+        (the name picks the buffer particles' values; needed where a buffer is present).
+        Returns the arrays over owned + ghosts, in the same order."""
+        names = [f[2] if len(f) > 2 else None for f in fields]
+        fields = [f[:2] for f in fields]
         widths = [1 if a.ndim == 1 else a.shape[1] for a, _ in fields]
         cols = np.empty((self.n_owned, sum(widths)))
         c = 0
@@ -98,6 +108,17 @@ class GhostPlan:
                     full[self.n_owned:self.n_owned + self.n_from_left, c] += self.shift_left
                     full[self.n_owned + self.n_from_left:n, c] += self.shift_right
                 c += w
+        nb = self.n_buffer
+        if nb:
+            c = 0
+            for name, w in zip(names, widths):
+                if name is None:
+                    raise ValueError("a field gathered with buffer particles present needs a name")
+                v = self.buffer.x if name == "x" else self.buffer.y if name == "y" \
+                    else self.buffer.values[name]
+                full[n:n + nb, c:c + w] = v.reshape(nb, w)
+                c += w
+            n += nb
         kinds = []
         for (_, kind), w in zip(fields, widths):
             kinds += [kind] * w
