@@ -7,6 +7,8 @@ Shapes (r is the distance to `center`; in 1D center is x and r = |x - center|):
   cone        b = height * clip((toe - r) / (toe - crest), 0, 1)     truncated cone (conical island)
   paraboloid  b = depth * r^2 / radius^2                   (Thacker's basin)
   bump        b = height * (1 + cos(pi r / radius)) / 2 for r < radius, else 0
+  cap         b = height * (1 - r^2 / radius^2) for r < radius, else 0 (a parabolic hump:
+              SWASHES' bump, 0.2 - 0.05 (x - 10)^2, is height 0.2, radius 2, center 10)
 DEM: an ESRI ASCII grid (cell-centred values; xllcorner/yllcorner or xllcenter/yllcenter), or a
 GeoTIFF when rasterio is installed. b is bicubic-free and simple: bilinear in the values, and the
 gradient is bilinear in the central-difference gradients of the grid, so the bed-slope force is
@@ -24,6 +26,7 @@ SHAPES = {
     "cone": {"center": None, "toe_radius": None, "crest_radius": None, "height": None},
     "paraboloid": {"center": None, "radius": None, "depth": None},
     "bump": {"center": None, "radius": None, "height": None},
+    "cap": {"center": None, "radius": None, "height": None},
 }
 
 
@@ -69,7 +72,7 @@ def check_shape(k, s, dim):
             raise BedError(f"{where}.{key} = {v!r}: expected a number")
         else:
             out[key] = float(v)
-    if t in ("cone", "paraboloid", "bump") and not out["radius" if t != "cone" else "toe_radius"] > 0:
+    if t in ("cone", "paraboloid", "bump", "cap") and not out["radius" if t != "cone" else "toe_radius"] > 0:
         raise BedError(f"{where}: expected a positive radius")
     if t == "cone" and not 0 <= out["crest_radius"] < out["toe_radius"]:
         raise BedError(f"{where}: expected 0 <= crest_radius < toe_radius")
@@ -134,6 +137,19 @@ def shape_values(s, x, y, dim, out):
         f = np.where(on, 0.5 * h * (1 + np.cos(a * r)), 0.0)
         fr = np.where(on, -0.5 * h * a * np.sin(a * r), 0.0)
         frr = np.where(on, -0.5 * h * a * a * np.cos(a * r), 0.0)
+        if dim == 1:
+            out[0] += f
+            out[1] += fr * np.sign(dx)
+            out[3] += frr
+        else:
+            _add_radial(out, dx, dy, r, f, fr, frr)
+    elif t == "cap":
+        dx, dy, r = _radial(x, y, s["center"], dim)
+        on = r < s["radius"]
+        k = s["height"] / s["radius"] ** 2
+        f = np.where(on, s["height"] - k * r * r, 0.0)
+        fr = np.where(on, -2.0 * k * r, 0.0)
+        frr = np.where(on, -2.0 * k, 0.0)
         if dim == 1:
             out[0] += f
             out[1] += fr * np.sign(dx)

@@ -181,28 +181,60 @@ class BufferSide(Side):
         # the interior is read a kernel support (and half a spacing) inside the side
         self.probe = self.at + self.inward * (2.0 * self.l0 + 0.5 * self.dn)
         n = self.tang.size
-        self.phase = np.zeros(n)
         self.h, self.vn, self.vt = np.zeros(n), np.zeros(n), np.zeros(n)
+        self.depth_max = (self.rows - 0.5) * self.dn       # the outermost row's distance
+        self.clear()
+
+    def clear(self):
+        """No buffer particles."""
+        self.bs = np.empty(0)                  # distance outside the side
+        self.bt = np.empty(0)                  # tangential coordinate
+        self.bm = np.empty(0)                  # volume
+        self.bh = np.empty(0)                  # depth
+        self.bl = np.empty(0)                  # smoothing length
+        self.bc = np.empty(0, np.int64)        # column (its state moves the particle)
+        self.own = np.empty(0, bool)           # a fluid particle that left (keeps its volume)
 
     def points(self, s):
-        """(x, y) of the columns at normal coordinate s (a number or an (k, n) array)."""
-        s = np.asarray(s, dtype=float)
-        t = np.broadcast_to(self.tang, np.broadcast_shapes(s.shape, self.tang.shape))
-        s = np.broadcast_to(s, t.shape)
-        return (s, t) if self.axis == 0 else (t, s)
+        """(x, y) of the columns at normal coordinate s."""
+        s = np.broadcast_to(np.asarray(s, dtype=float), self.tang.shape)
+        return (s, self.tang) if self.axis == 0 else (self.tang, s)
+
+    def place(self, s, t):
+        """(x, y) of points at distance s outside the side, tangential coordinate t."""
+        c = self.at - self.inward * s
+        return (c, t) if self.axis == 0 else (t, c)
+
+    def column(self, t):
+        """The column nearest each tangential coordinate."""
+        if self.tang.size == 1:
+            return np.zeros(np.shape(t), np.int64)
+        k = np.rint((np.asarray(t) - self.tang[0]) / self.width_t).astype(np.int64)
+        return np.clip(k, 0, self.tang.size - 1)
 
     # ------------------------------------------------------------------ state
     def rest(self, level):
-        """The still state at surface `level` (well-balancing sees a lake through the side)."""
-        self.h = np.maximum(level - self.b, 0.0)
-        self.vn = np.zeros_like(self.h)
-        self.vt = np.zeros_like(self.h)
+        """The still state at surface `level` (well-balancing sees a lake go on through the
+        side): the columns' state and full lattice rows."""
+        self.set_state(np.maximum(level - self.b, 0.0), np.zeros_like(self.b), np.zeros_like(self.b))
+        self.clear()
+        self.refill()
 
     def set_state(self, h, vn, vt):
         dry = h <= self.wet
         self.h = np.where(dry, 0.0, h)
         self.vn = np.where(dry, 0.0, vn)
         self.vt = np.where(dry, 0.0, vt)
+        # buffer particles carry the imposed depth (volumes scaled with it: they sit where they
+        # are, so the depth the fluid sees through the side is h_B); no lattice particle in a
+        # dry column, and the fluid that left a column now dry keeps what it had
+        keep = ~(~self.own & (self.h[self.bc] <= 0.0))
+        if not keep.all():
+            self._take(keep)
+        h = self.h[self.bc]
+        wet = h > 0.0
+        self.bm = np.where(wet, self.bm * h / np.where(wet, self.bh, 1.0), self.bm)
+        self.bh = np.where(wet, h, self.bh)
 
     def target(self, t, hi, vi, ti):
         """(h_B, v_n, v_t) per column at time t from the interior depth h_I, inward normal and
@@ -230,79 +262,106 @@ class BufferSide(Side):
         return (np.where(sup, hi, h), np.where(sup, vi, vn),
                 np.where(sup | (vn < 0.0), ti, 0.0))
 
-    # ------------------------------------------------------------------ particles
-    def _row_positions(self, k):
-        """Normal coordinate of buffer row k (0: the one next to the side) of every column."""
-        return self.at - self.inward * ((k + 1) * self.dn - self.phase)
+    # ------------------------------------------------------------------ buffer particles
+    def _take(self, keep):
+        for k in ("bs", "bt", "bm", "bh", "bl", "bc", "own"):
+            setattr(self, k, getattr(self, k)[keep])
+
+    def _append(self, s, t, m, h, l, c, own):
+        self.bs = np.concatenate([self.bs, s])
+        self.bt = np.concatenate([self.bt, t])
+        self.bm = np.concatenate([self.bm, m])
+        self.bh = np.concatenate([self.bh, h])
+        self.bl = np.concatenate([self.bl, l])
+        self.bc = np.concatenate([self.bc, c]).astype(np.int64)
+        self.own = np.concatenate([self.own, own]).astype(bool)
+
+    def refill(self):
+        """New lattice rows at the outer end of the wet columns whose rows do not move out:
+        from the outermost particle (or half a spacing off the side) on, one spacing apart,
+        out to the buffer depth. A row thus appears where no fluid can see it."""
+        n = self.tang.size
+        outer = np.full(n, -0.5 * self.dn)
+        if self.bs.size:
+            np.maximum.at(outer, self.bc, self.bs)
+        grow = (self.h > 0.0) & (self.vn >= 0.0)
+        add = np.where(grow, np.floor((self.depth_max - outer) / self.dn + 1e-9), 0).astype(int)
+        add = np.maximum(add, 0)
+        if not add.any():
+            return
+        cols = np.repeat(np.arange(n), add)
+        k = np.concatenate([np.arange(1, a + 1) for a in add if a > 0])
+        s = outer[cols] + k * self.dn
+        h = self.h[cols]
+        self._append(s, self.tang[cols], self.area * h / self.norm, h, np.full(cols.size, self.l0),
+                     cols, np.zeros(cols.size, bool))
+
+    def velocity(self, c):
+        """(vx, vy) of buffer particles in columns c."""
+        vn, vt = self.vn[c] * self.inward, self.vt[c]
+        vx, vy = (vn, vt) if self.axis == 0 else (vt, vn)
+        return vx, (vy if self.dim == 2 else np.zeros_like(vx))
 
     def buffer(self, lo, hi, width):
-        """The buffer rows of the columns this rank needs: along x sides all of them (the caller
-        asks only on the end strip), along y sides those with x in [lo - width, hi + width)."""
-        cols = np.flatnonzero(self.h > 0.0)
+        """The buffer particles this rank needs: along x sides all of them (the caller asks only
+        on the end strip), along y sides those with x in [lo - width, hi + width)."""
+        sel = np.arange(self.bs.size)
         if self.axis == 1:
-            t = self.tang[cols]
-            cols = cols[(t >= lo - width) & (t < hi + width)]
-        if cols.size == 0:
+            sel = sel[(self.bt >= lo - width) & (self.bt < hi + width)]
+        if sel.size == 0:
             return None
-        k = np.arange(self.rows)[:, None]
-        s = self.at - self.inward * ((k + 1) * self.dn - self.phase[cols][None, :])
-        t = np.broadcast_to(self.tang[cols][None, :], s.shape)
-        h = np.broadcast_to(self.h[cols][None, :], s.shape).ravel()
-        vn = np.broadcast_to(self.vn[cols][None, :], s.shape).ravel() * self.inward
-        vt = np.broadcast_to(self.vt[cols][None, :], s.shape).ravel()
-        b = np.broadcast_to(self.b[cols][None, :], s.shape).ravel()
-        s, t = s.ravel(), t.ravel()
-        x, y = (s, t) if self.axis == 0 else (t, s)
-        vx, vy = (vn, vt) if self.axis == 0 else (vt, vn)
-        if self.dim == 1:
-            vy = np.zeros_like(vx)
-        n = x.size
+        x, y = self.place(self.bs[sel], self.bt[sel])
+        c = self.bc[sel]
+        vx, vy = self.velocity(c)
+        h, l, m = self.bh[sel], self.bl[sel], self.bm[sel]
+        n = sel.size
         d = self.dim
         one, zero = np.ones(n), np.zeros(n)
         values = {
-            "volume": self.area * h / self.norm, "hsml_coef": self.l0 * h ** (1.0 / d),
-            "vx": vx, "vy": vy, "depth": h.copy(), "hsml": np.full(n, self.l0),
-            "alpha": d * h, "eta": h + b, "metric": np.column_stack([one, zero, one]),
-            "switch": one, "renorm": np.column_stack([one, zero, zero, one]),
-            "grad": np.zeros((n, 4)), "dhx": zero, "dhy": zero,
+            "volume": m, "hsml_coef": l * h ** (1.0 / d), "vx": vx, "vy": vy, "depth": h,
+            "hsml": l, "alpha": d * h, "eta": h + self.b[c],
+            "metric": np.column_stack([one, zero, one]), "switch": one,
+            "renorm": np.column_stack([one, zero, zero, one]), "grad": np.zeros((n, 4)),
+            "dhx": zero, "dhy": zero,
         }
         return Buffer(np.ascontiguousarray(x), np.ascontiguousarray(y), values)
 
-    def advance(self, dt):
-        """Move the rows by v_n dt. Returns (columns, normal coordinates) of the particles that
-        crossed into the domain (the same on every rank)."""
-        wet = self.h > 0.0
-        phase = self.phase + np.where(wet, self.vn * dt, 0.0)
-        cols, where = [], []
-        if self.creates:
-            while True:
-                over = np.flatnonzero(phase >= self.dn)
-                if over.size == 0:
-                    break
-                phase[over] -= self.dn
-                cols.append(over)
-                where.append(self.at + self.inward * phase[over])
-        self.phase = np.mod(phase, self.dn)
-        if not cols:
-            return np.empty(0, np.int64), np.empty(0)
-        return np.concatenate(cols), np.concatenate(where)
+    def advance(self, dt, left):
+        """One step of the buffer: its particles move with their column's normal velocity; those
+        that cross the side inwards are returned to become fluid (dict s (distance inside), t, m,
+        h, l, c), those past the buffer depth are dropped, the fluid particles that `left`
+        (dict s (distance outside), t, m, h, l; all ranks') join, and new rows fill in at the
+        outer end. The same on every rank."""
+        self.bs = self.bs - self.vn[self.bc] * dt
+        enter = self.bs < 0.0
+        come = dict(s=-self.bs[enter], t=self.bt[enter], m=self.bm[enter], h=self.bh[enter],
+                    l=self.bl[enter], c=self.bc[enter])
+        self._take(~enter & (self.bs <= self.depth_max + 0.5 * self.dn))
+        if left["s"].size:
+            self._append(left["s"], left["t"], left["m"], left["h"], left["l"],
+                         self.column(left["t"]), np.ones(left["s"].size, bool))
+        self.refill()
+        return come
 
-    def outside(self, x, y):
+    def crossed(self, x, y):
         """Mask of particles that crossed the side outwards."""
         c = x if self.axis == 0 else y
         return (c < self.at) if self.end == 0 else (c > self.at)
 
     def state(self):
-        return dict(phase=self.phase.tolist(), h=self.h.tolist(), vn=self.vn.tolist(),
-                    vt=self.vt.tolist())
+        return {k: getattr(self, k).tolist() for k in
+                ("h", "vn", "vt", "bs", "bt", "bm", "bh", "bl", "bc", "own")}
 
     def restore(self, s):
-        for k in ("phase", "h", "vn", "vt"):
+        for k in ("h", "vn", "vt"):
             a = np.asarray(s[k], dtype=float)
             if a.shape != self.tang.shape:
                 raise ValueError(f"boundary state {k}: {a.shape[0]} columns, expected "
                                  f"{self.tang.size}")
             setattr(self, k, a)
+        for k, dt in (("bs", float), ("bt", float), ("bm", float), ("bh", float), ("bl", float),
+                      ("bc", np.int64), ("own", bool)):
+            setattr(self, k, np.asarray(s[k], dtype=dt))
 
 
 class Inflow(BufferSide):
@@ -497,52 +556,57 @@ class Boundaries:
             s.set_state(flat[k:k + n, 0], flat[k:k + n, 1], flat[k:k + n, 2])
             k += n
 
-    def exchange(self, fields, dt, rank, size, edges, next_gid):
-        """Water through the buffer sides over a step of dt: owned particles (the dict of
-        fields that migrates) that crossed a buffer side outwards are removed, buffer rows that
-        crossed it inwards become particles on the rank that owns their place (global ids from
-        next_gid on, in side and column order: the same whatever the strips). Returns (fields,
+    def exchange(self, fields, dt, rank, size, edges, next_gid, comm):
+        """Water through the buffer sides over a step of dt (collective). Owned particles (the
+        dict of fields that migrates) that crossed a buffer side outwards leave the fluid and
+        join that side's buffer (booked as volume out; every rank's leavers are gathered so
+        that all ranks keep the same buffers); buffer particles that crossed it inwards become
+        particles of the rank that owns their place (booked as volume in; global ids from
+        next_gid on in side and buffer order, the same whatever the strips). Returns (fields,
         particles created over all ranks, volume in, volume out) (the volumes this rank's)."""
         from parsw.parallel.strips import owner_of
         sides = self.buffers
         x, y = fields["x"], fields["y"]
         gone = np.zeros(x.size, bool)
+        lefts = []
         for s in sides:
-            gone |= s.outside(x, y)
+            m = s.crossed(x, y) & ~gone
+            gone |= m
+            c, t = (x, y) if s.axis == 0 else (y, x)
+            lefts.append(np.column_stack([np.abs(c[m] - s.at), t[m], fields["volume"][m],
+                                          fields["depth"][m], fields["hsml"][m]]))
         v_out = float(fields["volume"][gone].sum())
         if gone.any():
             keep = ~gone
             fields = {k: a[keep] for k, a in fields.items()}
+        if size > 1:
+            every = comm.allgather(lefts)
+            lefts = [np.concatenate([r[k] for r in every]) for k in range(len(sides))]
         new, n_created = [], 0
-        for s in sides:
-            cols, where = s.advance(dt)
-            if cols.size == 0:
+        for s, lv in zip(sides, lefts):
+            come = s.advance(dt, dict(s=lv[:, 0], t=lv[:, 1], m=lv[:, 2], h=lv[:, 3], l=lv[:, 4]))
+            n = come["s"].size
+            if n == 0:
                 continue
-            order = np.arange(n_created, n_created + cols.size)
-            n_created += cols.size
-            if s.axis == 0:
-                mine = np.full(cols.size, self._holds(s, rank, size))
-                nx, ny = where, s.tang[cols]
-            else:
-                nx, ny = s.tang[cols], where
-                mine = owner_of(nx, edges) == rank
+            order = np.arange(n_created, n_created + n)
+            n_created += n
+            px, py = s.place(-come["s"], come["t"])
+            mine = (np.full(n, self._holds(s, rank, size)) if s.axis == 0
+                    else owner_of(px, edges) == rank)
             if mine.any():
-                new.append((s, cols[mine], nx[mine], ny[mine], next_gid + order[mine]))
+                new.append((s, {k: v[mine] for k, v in come.items()}, px[mine], py[mine],
+                            next_gid + order[mine]))
         v_in = 0.0
         if new:
             add = {k: [] for k in fields}
-            for s, cols, nx, ny, gid in new:
-                h = s.h[cols]
-                vn, vt = s.vn[cols] * s.inward, s.vt[cols]
-                vx, vy = (vn, vt) if s.axis == 0 else (vt, vn)
-                n = cols.size
+            for s, c, px, py, gid in new:
+                n = px.size
                 d = s.dim
-                vol = s.area * h / s.norm
-                v_in += float(vol.sum())
-                row = dict(x=nx, y=ny if d == 2 else np.zeros(n), vx=vx,
-                           vy=vy if d == 2 else np.zeros(n), volume=vol,
-                           hsml_coef=s.l0 * h ** (1.0 / d), depth=h.copy(),
-                           hsml=np.full(n, s.l0), alpha=d * h, mxx=np.ones(n), mxy=np.zeros(n),
+                vx, vy = s.velocity(c["c"])
+                v_in += float(c["m"].sum())
+                row = dict(x=px, y=py if d == 2 else np.zeros(n), vx=vx, vy=vy, volume=c["m"],
+                           hsml_coef=c["l"] * c["h"] ** (1.0 / d), depth=c["h"].copy(),
+                           hsml=c["l"].copy(), alpha=d * c["h"], mxx=np.ones(n), mxy=np.zeros(n),
                            myy=np.ones(n), gid=gid.astype(np.int64))
                 for k, a in fields.items():
                     if k in row:

@@ -241,7 +241,7 @@ class Simulation:
         carried = self._carry(p, acc)
         if dom.boundaries.buffers:              # water entering and leaving through the sides
             carried, created, v_in, v_out = dom.boundaries.exchange(
-                carried, dt, dom.rank, dom.size, dom.edges, self.next_gid)
+                carried, dt, dom.rank, dom.size, dom.edges, self.next_gid, dom.comm)
             self.next_gid += created
             self.ledger["inflow"] += v_in
             self.ledger["outflow"] += v_out

@@ -13,6 +13,7 @@ SHAPES_2D = [
     {"type": "cone", "center": [12.96, 13.8], "toe_radius": 3.6, "crest_radius": 1.1, "height": 0.625},
     {"type": "paraboloid", "center": [1.0, 2.0], "radius": 30.0, "depth": 10.0},
     {"type": "bump", "center": [0.5, 0.5], "radius": 0.25, "height": 0.1},
+    {"type": "cap", "center": [0.5, 0.5], "radius": 0.25, "height": 0.1},
 ]
 
 
@@ -39,7 +40,8 @@ def test_shape_gradient_and_hessian_by_finite_differences(shape):
     gx, gy, hxx, hxy, hyy = _fd(bed, x, y)
     # skip points within 1e-4 of a kink (ramp foot, cone toe/crest, bump rim)
     r = np.hypot(x - c[0], y - c[1])
-    kinks = {"ramp": [abs(x - 3.4)], "cone": [abs(r - 3.6), abs(r - 1.1)], "bump": [abs(r - 0.25)]}
+    kinks = {"ramp": [abs(x - 3.4)], "cone": [abs(r - 3.6), abs(r - 1.1)], "bump": [abs(r - 0.25)],
+             "cap": [abs(r - 0.25)]}
     ok = np.ones(x.size, bool)
     for d in kinks.get(s["type"], []):
         ok &= d > 1e-4
