@@ -14,6 +14,20 @@ Obstacles thinner than a kernel support (2 l) let the water on both sides see ea
 import numpy as np
 
 
+def inside_polygon(v, x, y):
+    """Even-odd ray casting: points (arrays x, y) strictly inside polygon v ((k, 2) vertices, any
+    orientation; also what parsw/friction.py uses for its zones)."""
+    inside = np.zeros(x.shape, dtype=bool)
+    xj, yj = v[-1]
+    for xi, yi in v:
+        cross = (yi > y) != (yj > y)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            xc = (xj - xi) * (y - yi) / (yj - yi) + xi
+        inside ^= cross & (x < xc)
+        xj, yj = xi, yi
+    return inside
+
+
 def mirror(line, x, y):
     """Image of points (x, y) across the line through (ax, ay) with unit normal (nx, ny):
     p' = p - 2 ((p - a).n) n."""
@@ -46,26 +60,13 @@ class Obstacles:
     def __bool__(self):
         return bool(self.polygons)
 
-    @staticmethod
-    def _inside_polygon(v, x, y):
-        """Even-odd ray casting: points strictly inside polygon v."""
-        inside = np.zeros(x.shape, dtype=bool)
-        xj, yj = v[-1]
-        for xi, yi in v:
-            cross = (yi > y) != (yj > y)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                xc = (xj - xi) * (y - yi) / (yj - yi) + xi
-            inside ^= cross & (x < xc)
-            xj, yj = xi, yi
-        return inside
-
     def inside(self, x, y):
         """Points inside any obstacle."""
         x = np.asarray(x, dtype=float)
         y = np.asarray(y, dtype=float)
         out = np.zeros(x.shape, dtype=bool)
         for v in self.polygons:
-            out |= self._inside_polygon(v, x, y)
+            out |= inside_polygon(v, x, y)
         return out
 
     def image_groups(self, x, y, width):
@@ -84,8 +85,8 @@ class Obstacles:
             ix, iy = mirror((ax, ay, nx, ny), x[near], y[near])
             poly = self.polygons[int(k)]
             # in front of the edge with the image behind it, or (mid-step) the other way round
-            keep = np.where(d[near] > 0.0, self._inside_polygon(poly, ix, iy),
-                            self._inside_polygon(poly, x[near], y[near]))
+            keep = np.where(d[near] > 0.0, inside_polygon(poly, ix, iy),
+                            inside_polygon(poly, x[near], y[near]))
             src = near[keep]
             if src.size:
                 groups.append(((ax, ay, nx, ny), src))

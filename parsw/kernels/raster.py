@@ -1,4 +1,5 @@
-"""Per-cell maxima of particle values on a regular raster (the flood map)."""
+"""Per-cell maxima of particle values on a regular raster (the flood map), and point samples of
+cell-centred grids: bilinear (the DEM) or the holding cell's value (friction maps)."""
 import numpy as np
 
 from parsw.kernels import njit
@@ -77,3 +78,15 @@ def bilinear(z, x0, y0, cx, cy, x, y, out):
         i, j, i1, j1, tx, ty = _cell(x[k], y[k], x0, y0, cx, cy, nx, ny)
         out[k] = ((1 - tx) * (1 - ty) * z[i, j] + tx * (1 - ty) * z[i1, j]
                   + (1 - tx) * ty * z[i, j1] + tx * ty * z[i1, j1])
+
+
+@njit
+def nearest(z, x0, y0, cx, cy, x, y, out):
+    """out[k] = z[i, j] of the cell holding (x[k], y[k]): cell (i, j) of the cell-centred grid z
+    (centre (x0 + i cx, y0 + j cy)) spans [x0 + (i - 1/2) cx, x0 + (i + 1/2) cx) along x (and
+    likewise along y), i = floor((x - x0) / cx + 1/2); points clamped to the grid."""
+    nx, ny = z.shape
+    for k in range(x.shape[0]):
+        i = min(max(int(np.floor((x[k] - x0) / cx + 0.5)), 0), nx - 1)
+        j = min(max(int(np.floor((y[k] - y0) / cy + 0.5)), 0), ny - 1)
+        out[k] = z[i, j]
