@@ -54,6 +54,13 @@ def polygon(v):
 polygon.expected = "a list of at least 3 [x, y] vertices"
 
 
+def zone(v):
+    return isinstance(v, dict) and set(v) == {"n", "polygon"} and nonneg(v["n"]) and polygon(v["polygon"])
+
+
+zone.expected = "a table {n = n >= 0, polygon = [[x, y], [x, y], [x, y], ...]}"
+
+
 def string(v):
     return isinstance(v, str) and v != ""
 

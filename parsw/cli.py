@@ -148,7 +148,12 @@ def dry_run(case, comm):
         f"{nm.cfl:g}",
         f"viscosity: alpha {v.alpha:g}, beta {v.beta:g}, switch {v.switch}",
         f"bed: {bed}; well-balancing {wb}; terrain-following {b.terrain_following}",
-        f"friction: " + (f"Manning n = {fr.manning:g}" if fr.manning > 0 else "off"),
+        f"friction: " + (", ".join(filter(None, [
+            f"Manning n = {fr.manning:g}" + (" elsewhere" if fr.manning_map or case.friction_zones
+                                            else ""),
+            f"map {fr.manning_map} ({fr.manning_map_sampling})" if fr.manning_map else "",
+            f"{len(case.friction_zones)} zone(s)" if case.friction_zones else ""]))
+            if fr.manning > 0 or fr.manning_map or case.friction_zones else "off"),
         f"redistribution: " + (f"every {rd.every} steps" if rd.every else "off")
         + (f", at disorder {rd.disorder:g}" if rd.disorder else ""),
         f"boundaries: {sides}; {len(case.obstacles)} obstacle(s); {len(case.gauges)} gauge(s)",

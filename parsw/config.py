@@ -9,7 +9,7 @@ import tomllib
 from pathlib import Path
 
 from parsw.checks import (REQUIRED, between, boolean, choice, finite, int_in, nonneg, pair, point,
-                          polygon, positive, SAFE, safe_name, string, table_list)
+                          polygon, positive, SAFE, safe_name, string, table_list, zone)
 from parsw.forms import FORMS
 from parsw.kernels.smoothing import KERNEL_IDS
 from parsw.scenes import SCENES
@@ -92,7 +92,17 @@ SCHEMA = {
                        "viscosity everywhere keeps the particle noise down)"),
     },
     "friction": {
-        "manning": (nonneg, 0.0, "Manning n [s m^-1/3]; 0 turns friction off"),
+        "manning": (nonneg, 0.0, "Manning n [s m^-1/3] everywhere (where neither manning_map nor "
+                    "a [friction.zones] zone sets it); 0 turns friction off there"),
+        "manning_map": (string, None, "raster of Manning n: ESRI ASCII grid (.asc), or GeoTIFF "
+                        "with rasterio; relative to the case file; it must cover the domain; "
+                        "n >= 0 where it has data, its NODATA cells take manning. Precedence: "
+                        "manning everywhere, the map where it has data, the [friction.zones] on "
+                        "top (the last zone listed wins where zones overlap)"),
+        "manning_map_sampling": (choice("nearest", "bilinear"), "nearest", "how the map is read "
+                                 "at a particle: nearest (the value of the cell holding it: n is "
+                                 "a property of a cell) or bilinear (interpolated between the "
+                                 "cell centres)"),
         "depth_floor": (positive, 1e-3, "depth floor of the friction term [m]: h in "
                         "g n^2 |v| v / h^(4/3) is at least this (thin sheets are not frozen)"),
         "dry_depth": (positive, None, "shorthand: sets both [particles] wet_depth and [friction] "
@@ -155,6 +165,10 @@ FREE_SECTIONS = {
     "gauges": (point, "gauge position [x, y] in 2D, [x] or x in 1D [m]"),
     "obstacles": (polygon, "solid polygon [[x, y], [x, y], [x, y], ...] (at least 3 vertices, "
                   "2D only) [m]: a building or wall inside the domain"),
+    # a table inside [friction] (raw["friction"]["zones"]), not a section of its own
+    "friction.zones": (zone, "a zone of its own Manning n [s m^-1/3] over a simple polygon "
+                       "[[x, y], ...] [m] (2D only; it may overhang the domain): over [friction] "
+                       "manning and manning_map; where zones overlap the last one listed wins"),
 }
 
 
@@ -168,7 +182,8 @@ SECTIONS = {name: _section_class(name, keys) for name, keys in SCHEMA.items()}
 
 class _CaseMethods:
     """A validated case: one frozen section object per table of the file (the scene sections of
-    the other scenes are None), gauges {name: (x, y)} and obstacles {name: ((x, y), ...)}."""
+    the other scenes are None), gauges {name: (x, y)}, obstacles {name: ((x, y), ...)} and
+    friction_zones {name: (n, ((x, y), ...))} ([friction.zones], in the file's order)."""
 
     def replace(self, section, **values):
         """A copy with some keys of one section changed (checked like the file)."""
@@ -181,12 +196,16 @@ class _CaseMethods:
         raw = {s: dataclasses.asdict(getattr(self, s)) for s in SCHEMA if getattr(self, s) is not None}
         raw["gauges"] = {k: list(v) for k, v in self.gauges.items()}
         raw["obstacles"] = {k: [list(p) for p in v] for k, v in self.obstacles.items()}
+        if self.friction_zones:
+            raw["friction"]["zones"] = {k: {"n": n, "polygon": [list(p) for p in v]}
+                                        for k, (n, v) in self.friction_zones.items()}
         return raw
 
 
 Case = dataclasses.make_dataclass(
     "Case", [("path", str)] + [(name, object) for name in SCHEMA]
-    + [("gauges", dict), ("obstacles", dict, dataclasses.field(default_factory=dict))],
+    + [("gauges", dict), ("obstacles", dict, dataclasses.field(default_factory=dict)),
+       ("friction_zones", dict, dataclasses.field(default_factory=dict))],
     bases=(_CaseMethods,), frozen=True)
 Case.__doc__ = _CaseMethods.__doc__
 
@@ -199,10 +218,15 @@ def from_dict(raw, path="<case>"):
     """Validate a parsed TOML table and build the Case."""
     if not isinstance(raw, dict):
         raise _err(path, "file", "expected a TOML table")
-    known = list(SCHEMA) + list(FREE_SECTIONS)
+    known = list(SCHEMA) + [s for s in FREE_SECTIONS if "." not in s]
     for section in raw:
         if section not in known:
             raise _err(path, f"[{section}]", f"unknown section; expected one of {', '.join(known)}")
+    zones = {}
+    if isinstance(raw.get("friction"), dict) and "zones" in raw["friction"]:
+        # [friction.zones] is a table inside [friction]: read apart from its keys
+        zones = raw["friction"]["zones"]
+        raw = {**raw, "friction": {k: v for k, v in raw["friction"].items() if k != "zones"}}
     values = {}
     scene = raw.get("case", {}).get("scene") if isinstance(raw.get("case"), dict) else None
     for section, keys in SCHEMA.items():
@@ -238,6 +262,7 @@ def from_dict(raw, path="<case>"):
     _resolve_defaults(values, raw)
     values["gauges"] = _gauges(raw.get("gauges", {}), path, values["case"].dim)
     values["obstacles"] = _obstacles(raw.get("obstacles", {}), path, values["case"].dim)
+    values["friction_zones"] = _friction_zones(zones, path, values["case"].dim)
     if values["case"].name is None:         # the file's name, made safe for a folder name
         stem = "".join(ch if ch in SAFE else "_" for ch in Path(path).stem).lstrip(".-") or "case"
         values["case"] = dataclasses.replace(values["case"], name=stem[:64])
@@ -305,17 +330,61 @@ def _obstacles(table, path, dim):
             raise _err(path, f"[obstacles] {name}", "obstacles need a 2D case (dim = 2)")
         if not check(v):
             raise _err(path, f"[obstacles] {name} = {v!r}", f"expected {check.expected} ({meaning})")
-        pts = tuple((float(a), float(b)) for a, b in v)
-        cross = _crossing(pts)
-        if cross is not None:
-            raise _err(path, f"[obstacles] {name} = {v!r}", f"edges {cross[0]} and {cross[1]} "
-                       "cross; expected a simple polygon (no self-intersection)")
-        xs, ys = [p[0] for p in pts], [p[1] for p in pts]
-        area = 0.5 * abs(sum(xs[i] * ys[i - 1] - xs[i - 1] * ys[i] for i in range(len(pts))))
-        if area <= 0.0:
-            raise _err(path, f"[obstacles] {name} = {v!r}", "expected a polygon with an area "
-                       "(the vertices are collinear)")
-        out[name] = pts
+        out[name] = _simple_polygon(v, path, f"[obstacles] {name} = {v!r}")
+    return out
+
+
+def _simple_polygon(v, path, where):
+    """The vertices ((x, y), ...) of a checked polygon list v that is simple (no two edges cross)
+    and has an area."""
+    pts = tuple((float(a), float(b)) for a, b in v)
+    cross = _crossing(pts)
+    if cross is not None:
+        raise _err(path, where, f"edges {cross[0]} and {cross[1]} cross; expected a simple "
+                   "polygon (no self-intersection)")
+    if _area(pts) <= 0.0:
+        raise _err(path, where, "expected a polygon with an area (the vertices are collinear)")
+    return pts
+
+
+def _area(pts):
+    """Area of polygon pts (shoelace; either orientation)."""
+    n = len(pts)
+    return 0.5 * abs(sum(pts[i][0] * pts[i - 1][1] - pts[i - 1][0] * pts[i][1] for i in range(n)))
+
+
+# the keys of a [friction.zones] entry: key -> (check, meaning)
+ZONE_KEYS = {"n": (nonneg, "the zone's Manning n [s m^-1/3]"),
+             "polygon": (polygon, "the zone's outline [m], a simple polygon")}
+
+
+def _friction_zones(table, path, dim):
+    """{name: (n, ((x, y), ...))} of [friction.zones] name = {n = ..., polygon = [[x, y], ...]}."""
+    if not isinstance(table, dict):
+        raise _err(path, "[friction.zones]", "expected a table of name = {n = ..., polygon = "
+                   "[[x, y], [x, y], [x, y], ...]}")
+    check, meaning = FREE_SECTIONS["friction.zones"]
+    out = {}
+    for name, v in table.items():
+        where = f"[friction.zones] {name}"
+        if dim != 2:
+            raise _err(path, where, "friction zones need a 2D case (dim = 2); a 1D case can "
+                       "take [friction] manning_map")
+        if not isinstance(v, dict):
+            raise _err(path, f"{where} = {v!r}", f"expected {check.expected} ({meaning})")
+        for key in v:
+            if key not in ZONE_KEYS:
+                raise _err(path, f"{where}.{key}", f"unknown key of a zone; expected "
+                           f"{', '.join(ZONE_KEYS)}")
+        for key, (kcheck, kmeaning) in ZONE_KEYS.items():
+            if key not in v:
+                raise _err(path, f"{where}.{key}", f"missing; expected {kcheck.expected} "
+                           f"({kmeaning})")
+            if not kcheck(v[key]):
+                raise _err(path, f"{where}.{key} = {v[key]!r}", f"expected {kcheck.expected} "
+                           f"({kmeaning})")
+        out[name] = (float(v["n"]), _simple_polygon(v["polygon"], path,
+                                                    f"{where}.polygon = {v['polygon']!r}"))
     return out
 
 
@@ -359,6 +428,7 @@ def _check_consistency(c):
         except BedError as e:
             raise _err(p, f"[bed] dem = {c.bed.dem!r}", str(e)) from None
         _check_dem_covers(c, raster)
+    _check_friction(c)
     _check_obstacles(c)
     _check_names(c)
     _check_size(c)
@@ -397,6 +467,63 @@ def _check_dem_covers(c, raster):
         extent = f"x [{lo_x:g}, {hi_x:g}]" + (f", y [{lo_y:g}, {hi_y:g}]" if c.case.dim == 2 else "")
         raise _err(c.path, f"[bed] dem = {c.bed.dem!r}", f"the DEM covers {extent}, not the whole "
                    f"domain; expected a DEM over the domain, or [bed] outside = \"clamp\"")
+
+
+def _check_friction(c):
+    """The Manning map readable, with n >= 0, over the whole domain (its cells' outer edges);
+    every friction zone reaching into the domain."""
+    from parsw.friction import FrictionMap, FrictionMapError, map_path, read_manning_map
+    fr = c.friction
+    if fr.manning_map:
+        where = f"[friction] manning_map = {fr.manning_map!r}"
+        try:
+            grid = read_manning_map(map_path(c))
+        except FrictionMapError as e:
+            raise _err(c.path, where, str(e)) from None
+        lo_x, hi_x, lo_y, hi_y = FrictionMap(fr.manning, c.case.dim, grid).extent()
+        x0, x1 = c.domain.x
+        tol = 1e-9 * max(1.0, abs(x0), abs(x1))
+        short = x0 < lo_x - tol or x1 > hi_x + tol
+        if c.case.dim == 2:
+            y0, y1 = c.domain.y
+            short |= y0 < lo_y - tol or y1 > hi_y + tol
+        if short:
+            extent = f"x [{lo_x:g}, {hi_x:g}]" + (f", y [{lo_y:g}, {hi_y:g}]" if c.case.dim == 2
+                                                  else "")
+            raise _err(c.path, where, f"the map covers {extent}, not the whole domain; expected a "
+                       "map over the domain (NODATA cells where it has no data: [friction] "
+                       "manning applies there)")
+    for name, (n, pts) in c.friction_zones.items():
+        x0, x1 = c.domain.x
+        y0, y1 = c.domain.y
+        if _area(_clip_to_box(pts, x0, x1, y0, y1)) <= 0.0:
+            raise _err(c.path, f"[friction.zones] {name}", f"the zone lies outside the domain x "
+                       f"{c.domain.x}, y {c.domain.y}; expected one that reaches into it (it may "
+                       "overhang the sides)")
+
+
+def _clip_to_box(pts, x0, x1, y0, y1):
+    """Polygon pts clipped to the box [x0, x1] x [y0, y1] (Sutherland-Hodgman: one half-plane
+    after the other; for a concave polygon the result may hold zero-width bridges, its area is
+    that of the overlap)."""
+    planes = [(lambda p: p[0] - x0, 0, x0), (lambda p: x1 - p[0], 0, x1),
+              (lambda p: p[1] - y0, 1, y0), (lambda p: y1 - p[1], 1, y1)]
+    out = list(pts)
+    for inside, axis, value in planes:
+        src, out = out, []
+        for k, q in enumerate(src):
+            p = src[k - 1]
+            dp, dq = inside(p), inside(q)
+            if (dp >= 0) != (dq >= 0):              # the edge p -> q crosses the line
+                t = dp / (dp - dq)
+                cut = [p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])]
+                cut[axis] = value
+                out.append(tuple(cut))
+            if dq >= 0:
+                out.append(q)
+        if not out:
+            break
+    return out
 
 
 def _segments_cross(a, b, c, d):
@@ -502,21 +629,31 @@ def _toml_value(v):
     if isinstance(v, (list, tuple)):
         return "[" + ", ".join(_toml_value(t) for t in v) + "]"
     if isinstance(v, dict):
-        return "{" + ", ".join(f"{k} = {_toml_value(t)}" for k, t in v.items()) + "}"
+        return "{" + ", ".join(f"{k if k.isidentifier() else _toml_value(k)} = {_toml_value(t)}"
+                               for k, t in v.items()) + "}"
     raise TypeError(f"cannot write {v!r} as TOML")
 
 
 def to_toml(case):
     """The effective case (every key, defaults and overrides included) as TOML text that
     from_dict reads back to an equal case."""
+    def key(k):
+        return k if k.isidentifier() else _toml_value(k)
+
     lines = []
     for section, table in case.as_dict().items():
         items = [(k, v) for k, v in table.items() if v is not None]
         if not items:
             continue
         lines.append(f"[{section}]")
-        lines += [f'{k if k.isidentifier() else _toml_value(k)} = {_toml_value(v)}' for k, v in items]
+        # a table inside a section ([friction.zones]) follows the section's keys as [section.key]
+        lines += [f"{key(k)} = {_toml_value(v)}" for k, v in items if not isinstance(v, dict)]
         lines.append("")
+        for k, sub in items:
+            if isinstance(sub, dict):
+                lines.append(f"[{section}.{key(k)}]")
+                lines += [f"{key(name)} = {_toml_value(v)}" for name, v in sub.items()]
+                lines.append("")
     return "\n".join(lines)
 
 

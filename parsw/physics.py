@@ -13,7 +13,8 @@ from parsw.bathymetry import bed_of
 from parsw.forms import FORMS, Local
 from parsw.kernels.anisotropic import evolve_metric, inverse_metric
 from parsw.kernels.depth import solve_depth
-from parsw.kernels.friction import apply_manning
+from parsw.friction import friction_of
+from parsw.kernels.friction import apply_manning, apply_manning_field
 from parsw.kernels.momentum import renormalise, renormalise_dh
 from parsw.kernels.neighbours import make_grid
 from parsw.kernels.records import Sph, make_support
@@ -44,6 +45,7 @@ class ShallowWater:
         self.form = FORMS[case.numerics.momentum]
         self.bed = bed_of(case)
         self.has_bed = not self.bed.flat          # a flat bed costs nothing: no bed term at all
+        self.friction = friction_of(case)         # one n (uniform) costs nothing: the scalar kernel
         self.residual = None       # rest-state acceleration rasters (Simulation.balance_forces)
         self.terrain = self.has_bed and case.bed.terrain_following
         self.aniso = case.numerics.kernel_shape == "elliptic"
@@ -235,11 +237,15 @@ class ShallowWater:
         """What the physics does to the owned particles after the integrator's step of dt: the
         elliptic kernel's shape follows the stretching over the step, dM/dt = G M + M G^T (grad:
         the velocity gradient at the start of the step), and Manning friction acts (implicit over
-        dt, kernels/friction.py)."""
+        dt, kernels/friction.py): one n everywhere (the scalar), or a map and zones
+        (parsw/friction.py) read at the particles' positions after the step."""
         if self.aniso:
             m = p.metric()
             evolve_metric(m, grad, p.n, dt, self.case.numerics.axis_ratio_max)
             p.set_metric(m)
         fr = self.case.friction
-        if fr.manning > 0.0:
+        if self.friction.uniform is None:         # a map or zones: friction even where manning = 0
+            n = self.friction.n_at(p.x, p.y)
+            apply_manning_field(p.vx, p.vy, p.depth, p.n, dt, self.g, n, fr.depth_floor)
+        elif fr.manning > 0.0:
             apply_manning(p.vx, p.vy, p.depth, p.n, dt, self.g, fr.manning, fr.depth_floor)
