@@ -53,10 +53,13 @@ def write_checkpoint(path, sim, case_text, output_state, parallel=None):
 
 def _differences(case, text):
     """'[section] key = there vs here' lines where the checkpoint's case differs from `case`
-    (the [run] and [output] sections may differ: a restart may run longer or write otherwise)."""
+    (the [run] and [output] sections may differ: a restart may run longer or write otherwise).
+    The checkpoint's case is read as if beside `case`'s file: its relative files ([bed] dem,
+    [friction] manning_map) are found where the run finds them, whatever the working folder."""
     from parsw import config
     try:
-        old = config.from_dict(tomllib.loads(text), "<checkpoint case>").as_dict()
+        where = str(Path(case.path).parent / "<checkpoint case>")
+        old = config.from_dict(tomllib.loads(text), where).as_dict()
     except (tomllib.TOMLDecodeError, config.CaseError) as e:
         return [f"its case text is not a valid case ({e})"]
     new = case.as_dict()

@@ -227,6 +227,17 @@ def test_a_zone_overhanging_the_domain_and_nodata_cells_are_accepted(tmp_path):
     assert one.n_at(np.array([5.0, 15.0, 25.0]), np.zeros(3)).tolist() == [0.01, 0.02, 0.03]
 
 
+def test_a_checkpoint_of_a_mapped_case_matches_it_from_any_working_folder(tmp_path, monkeypatch):
+    # a restart re-reads the checkpoint's case text: its relative map is found beside the case
+    from parsw.io.checkpoint import _differences
+    case = config.load(case_file(tmp_path, f'manning_map = "n.asc"\n[friction.zones]\n{ZONE_A}'))
+    monkeypatch.chdir(tmp_path.parent)
+    assert _differences(case, config.to_toml(case)) == []
+    other = case.replace("friction", manning=0.05)
+    assert _differences(case, config.to_toml(other)) == [
+        "[friction] manning = 0.05 in the checkpoint, 0.025 here"]
+
+
 # ---------------------------------------------------------------- runs
 
 def stoker(tmp_path, **friction):
