@@ -40,6 +40,7 @@ buffer sides' values from `[boundary.<side>]` tables (parsw/config.py)."""
 import numpy as np
 
 SKIN = 0.1          # as physics.SKIN: the buffer is deep enough for l up to 2 l0 (1 + SKIN)
+PROBE = 2.0         # the interior state is read PROBE l0 (and half a spacing) inside a buffer side
 
 
 class Side:
@@ -179,7 +180,7 @@ class BufferSide(Side):
         px, py = self.points(self.at)
         self.b = np.zeros(self.tang.size) if bed.flat else bed.at(px, py, corrected=False)[0]
         # the interior is read a kernel support (and half a spacing) inside the side
-        self.probe = self.at + self.inward * (2.0 * self.l0 + 0.5 * self.dn)
+        self.probe = self.at + self.inward * (PROBE * self.l0 + 0.5 * self.dn)
         n = self.tang.size
         self.h, self.vn, self.vt = np.zeros(n), np.zeros(n), np.zeros(n)
         self.depth_max = (self.rows - 0.5) * self.dn       # the outermost row's distance
@@ -242,13 +243,20 @@ class BufferSide(Side):
         raise NotImplementedError
 
     # the Riemann-invariant pieces, per column (arrays)
+    @staticmethod
+    def _leaving(h, vn, hi, vi, ti, g):
+        """Where the water leaves (v_n < 0) the tangential velocity is copied from the fluid;
+        supercritical outflow (v_I < -sqrt(g h_I)) copies the whole interior state. (Moving
+        the buffer with the fluid instead of at v_n keeps the spacing but lets the stage
+        reach the fluid less: 2.18 m against 2.12 m for a 2.0 m stage at q = 4.42 m^2/s.)"""
+        out = vn < 0.0
+        sup = vi < -np.sqrt(g * hi)
+        return (np.where(sup, hi, h), np.where(sup, vi, vn), np.where(sup | out, ti, 0.0))
+
     def _with_depth(self, h, hi, vi, ti):
-        """Imposed depth: v_n from R-; supercritical outflow copies the interior."""
-        sg = np.sqrt(self.g)
-        vn = vi + 2.0 * sg * (np.sqrt(h) - np.sqrt(hi))
-        sup = vi < -np.sqrt(self.g * hi)
-        return (np.where(sup, hi, h), np.where(sup, vi, vn),
-                np.where(sup | (vn < 0.0), ti, 0.0))
+        """Imposed depth: v_n from R- (module docstring)."""
+        vn = vi + 2.0 * np.sqrt(self.g) * (np.sqrt(h) - np.sqrt(hi))
+        return self._leaving(h, vn, hi, vi, ti, self.g)
 
     def _absorbing(self, level, eta, hi, vi, ti):
         """An incident simple wave eta over still water at `level`, R- from the interior."""
@@ -257,10 +265,7 @@ class BufferSide(Side):
         rp = 4.0 * np.sqrt(g * np.maximum(d + eta, 0.0)) - 2.0 * np.sqrt(g * d)
         rm = vi - 2.0 * np.sqrt(g * hi)
         c = np.maximum(0.25 * (rp - rm), 0.0)
-        h, vn = c * c / g, 0.5 * (rp + rm)
-        sup = vi < -np.sqrt(g * hi)
-        return (np.where(sup, hi, h), np.where(sup, vi, vn),
-                np.where(sup | (vn < 0.0), ti, 0.0))
+        return self._leaving(c * c / g, 0.5 * (rp + rm), hi, vi, ti, g)
 
     # ------------------------------------------------------------------ buffer particles
     def _take(self, keep):
@@ -388,8 +393,8 @@ class Inflow(BufferSide):
         def flux(v):
             return float((depths(v) * v * w).sum())
 
-        if q <= 0.0:
-            return np.zeros(hi.size), np.zeros(hi.size), np.zeros(hi.size)
+        if q <= 0.0:              # no inflow: the still state the interior's invariant gives
+            return depths(0.0), np.zeros(hi.size), np.zeros(hi.size)
         lo, up = 0.0, max(1e-3, float(np.max(np.abs(vi), initial=0.0)))
         while flux(up) < q:
             up *= 2.0
@@ -554,6 +559,7 @@ class Boundaries:
         for s in sides:
             n = s.tang.size
             s.set_state(flat[k:k + n, 0], flat[k:k + n, 1], flat[k:k + n, 2])
+            s.refill()                    # rows where a column got wet (and at the start)
             k += n
 
     def exchange(self, fields, dt, rank, size, edges, next_gid, comm):

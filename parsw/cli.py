@@ -302,6 +302,7 @@ def _run(case, out, comm, restart_path, quiet):
         progress.close(sim)
     written = output.finish(sim)
     volume1 = sim.total("volume")
+    ledger = sim.volume_ledger()
     n = sim.count()
     parts = sim.gather()
     if comm.Get_rank() == 0:
@@ -324,6 +325,7 @@ def _run(case, out, comm, restart_path, quiet):
                        snapshots=output.snapshot_count, snapshot_s=output.snapshot_s,
                        checkpoints=output.checkpoint_count, checkpoint_s=output.checkpoint_s,
                        volume_change=volume1 / volume0 - 1, well_balancing=sim.well_balancing,
+                       volume_ledger=ledger,
                        **errors)
         write_json(out / "run.json", summary)
         print(f"{case.case.name}: {n} particles, {sim.step} steps to t = {sim.t:.3f} s on "
@@ -337,7 +339,10 @@ def _run(case, out, comm, restart_path, quiet):
         else:
             for k, v in errors.items():
                 print(f"{k.replace('_', ' ')}: {v:.4g}")
-        print(f"volume change {volume1 / volume0 - 1:.1e}")
+        print(f"volume change {volume1 / volume0 - 1:.1e}" + (
+            f"; ledger: in {ledger['inflow']:.6g}, out {ledger['outflow']:.6g}, stored "
+            f"{ledger['stored']:.6g} m^(d+1), balance {ledger['balance']:.1e}"
+            if ledger["inflow"] or ledger["outflow"] else ""))
         print(f"state:   {state.resolve()}")
         if prof is not None:
             print(f"profile: {(out / 'profile.csv').resolve()}")

@@ -77,8 +77,10 @@ class Simulation:
         self.n_global = self.count()
         if restart is None:
             self.next_gid = self.n_global             # initial ids 0 .. n - 1
-            self.ledger = dict(initial=self.total("volume"), inflow=0.0, outflow=0.0,
-                               remapped=0.0)
+            v0 = self.total("volume")
+            # each entry a sum over ranks: the global initial volume on rank 0 only
+            self.ledger = dict(initial=v0 if self.domain.rank == 0 else 0.0, inflow=0.0,
+                               outflow=0.0, remapped=0.0)
             self.update_buffers()
         else:
             self._restore_water(restart)

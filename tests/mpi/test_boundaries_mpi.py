@@ -1,0 +1,60 @@
+"""Water through the boundaries on strips: N ranks equal 1 rank (inflow, outflow and a wave side
+whose buffer spans every strip), the ledger closing across ranks."""
+import numpy as np
+import pytest
+from parsw.parallel.mpi import MPI
+
+from parsw import config
+from parsw.simulation import Simulation
+from tests.mpi.test_parallel import on_root
+
+pytestmark = pytest.mark.mpi(min_size=2)
+
+
+def _compare(case, t_end, edges=None):
+    comm = MPI.COMM_WORLD
+    par = Simulation(case, comm=comm.Dup(), edges=edges).run(t_end=t_end)
+    ser = Simulation(case, comm=MPI.COMM_SELF.Dup()).run(t_end=t_end)
+    assert par.step == ser.step
+    lp, ls = par.volume_ledger(), ser.volume_ledger()
+    assert abs(lp["balance"]) < 1e-12
+    assert lp["inflow"] == pytest.approx(ls["inflow"], rel=1e-12)
+    assert lp["outflow"] == pytest.approx(ls["outflow"], rel=1e-12)
+    gp, gs = par.gather(), ser.gather()
+
+    def check():
+        assert np.array_equal(gp["gid"], gs["gid"])
+        for k in ("x", "y", "vx", "vy", "depth"):
+            scale = max(1.0, float(np.max(np.abs(gs[k]))))
+            assert float(np.max(np.abs(gp[k] - gs[k]))) / scale < 1e-10, k
+    on_root(comm, check)
+    return par
+
+
+def test_inflow_and_outflow_in_1d_equal_one_rank():
+    raw = {"case": {"dim": 1, "scene": "lake", "name": "bump"},
+           "domain": {"x": [0.0, 25.0], "x_lo": "inflow", "x_hi": "outflow"},
+           "boundary": {"x_lo": {"discharge": [[0.0, 0.0], [2.0, 4.42], [100.0, 4.42]]},
+                        "x_hi": {"stage": 2.0}},
+           "lake": {"eta": 2.0},
+           "bed": {"shapes": [{"type": "cap", "center": 10.0, "radius": 2.0, "height": 0.2}]},
+           "particles": {"spacing": 0.1}, "run": {"t_end": 4.0}}
+    par = _compare(config.from_dict(raw, "/tmp/b.toml"), 4.0)
+    assert par.volume_ledger()["inflow"] > 5.0
+
+
+def test_wave_side_across_every_strip_equals_one_rank():
+    """A wave entering through y_lo: its buffer runs across all strip edges."""
+    raw = {"case": {"dim": 2, "scene": "lake", "name": "w"},
+           "domain": {"x": [0.0, 3.0], "y": [0.0, 2.0], "x_lo": "wall", "x_hi": "wall",
+                      "y_lo": "wave", "y_hi": "outflow"},
+           "boundary": {"y_lo": {"wave": [[0.0, 0.0], [0.5, 0.02], [1.0, 0.0]], "level": 0.3},
+                        "y_hi": {"level": 0.3}},
+           "lake": {"eta": 0.3},
+           "bed": {"shapes": [{"type": "plane", "z0": 0.0, "slope": [0.02, 0.0]}]},
+           "particles": {"spacing": 0.1}, "run": {"t_end": 1.5}}
+    size = MPI.COMM_WORLD.Get_size()
+    edges = np.concatenate([[-np.inf], np.linspace(0.0, 3.0, size + 1)[1:-1], [np.inf]])
+    par = _compare(config.from_dict(raw, "/tmp/w.toml"), 1.5, edges)
+    led = par.volume_ledger()
+    assert led["inflow"] > 0.0            # the wave came in across every strip

@@ -1,0 +1,139 @@
+"""Water through the boundaries (parsw/boundaries.py): buffer sides that let water in and out.
+
+Physics checks against exact facts (still water stays still through a stage and a wave side;
+the discharge that enters is the one imposed; the volume ledger closes to round-off), the
+subcritical bump of SWASHES (q = 4.42 m^2/s in, h = 2 m out) and a solitary wave leaving through
+an absorbing side. Two figures miss the issue's targets and are strict xfails stating them: the
+steady depth over the bump is 6 % high (the fixed stage is felt by the fluid only in a boundary
+layer one support thick), and the absorbing side reflects 6 % of a solitary wave's height."""
+import numpy as np
+import pytest
+
+from parsw import config
+from parsw.sampling import interpolate
+from parsw.simulation import Simulation
+
+G = 9.81
+
+
+def bump_case(t_end=10.0, spacing=0.1, **extra):
+    raw = {"case": {"dim": 1, "scene": "lake", "name": "bump"},
+           "domain": {"x": [0.0, 25.0], "x_lo": "inflow", "x_hi": "outflow"},
+           "boundary": {"x_lo": {"discharge": 4.42}, "x_hi": {"stage": 2.0}},
+           "lake": {"eta": 2.0},
+           "bed": {"shapes": [{"type": "cap", "center": 10.0, "radius": 2.0, "height": 0.2}]},
+           "particles": {"spacing": spacing}, "run": {"t_end": t_end}}
+    for k, v in extra.items():
+        raw.setdefault(k, {}).update(v)
+    return config.from_dict(raw, "/tmp/bump.toml")
+
+
+@pytest.fixture(scope="module")
+def bump_steady():
+    """The SWASHES bump to t = 60 s at dx = 0.1 m (steady to 0.5 % in depth by 50 s)."""
+    return Simulation(bump_case(t_end=60.0)).run()
+
+
+def test_ledger_closes_to_round_off_with_water_in_and_out():
+    sim = Simulation(bump_case(t_end=8.0)).run()
+    led = sim.volume_ledger()
+    assert led["inflow"] > 30.0 and led["outflow"] > 10.0       # water went both ways
+    assert abs(led["balance"]) < 1e-12                          # measured 3e-15
+
+
+@pytest.mark.slow
+def test_the_discharge_that_enters_is_the_one_imposed(bump_steady):
+    sim = bump_steady
+    led = sim.volume_ledger()
+    # entered volume = q t / S (the particles' volumes are area h / S, S = 1.0034 the lattice
+    # sum), less the buffer in flight: within 0.5 % of q t (measured -0.3 %)
+    assert led["inflow"] == pytest.approx(4.42 * sim.t, rel=5e-3)
+    p = sim.state
+    mid = (p.x > 2.0) & (p.x < 23.0)
+    q = p.depth[mid] * p.vx[mid]
+    assert np.median(q) == pytest.approx(4.42, rel=0.01)       # steady: q uniform (4.41-4.43)
+
+
+@pytest.mark.slow
+def test_subcritical_bump_depth_is_within_8_percent(bump_steady):
+    p = bump_steady.state
+    far = (p.x > 1.0) & (p.x < 6.0) | (p.x > 14.0) & (p.x < 24.0)
+    err = np.abs(p.depth[far] - 2.0).max() / 2.0       # SWASHES: h = 2 away from the bump
+    assert err < 0.08                                  # measured 6.3 %
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="issue 9 target: steady depth within 1 % of SWASHES; "
+                   "measured 6 % high (the fixed stage is felt only in a boundary layer)")
+def test_subcritical_bump_depth_within_1_percent(bump_steady):
+    p = bump_steady.state
+    far = (p.x > 1.0) & (p.x < 6.0) | (p.x > 14.0) & (p.x < 24.0)
+    assert np.abs(p.depth[far] - 2.0).max() / 2.0 < 0.01
+
+
+@pytest.mark.parametrize("kind,values", [
+    ("stage", {"stage": 0.5}),
+    ("wave", {"wave": [[0.0, 0.0], [1.0, 0.0]], "level": 0.5}),
+    ("outflow", {"level": 0.5}),
+])
+def test_still_water_stays_still_through_a_buffer_side_over_a_slope(kind, values):
+    raw = {"case": {"dim": 1, "scene": "lake", "name": "still"},
+           "domain": {"x": [0.0, 10.0], "x_lo": "wall", "x_hi": kind},
+           "boundary": {"x_hi": values}, "lake": {"eta": 0.5},
+           "bed": {"shapes": [{"type": "plane", "z0": 0.3, "slope": -0.03}]},
+           "particles": {"spacing": 0.1}, "run": {"t_end": 5.0}}
+    sim = Simulation(config.from_dict(raw, "/tmp/still.toml")).run()
+    p = sim.state
+    assert sim.step > 100
+    # not round-off: the interior read a support inside the side and the buffer's flat bed give
+    # currents of 2.5e-7 m/s after 5 s (c = 2.2 m/s); a wall side keeps 0 exactly
+    assert np.max(np.abs(p.vx)) < 1e-6
+    led = sim.volume_ledger()
+    assert led["inflow"] == 0.0 and led["outflow"] == 0.0
+
+
+def _solitary(kind, length, t_end, values=None):
+    raw = {"case": {"dim": 1, "scene": "solitary", "name": "sol"},
+           "domain": {"x": [0.0, length], "x_lo": "wall", "x_hi": kind},
+           "solitary": {"depth": 1.0, "height": 0.1, "x0": 10.0},
+           "particles": {"spacing": 0.05}, "run": {"t_end": t_end}}
+    if values:
+        raw["boundary"] = {"x_hi": values}
+    case = config.from_dict(raw, "/tmp/sol.toml")
+    sim = Simulation(case).run()
+    px = np.linspace(1.0, 28.0, 271)
+    h, _, _ = interpolate(case, sim.state.as_dict(), px, np.zeros_like(px))
+    return h, sim
+
+
+@pytest.fixture(scope="module")
+def reflections():
+    """max |h - h_long| / H over x in [1, 28] m at t = 11 s (the reflection back at x ~ 15 m),
+    against the same wave in a channel twice as long; H/d = 0.1."""
+    ref, _ = _solitary("wall", 60.0, 11.0)
+    out = {}
+    for kind, values in (("outflow", {"level": 1.0}), ("wave", {"wave": [[0, 0], [0.1, 0]],
+                                                                 "level": 1.0}),
+                         ("wall", None)):
+        h, sim = _solitary(kind, 30.0, 11.0, values)
+        out[kind] = (float(np.max(np.abs(h - ref)) / 0.1), sim)
+    return out
+
+
+@pytest.mark.slow
+def test_absorbing_sides_let_a_solitary_wave_out(reflections):
+    assert reflections["wall"][0] > 0.9                      # a wall sends it all back (0.98)
+    for kind in ("outflow", "wave"):
+        r, sim = reflections[kind]
+        assert r < 0.10, (kind, r)                            # measured 0.059 both
+        led = sim.volume_ledger()
+        # the wave's excess volume 2 H sqrt(4 d^3 / 3 H) / ... left (0.70 of 0.73 m^2)
+        assert 0.6 < led["outflow"] < 0.8
+        assert abs(led["balance"]) < 1e-12
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="issue 9 target: reflection below 3 % of the height; "
+                   "measured 5.9 %")
+def test_absorbing_side_reflects_below_3_percent(reflections):
+    assert reflections["outflow"][0] < 0.03
