@@ -281,15 +281,25 @@ class BufferSide(Side):
         self.bc = np.concatenate([self.bc, c]).astype(np.int64)
         self.own = np.concatenate([self.own, own]).astype(bool)
 
+    def realign(self):
+        """Buffer rows back on the case's lattice (after a redistribution put the fluid there):
+        the fluid that left and the moving rows are replaced by rows at the nodes' distances."""
+        self.clear()
+        self.refill()
+
     def refill(self):
-        """New lattice rows at the outer end of the wet columns whose rows do not move out:
+        """New lattice rows at the outer end of the wet columns whose rows do not move out (and
+        in every empty wet column):
         from the outermost particle (or half a spacing off the side) on, one spacing apart,
         out to the buffer depth. A row thus appears where no fluid can see it."""
         n = self.tang.size
         outer = np.full(n, -0.5 * self.dn)
         if self.bs.size:
             np.maximum.at(outer, self.bc, self.bs)
-        grow = (self.h > 0.0) & (self.vn >= 0.0)
+        empty = np.bincount(self.bc, minlength=n) == 0
+        # (an empty wet column gets its rows whatever the sign of v_n: at the start, after a
+        # realignment, when it gets wet)
+        grow = (self.h > 0.0) & ((self.vn >= 0.0) | empty)
         add = np.where(grow, np.floor((self.depth_max - outer) / self.dn + 1e-9), 0).astype(int)
         add = np.maximum(add, 0)
         if not add.any():
@@ -520,6 +530,10 @@ class Boundaries:
     def rest(self, level):
         for s in self.buffers:
             s.rest(level)
+
+    def realign(self):
+        for s in self.buffers:
+            s.realign()
 
     def buffer_rows(self, rank, size, lo, hi, width):
         """The buffer particles this rank adds to its local arrays (Buffer or None); lo, hi: its

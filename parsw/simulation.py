@@ -260,6 +260,7 @@ class Simulation:
             p = self.redistribution(p)
             self.n_global = self.redistribution.last["particles_after"]
             self.next_gid = self.n_global                 # new ids 0 .. n - 1
+            dom.boundaries.realign()                      # buffers continue the new lattice
             if dom.rank == 0:
                 self.ledger["remapped"] += self.redistribution.last["volume_change"]
             acc = None                          # new particles: evaluate them
