@@ -66,6 +66,12 @@ SCHEMA = {
         "hsml_factor": (between(1.0, 3.0), 1.3, "initial smoothing length l0 / dx"),
         "hsml_max_factor": (positive, None, "cap of the smoothing length in units of the largest l0 "
                             "(default 200 in 1D, 20 in 2D: fronts thin to h0/400 before the cap)"),
+        "hsml_min_factor": (between(0.0, 1.0), 0.0, "floor of the smoothing length in units of "
+                            "l0; 0: none. A small particle pressed on a larger one (a thin front "
+                            "slamming into a wall, a shoreline particle meeting the run-up) has a "
+                            "spurious root where its depth diverges and the step collapses; 0.1 "
+                            "(2D: depths up to 100 times a lattice particle's initial one) cuts it "
+                            "off (cases/monai.toml)"),
         "wet_depth": (positive, 1e-3, "wet threshold [m]: lattice nodes shallower than this get no "
                       "particle, at set-up and at every redistribution"),
     },

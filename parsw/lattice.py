@@ -84,6 +84,12 @@ def hsml_cap(case):
     return case.particles.hsml_max_factor * initial_hsml(case)
 
 
+def hsml_floor(case):
+    """Smallest smoothing length allowed (0: none): hsml_min_factor times the initial l0
+    (kernels/depth.py solve_depth)."""
+    return case.particles.hsml_min_factor * initial_hsml(case)
+
+
 def make_particles(case, x, y, depth0, area, vx, vy):
     """Particles on lattice nodes with volumes area h / S (S: lattice_sum), the circular kernel
     shape and global ids 0..n-1 (callers offset them where ids must stay unique)."""

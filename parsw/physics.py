@@ -19,7 +19,7 @@ from parsw.kernels.momentum import renormalise, renormalise_dh
 from parsw.kernels.neighbours import make_grid
 from parsw.kernels.records import Sph, make_support
 from parsw.kernels.smoothing import KERNEL_IDS
-from parsw.lattice import hsml_cap
+from parsw.lattice import hsml_cap, hsml_floor
 
 SKIN = 0.1          # ghosts reach 2 l_max (1 + SKIN): l may grow 10 % in a solve without a rebuild
 CELL_QUANTILE = 0.9  # cells are 2 (1 + SKIN) l_q wide, l_q this quantile of the owned l: most
@@ -42,6 +42,7 @@ class ShallowWater:
         self.tol = case.numerics.depth_tol
         self.maxiter = case.numerics.depth_maxiter
         self.cap = hsml_cap(case)
+        self.floor = hsml_floor(case)
         self.form = FORMS[case.numerics.momentum]
         self.bed = bed_of(case)
         self.has_bed = not self.bed.flat          # a flat bed costs nothing: no bed term at all
@@ -131,7 +132,8 @@ class ShallowWater:
             t1 = time.perf_counter()
             worst, nfail, nheld, iters = solve_depth(xl, yl, ml, cl, guess, p.n, self.kind, self.dim,
                                               self.tol, self.maxiter, self.cap, reach, minv, amax,
-                                              self.aniso, grid, p.depth, p.hsml, p.alpha)
+                                              self.aniso, grid, p.depth, p.hsml, p.alpha,
+                                              self.floor)
             t2 = time.perf_counter()
             st["ghost_s"] += t1 - t0
             st["depth_s"] += t2 - t1

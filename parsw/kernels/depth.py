@@ -81,13 +81,17 @@ def _collect(i, x, y, vol, radius, minv, aniso, grid, rbuf, mbuf):
 
 @njit
 def solve_depth(x, y, vol, hsml_coef, depth_guess, n_owned, kind, dim, tol, maxiter, hsml_max,
-                hsml_reach, minv, amax, aniso, grid, out_depth, out_hsml, out_alpha):
+                hsml_reach, minv, amax, aniso, grid, out_depth, out_hsml, out_alpha, hsml_min=0.0):
     """Newton-Raphson depth solve for the owned particles 0..n_owned-1.
 
     hsml_coef C_i = l_i0 h_i0^(1/d). The smoothing length is capped at min(hsml_max, hsml_reach),
     hsml_reach being half the range the ghosts cover; at the cap the depth is the plain summation
     value (a fixed point of the capped equation). A particle without neighbours (alpha = 0) is
-    isolated: l = cap, h = its self term. A step is limited to a factor 2 either way. Converged
+    isolated: l = cap, h = its self term. The smoothing length is floored at hsml_min (0: none)
+    the same way (the depth there the plain summation at hsml_min): a small particle pressed on a
+    larger one has a spurious self-consistent root at l ~ r_ij / 2 where its depth diverges (a
+    thin front slamming into a wall, a shoreline particle meeting the run-up); the floor cuts that
+    branch off. A step is limited to a factor 2 either way. Converged
     where |R|/h <= tol, checked with a last sum so that alpha belongs to the final l (a step
     accepted unchecked would leave alpha off by |dh|/h, which unbalances a lake at rest against
     its rest-state raster).
@@ -126,8 +130,11 @@ def solve_depth(x, y, vol, hsml_coef, depth_guess, n_owned, kind, dim, tol, maxi
             it += 1
             l = hsml_coef[i] * inv_pow_dim(h, dim)
             capped = l >= lim
+            floored = (not capped) and l <= hsml_min
             if capped:
                 l = lim
+            if floored:
+                l = hsml_min
             if 2.0 * l > reach:      # the support outgrew the candidates: collect again
                 reach = min(2.0 * grow * l, 2.0 * lim)
                 ncand = _collect(i, x, y, vol, reach, minv, aniso, grid, rbuf, mbuf)
@@ -138,6 +145,13 @@ def solve_depth(x, y, vol, hsml_coef, depth_guess, n_owned, kind, dim, tol, maxi
                     done = True
                     if held_by_reach:
                         n_held += 1
+                    break
+                h = s
+                continue
+            if floored:
+                if hsml_coef[i] * inv_pow_dim(s, dim) <= hsml_min:   # still at the floor: h = S(floor)
+                    h = s
+                    done = True
                     break
                 h = s
                 continue
@@ -165,14 +179,14 @@ def solve_depth(x, y, vol, hsml_coef, depth_guess, n_owned, kind, dim, tol, maxi
             lo = 0.5 * min(s_cap, (hsml_coef[i] / lim) ** dim)
             hi = max(h, s_cap)
             for _ in range(200):
-                l = min(hsml_coef[i] * inv_pow_dim(hi, dim), lim)
+                l = max(min(hsml_coef[i] * inv_pow_dim(hi, dim), lim), hsml_min)
                 s, a = _sums(kind, dim, rbuf, mbuf, ncand, l)
                 if hi - s > 0.0:
                     break
                 hi *= 2.0
             for _ in range(200):
                 h = 0.5 * (lo + hi)
-                l = min(hsml_coef[i] * inv_pow_dim(h, dim), lim)
+                l = max(min(hsml_coef[i] * inv_pow_dim(h, dim), lim), hsml_min)
                 s, a = _sums(kind, dim, rbuf, mbuf, ncand, l)
                 res = h - s
                 if abs(res) <= tol * h or hi - lo <= 4e-16 * h:
@@ -184,7 +198,7 @@ def solve_depth(x, y, vol, hsml_coef, depth_guess, n_owned, kind, dim, tol, maxi
                     lo = h
             if not done:
                 n_fail += 1
-            l = min(hsml_coef[i] * inv_pow_dim(h, dim), lim)
+            l = max(min(hsml_coef[i] * inv_pow_dim(h, dim), lim), hsml_min)
         worst = max(worst, it)
         total += it
         out_depth[i] = h

@@ -105,3 +105,35 @@ def test_wide_supports_grow_the_candidate_buffers():
     hb, lb, ab = brute_depth(i, x, y, vol, coef[i], 2, CUBIC_SPLINE)
     assert depth[i] == pytest.approx(hb, rel=1e-12)
     assert alpha[i] == pytest.approx(ab, rel=1e-10)
+
+
+def test_the_floor_cuts_off_the_diverging_root_of_a_small_particle_on_a_large_one():
+    """A particle with a 4x smaller volume (a shoreline node of the initial lattice) 0.5 mm from a
+    lattice particle, in a 2D lattice of spacing 1 (l0 = 1.3, still depth 1): guessed deep, the
+    unfloored solve finds the spurious root (l ~ r / 2, the depth diverging as r -> 0); with the
+    floor at 0.1 l0 its depth is the plain summation at the floor, bounded by the floor."""
+    g = np.arange(-4.0, 5.0)
+    X, Y = np.meshgrid(g, g, indexing="ij")
+    x = np.concatenate([[0.0005], X.ravel()])
+    y = np.concatenate([[0.0], Y.ravel()])
+    n = x.size
+    vol = np.concatenate([[0.25], np.ones(n - 1)])
+    l0 = 1.3
+    h0 = np.concatenate([[0.25], np.ones(n - 1)])
+    coef = l0 * h0 ** 0.5
+    guess = np.concatenate([[50.0], np.ones(n - 1)])
+    out = []
+    for floor in (0.0, 0.13):
+        depth, hsml, alpha = np.empty(n), np.empty(n), np.empty(n)
+        _, nfail, _, _ = solve_depth(x, y, vol, coef, guess.copy(), 1, CUBIC_SPLINE, 2, 1e-14, 100,
+                                     100.0, 100.0, *circle(n), cells(x, y, 3.0), depth, hsml,
+                                     alpha, floor)
+        assert nfail == 0
+        out.append((depth[0], hsml[0]))
+    (h_free, l_free), (h_floor, l_floor) = out
+    assert h_free > 50.0 and l_free < 0.01                  # the spurious root (measured)
+    assert l_floor == 0.13
+    r = np.hypot(x - x[0], y - y[0])
+    plain = sum(m * kernel_w(CUBIC_SPLINE, 2, rr, 0.13) for m, rr in zip(vol, r))
+    assert h_floor == pytest.approx(plain, rel=1e-12)
+    assert h_floor < 1e-3 * h_free                       # bounded: 33.6 against 5e5 (measured)
