@@ -40,6 +40,8 @@ buffer sides' values from `[boundary.<side>]` tables (parsw/config.py)."""
 import numpy as np
 
 SKIN = 0.1          # as physics.SKIN: the buffer is deep enough for l up to 2 l0 (1 + SKIN)
+GHOST = True        # a depth-imposing buffer carries 2 face - interior (the face the mean of both)
+RELAX = 4.0         # the fluid within RELAX l0 (two kernel supports) of a buffer side is relaxed to the face state
 PROBE = 2.0         # the interior state is read PROBE l0 (and half a spacing) inside a buffer side
 
 
@@ -251,6 +253,11 @@ class BufferSide(Side):
         reach the fluid less: 2.18 m against 2.12 m for a 2.0 m stage at q = 4.42 m^2/s.)"""
         out = vn < 0.0
         sup = vi < -np.sqrt(g * hi)
+        if GHOST:
+            # the face state is the mean of the fluid's and the buffer's: the buffer carries
+            # 2 face - interior (as a ghost cell for a Dirichlet value), bounded to [1/2, 3/2] face
+            wet = hi > 0.0
+            h = np.where(wet, np.clip(2.0 * h - hi, 0.5 * h, 1.5 * h), h)
         return (np.where(sup, hi, h), np.where(sup, vi, vn), np.where(sup | out, ti, 0.0))
 
     def _with_depth(self, h, hi, vi, ti):
@@ -357,6 +364,25 @@ class BufferSide(Side):
                          self.column(left["t"]), np.ones(left["s"].size, bool))
         self.refill()
         return come
+
+    def relax(self, fields):
+        """The fluid within RELAX l0 inside the side takes on the face's normal velocity,
+        fully at the side and linearly less inwards: the state the Riemann invariants give is
+        imposed on the water that crosses (the SPH fluid otherwise feels it only as a pressure
+        through one kernel support, and a fixed stage holds the interior several per cent off)."""
+        c, t = (fields["x"], fields["y"]) if self.axis == 0 else (fields["y"], fields["x"])
+        d = self.inward * (c - self.at)
+        near = np.flatnonzero((d >= 0.0) & (d < RELAX * self.l0))
+        if near.size == 0:
+            return
+        col = self.column(t[near])
+        wet = self.h[col] > 0.0
+        near, col = near[wet], col[wet]
+        w = 1.0 - d[near] / (RELAX * self.l0)
+        key = "vx" if self.axis == 0 else "vy"
+        v = fields[key]
+        vn = self.inward * v[near]
+        v[near] = self.inward * (vn + w * (self.vn[col] - vn))
 
     def crossed(self, x, y):
         """Mask of particles that crossed the side outwards."""
@@ -587,6 +613,9 @@ class Boundaries:
         from parsw.parallel.strips import owner_of
         sides = self.buffers
         x, y = fields["x"], fields["y"]
+        if RELAX:
+            for s in sides:
+                s.relax(fields)
         gone = np.zeros(x.size, bool)
         lefts = []
         for s in sides:
