@@ -152,6 +152,8 @@ class BufferSide(Side):
     state from the time and the interior state next to the side."""
     kind = None
     creates = True          # rows crossing the side become fluid
+    surface = True          # the face state fixes the surface (False: the depth) beyond it
+    imposes = True          # the face state is imposed on the fluid next to the side (relax)
 
     def __init__(self, axis, end, at, params):
         super().__init__(axis, end, at)
@@ -180,6 +182,7 @@ class BufferSide(Side):
         self.wet = case.particles.wet_depth
         self.rows = int(np.ceil(2.0 * (1.0 + SKIN) * 2.0 * self.l0 / self.dn)) + 1
         px, py = self.points(self.at)
+        self.bed = None if bed.flat else bed
         self.b = np.zeros(self.tang.size) if bed.flat else bed.at(px, py, corrected=False)[0]
         # the interior is read a kernel support (and half a spacing) inside the side
         self.probe = self.at + self.inward * (PROBE * self.l0 + 0.5 * self.dn)
@@ -194,6 +197,7 @@ class BufferSide(Side):
         self.bt = np.empty(0)                  # tangential coordinate
         self.bm = np.empty(0)                  # volume
         self.bh = np.empty(0)                  # depth
+        self.bb = np.empty(0)                  # bed under it
         self.bl = np.empty(0)                  # smoothing length
         self.bc = np.empty(0, np.int64)        # column (its state moves the particle)
         self.own = np.empty(0, bool)           # a fluid particle that left (keeps its volume)
@@ -234,8 +238,24 @@ class BufferSide(Side):
         keep = ~(~self.own & (self.h[self.bc] <= 0.0))
         if not keep.all():
             self._take(keep)
-        h = self.h[self.bc]
-        wet = h > 0.0
+        self._depths()
+
+    def _depths(self):
+        """Each buffer particle's depth from its column's face state: over the bed under it
+        (the bed goes on through the side), a surface side keeps the face's surface elevation
+        (still water stays still over a slope), a depth side (a discharge, a transmissive
+        outflow) the face's depth (uniform flow goes on down its slope); volumes scale with the
+        depth (they sit where they are)."""
+        if self.bs.size == 0:
+            self.bb = np.empty(0)
+            return
+        x, y = self.place(self.bs, self.bt)
+        self.bb = self.bed.at(x, y, corrected=False)[0] if self.bed is not None \
+            else np.zeros(self.bs.size)
+        c = self.bc
+        hf = self.h[c]
+        h = np.maximum(hf + self.b[c] - self.bb, 0.0) if self.surface else hf
+        wet = (hf > 0.0) & (h > 0.0)
         self.bm = np.where(wet, self.bm * h / np.where(wet, self.bh, 1.0), self.bm)
         self.bh = np.where(wet, h, self.bh)
 
@@ -276,7 +296,7 @@ class BufferSide(Side):
 
     # ------------------------------------------------------------------ buffer particles
     def _take(self, keep):
-        for k in ("bs", "bt", "bm", "bh", "bl", "bc", "own"):
+        for k in ("bs", "bt", "bm", "bh", "bl", "bc", "own", "bb"):
             setattr(self, k, getattr(self, k)[keep])
 
     def _append(self, s, t, m, h, l, c, own):
@@ -287,6 +307,7 @@ class BufferSide(Side):
         self.bl = np.concatenate([self.bl, l])
         self.bc = np.concatenate([self.bc, c]).astype(np.int64)
         self.own = np.concatenate([self.own, own]).astype(bool)
+        self.bb = np.concatenate([self.bb, np.zeros(np.size(s))])
 
     def realign(self):
         """Buffer rows back on the case's lattice (after a redistribution put the fluid there):
@@ -310,6 +331,7 @@ class BufferSide(Side):
         add = np.where(grow, np.floor((self.depth_max - outer) / self.dn + 1e-9), 0).astype(int)
         add = np.maximum(add, 0)
         if not add.any():
+            self._depths()
             return
         cols = np.repeat(np.arange(n), add)
         k = np.concatenate([np.arange(1, a + 1) for a in add if a > 0])
@@ -317,6 +339,7 @@ class BufferSide(Side):
         h = self.h[cols]
         self._append(s, self.tang[cols], self.area * h / self.norm, h, np.full(cols.size, self.l0),
                      cols, np.zeros(cols.size, bool))
+        self._depths()
 
     def velocity(self, c):
         """(vx, vy) of buffer particles in columns c."""
@@ -341,7 +364,7 @@ class BufferSide(Side):
         one, zero = np.ones(n), np.zeros(n)
         values = {
             "volume": m, "hsml_coef": l * h ** (1.0 / d), "vx": vx, "vy": vy, "depth": h,
-            "hsml": l, "alpha": d * h, "eta": h + self.b[c],
+            "hsml": l, "alpha": d * h, "eta": h + self.bb[sel],
             "metric": np.column_stack([one, zero, one]), "switch": one,
             "renorm": np.column_stack([one, zero, zero, one]), "grad": np.zeros((n, 4)),
             "dhx": zero, "dhy": zero,
@@ -370,6 +393,8 @@ class BufferSide(Side):
         fully at the side and linearly less inwards: the state the Riemann invariants give is
         imposed on the water that crosses (the SPH fluid otherwise feels it only as a pressure
         through one kernel support, and a fixed stage holds the interior several per cent off)."""
+        if not self.imposes:
+            return
         c, t = (fields["x"], fields["y"]) if self.axis == 0 else (fields["y"], fields["x"])
         d = self.inward * (c - self.at)
         near = np.flatnonzero((d >= 0.0) & (d < RELAX * self.l0))
@@ -403,6 +428,9 @@ class BufferSide(Side):
         for k, dt in (("bs", float), ("bt", float), ("bm", float), ("bh", float), ("bl", float),
                       ("bc", np.int64), ("own", bool)):
             setattr(self, k, np.asarray(s[k], dtype=dt))
+        x, y = self.place(self.bs, self.bt)
+        self.bb = self.bed.at(x, y, corrected=False)[0] if (self.bed is not None and self.bs.size) \
+            else np.zeros(self.bs.size)
 
 
 class Inflow(BufferSide):
@@ -410,6 +438,7 @@ class Inflow(BufferSide):
     for all columns: sum_j h_j(V) V w_j = Q with h_j from the outgoing invariant (subcritical),
     or the imposed `depth` (supercritical: both given)."""
     kind = "inflow"
+    surface = False
 
     def target(self, t, hi, vi, ti):
         q = max(self.params["discharge"](t), 0.0)
@@ -470,6 +499,14 @@ class Outflow(BufferSide):
     """Water leaves: transmissive (the interior state copied), at a fixed `stage`, or absorbing
     towards still water at `level`."""
     kind = "outflow"
+
+    @property
+    def surface(self):
+        return "stage" in self.params or "level" in self.params
+
+    @property
+    def imposes(self):            # transmissive: nothing to impose
+        return self.surface
 
     def target(self, t, hi, vi, ti):
         if "stage" in self.params:
@@ -569,15 +606,26 @@ class Boundaries:
         return Buffer.join([b for s in self.buffers if self._holds(s, rank, size)
                             and (b := s.buffer(lo, hi, width)) is not None])
 
-    def update(self, p, eta, bed_at, t, comm):
+    def update(self, p, bed_at, t, comm):
         """The buffer state of every buffer side at time t from the fluid next to it (collective:
         one sum of interpolation sums over the ranks, the result broadcast from rank 0 so that
-        every rank holds the same state). eta: the surface elevation of the owned particles;
-        bed_at(x, y): the (corrected) bed elevation."""
+        every rank holds the same state). bed_at(x, y): the (corrected) bed elevation, which
+        with the depth gives the owned particles' surface elevation."""
         sides = self.buffers
         if not sides:
             return
         from parsw.sampling import interpolate_global
+        # only the particles that can reach a probe line (the sums cost O(particles) otherwise)
+        if p.n:
+            w = 2.0 * float(p.hsml.max()) * (1.0 if self.case.case.dim == 1 or
+                                             self.case.numerics.kernel_shape != "elliptic"
+                                             else self.case.numerics.axis_ratio_max)
+            near = np.zeros(p.n, bool)
+            for s in sides:
+                c = p.x if s.axis == 0 else p.y
+                near |= np.abs(c - s.probe) <= w
+            p = p.subset(np.flatnonzero(near))
+        eta = p.depth + bed_at(p.x, p.y)
         pts = [s.points(s.probe) for s in sides]
         px = np.concatenate([a for a, _ in pts])
         py = np.concatenate([b for _, b in pts])

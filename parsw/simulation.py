@@ -95,7 +95,7 @@ class Simulation:
         bnd = self.domain.boundaries
         if bnd.buffers:
             p, ph = self.state, self.physics
-            bnd.update(p, p.depth + ph.bed_at(p.x, p.y), ph.bed_at, self.t, self.domain.comm)
+            bnd.update(p, ph.bed_at, self.t, self.domain.comm)
 
     def water_state(self):
         """What a checkpoint carries of the water through the sides (collective): the buffer

@@ -142,3 +142,101 @@ def test_absorbing_sides_let_a_solitary_wave_out(reflections):
         # the wave's excess volume 2 H sqrt(4 d^3 / 3 H) / ... left (0.70 of 0.73 m^2)
         assert 0.6 < led["outflow"] < 0.8
         assert abs(led["balance"]) < 1e-12
+
+
+def _channel(t_end, zone=False):
+    """A 20 m x 2 m channel of slope S = 0.01, Manning n = 0.03, q = 0.5 m^2/s entering at x = 0
+    and the stage of the normal depth h_n = (n q / sqrt(S))^(3/5) = 0.320 m at x = 20 m, from a
+    lake at h_n over the outlet; with `zone`, reeds (n = 0.09) along y < 0.6 m the whole length."""
+    n, s, q, w, length = 0.03, 0.01, 0.5, 2.0, 20.0
+    hn = (n * q / np.sqrt(s)) ** 0.6
+    raw = {"case": {"dim": 2, "scene": "lake", "name": "normal"},
+           "domain": {"x": [0.0, length], "y": [0.0, w], "x_lo": "inflow", "x_hi": "outflow",
+                      "y_sides": "wall"},
+           "boundary": {"x_lo": {"discharge": q * w}, "x_hi": {"stage": hn}},
+           "lake": {"eta": s * length + hn},
+           "bed": {"shapes": [{"type": "plane", "z0": s * length, "slope": [-s, 0.0]}]},
+           "friction": {"manning": n}, "particles": {"spacing": 0.2}, "run": {"t_end": t_end}}
+    if zone:
+        raw["friction"]["zones"] = {"reeds": {"n": 0.09, "polygon": [[-1.0, -1.0], [21.0, -1.0],
+                                                                      [21.0, 0.6], [-1.0, 0.6]]}}
+    sim = Simulation(config.from_dict(raw, "/tmp/normal.toml")).run()
+    p = sim.state
+    mid = (p.x > 5.0) & (p.x < 15.0)
+    return sim, p, mid, hn
+
+
+@pytest.mark.slow
+def test_a_sloping_channel_reaches_the_manning_normal_depth():
+    sim, p, mid, hn = _channel(60.0)
+    assert np.mean(p.depth[mid]) == pytest.approx(hn, rel=0.02)        # measured +0.34 %
+    assert np.mean(p.depth[mid] * p.vx[mid]) == pytest.approx(0.5, rel=0.02)
+    assert abs(sim.volume_ledger()["balance"]) < 1e-12
+
+
+@pytest.mark.slow
+def test_a_friction_zone_slows_the_flow_in_it():
+    """Reeds along one bank: slower there than in the open part, by less than Manning's 1/3 at
+    equal depth (the open water drags the reeds' water along; measured 0.47)."""
+    sim, p, mid, hn = _channel(60.0, zone=True)
+    reeds, open_ = mid & (p.y < 0.5), mid & (p.y > 1.0)
+    ratio = np.mean(p.vx[reeds]) / np.mean(p.vx[open_])
+    assert 1.0 / 3.0 < ratio < 0.6
+    assert np.mean(p.depth[mid]) > hn * 1.05        # the rougher channel runs deeper (+20 %)
+
+
+@pytest.mark.xfail(strict=True, reason="defect: a transmissive outflow (no stage, no level) holds "
+                   "the water back like a weir: out / in = 0.30 after 60 s (the interior fills)")
+def test_a_transmissive_outflow_passes_the_discharge():
+    raw = {"case": {"dim": 1, "scene": "lake", "name": "t"},
+           "domain": {"x": [0.0, 20.0], "x_lo": "inflow", "x_hi": "outflow"},
+           "boundary": {"x_lo": {"discharge": 0.5}}, "lake": {"eta": 0.32},
+           "particles": {"spacing": 0.1}, "run": {"t_end": 60.0}}
+    led = Simulation(config.from_dict(raw, "/tmp/t.toml")).run().volume_ledger()
+    assert led["outflow"] > 0.8 * led["inflow"]
+
+
+BUMP_TOML = """
+[case]
+dim = 1
+scene = "lake"
+[domain]
+x = [0.0, 25.0]
+x_lo = "inflow"
+x_hi = "outflow"
+[boundary.x_lo]
+discharge = "q.csv"
+[boundary.x_hi]
+stage = 2.0
+[lake]
+eta = 2.0
+[bed]
+shapes = [{type = "cap", center = 10.0, radius = 2.0, height = 0.2}]
+[particles]
+spacing = 0.2
+[run]
+t_end = 6.0
+[output]
+checkpoint_every = 3.0
+snapshot_every = 0.0
+"""
+
+
+def test_a_restart_through_inflow_continues_bit_for_bit(tmp_path):
+    from parsw.cli import run_case
+    from parsw.io.state import read_state
+    (tmp_path / "q.csv").write_text("t,q\n0,0\n2,4.42\n10,4.42\n")   # a hydrograph file
+    case = tmp_path / "bump.toml"
+    case.write_text(BUMP_TOML)
+    assert run_case(str(case), tmp_path / "full", quiet=True) == 0
+    ckpt = sorted((tmp_path / "full" / "checkpoints").glob("ckpt_*.h5"))[0]
+    assert run_case(str(case), tmp_path / "again", restart_path=str(ckpt), quiet=True) == 0
+    fa, aa = read_state(tmp_path / "full" / "final.h5")
+    fb, ab = read_state(tmp_path / "again" / "final.h5")
+    assert aa["step"] == ab["step"] and aa["time"] == ab["time"]
+    for k in fa:
+        assert np.array_equal(fa[k], fb[k]), k
+    import json
+    la = json.loads((tmp_path / "full" / "run.json").read_text())["volume_ledger"]
+    lb = json.loads((tmp_path / "again" / "run.json").read_text())["volume_ledger"]
+    assert la == lb and la["inflow"] > 10.0 and abs(la["balance"]) < 1e-12
