@@ -598,6 +598,17 @@ class Boundaries:
         for s in self.buffers:
             s.realign()
 
+    def cfl_time(self, g):
+        """min l0 / (sqrt(g h_B) + |v_B|) over the wet buffer columns (inf without): water that is
+        about to come in limits the step too (a dry start has no particle yet)."""
+        t = np.inf
+        for s in self.buffers:
+            wet = s.h > 0.0
+            if wet.any():
+                t = min(t, float(np.min(s.l0 / (np.sqrt(g * s.h[wet]) + np.abs(s.vn[wet])
+                                                   + np.abs(s.vt[wet])))))
+        return t
+
     def buffer_rows(self, rank, size, lo, hi, width):
         """The buffer particles this rank adds to its local arrays (Buffer or None); lo, hi: its
         strip (finite ends for the end strips)."""

@@ -19,7 +19,7 @@ from parsw.kernels.momentum import renormalise, renormalise_dh
 from parsw.kernels.neighbours import make_grid
 from parsw.kernels.records import Sph, make_support
 from parsw.kernels.smoothing import KERNEL_IDS
-from parsw.lattice import hsml_cap, hsml_floor
+from parsw.lattice import hsml_cap, hsml_floor, initial_hsml
 
 SKIN = 0.1          # ghosts reach 2 l_max (1 + SKIN): l may grow 10 % in a solve without a rebuild
 CELL_QUANTILE = 0.9  # cells are 2 (1 + SKIN) l_q wide, l_q this quantile of the owned l: most
@@ -42,6 +42,7 @@ class ShallowWater:
         self.tol = case.numerics.depth_tol
         self.maxiter = case.numerics.depth_maxiter
         self.cap = hsml_cap(case)
+        self.l0 = initial_hsml(case)
         self.floor = hsml_floor(case)
         self.form = FORMS[case.numerics.momentum]
         self.bed = bed_of(case)
@@ -120,6 +121,8 @@ class ShallowWater:
         # the largest semi-axis here, from the last solve (or carried by migrated particles)
         self.lmax = float((p.hsml * amax).max()) if p.n else 0.0
         lq = dom.max(np.quantile(p.hsml * amax, CELL_QUANTILE) if p.n else 0.0)
+        if not lq > 0.0:               # no water anywhere yet (a dry start, water to come in)
+            lq = self.l0
         cell = 2.0 * (1.0 + SKIN) * lq
         drift = dom.max(self.drift(p))
         while True:

@@ -215,6 +215,9 @@ class Simulation:
         p = self.state
         nm = self.case.numerics
         local = min_cfl_time(p.vx, p.vy, p.depth, self._cfl_lengths(), p.n, nm.gravity)
+        bnd = self.domain.boundaries
+        if bnd.buffers:
+            local = min(local, bnd.cfl_time(nm.gravity))
         return nm.cfl * self.domain.min(local)
 
     def check_step(self, dt):

@@ -83,11 +83,17 @@ def initial_particles(case):
     order. Raises EmptyScene if no lattice node is wet."""
     from parsw.lattice import make_particles
     p = make_particles(case, *scene_of(case).particles(case))
-    if p.n == 0:
+    if p.n == 0 and not _brings_water(case):
         raise EmptyScene(f"{case.path}: [case] scene = {case.case.scene!r}: no lattice node is wet "
                          f"(every depth at most [particles] wet_depth = {case.particles.wet_depth:g} "
                          "m, or covered by obstacles); expected water somewhere in the domain")
     return p
+
+
+def _brings_water(case):
+    """Whether a side lets water in (inflow, stage, wave): then the domain may start dry."""
+    d = case.domain
+    return any(k in ("inflow", "stage", "wave") for k in (d.x_lo, d.x_hi, d.y_lo, d.y_hi))
 
 
 def rest_level(case):

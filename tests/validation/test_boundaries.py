@@ -240,3 +240,29 @@ def test_a_restart_through_inflow_continues_bit_for_bit(tmp_path):
     la = json.loads((tmp_path / "full" / "run.json").read_text())["volume_ledger"]
     lb = json.loads((tmp_path / "again" / "run.json").read_text())["volume_ledger"]
     assert la == lb and la["inflow"] > 10.0 and abs(la["balance"]) < 1e-12
+
+
+@pytest.mark.slow
+def test_a_river_floods_a_dry_channel_to_its_normal_depth():
+    """No water at t = 0: q = 1 m^2/s enters a dry channel of slope 0.01 with Manning n = 0.03
+    (the smoothing-length floor keeps the thin front's step: hsml_min_factor = 0.2); the front
+    runs down, and the steady flow takes the normal depth h_n = (n q / sqrt(S))^(3/5) = 0.486 m."""
+    raw = {"case": {"dim": 1, "scene": "lake", "name": "dry"},
+           "domain": {"x": [0.0, 50.0], "x_lo": "inflow", "x_hi": "outflow"},
+           "boundary": {"x_lo": {"discharge": 1.0}, "x_hi": {"level": -1.0}},
+           "lake": {"eta": -1.0},
+           "bed": {"shapes": [{"type": "plane", "z0": 0.5, "slope": -0.01}]},
+           "friction": {"manning": 0.03},
+           "particles": {"spacing": 0.25, "hsml_min_factor": 0.2}, "run": {"t_end": 60.0}}
+    sim = Simulation(config.from_dict(raw, "/tmp/dry.toml"))
+    assert sim.state.n == 0
+    sim.run(t_end=10.0)
+    assert 25.0 < sim.state.x.max() < 45.0                   # the front (measured 33.4 m)
+    sim.run()
+    p = sim.state
+    far = (p.x > 24.0) & (p.x < 46.0)
+    hn = (0.03 * 1.0 / 0.1) ** 0.6
+    assert np.mean(p.depth[far]) == pytest.approx(hn, rel=0.02)      # measured -0.6 %
+    assert np.mean(p.depth[far] * p.vx[far]) == pytest.approx(1.0, rel=0.01)
+    led = sim.volume_ledger()
+    assert led["initial"] == 0.0 and abs(led["balance"]) < 1e-12
