@@ -266,3 +266,33 @@ def test_a_river_floods_a_dry_channel_to_its_normal_depth():
     assert np.mean(p.depth[far] * p.vx[far]) == pytest.approx(1.0, rel=0.01)
     led = sim.volume_ledger()
     assert led["initial"] == 0.0 and abs(led["balance"]) < 1e-12
+
+
+@pytest.mark.slow
+def test_monai_valley_floods_at_a_coarse_spacing():
+    """cases/monai.toml at twice its spacing to t = 18 s: the measured incident wave comes in
+    through x = 0, reaches the gauges in front of the valley around t = 15 s and floods dry land
+    (the shipped spacing: ch5 / ch7 / ch9 peaks 37 / 38 / 42 mm at 18.4 / 17.0 / 17.5 s)."""
+    from tests.conftest import ROOT
+    case = config.with_overrides(config.load(ROOT / "cases" / "monai.toml"),
+                                 ["particles.spacing=0.056", "run.t_end=18.0"])
+    sim = Simulation(case)
+    times, ch7 = [], []
+    px, py = np.array([case.gauges["ch7"][0]]), np.array([case.gauges["ch7"][1]])
+
+    def gauge(s, dt):
+        from parsw.sampling import interpolate_global
+        p = s.state
+        _, _, _, e = interpolate_global(case, s.domain.comm, p, px, py,
+                                        p.depth + s.physics.bed_at(p.x, p.y),
+                                        s.physics.bed_at(px, py))
+        times.append(s.t)
+        ch7.append(float(e[0]))
+
+    sim.run(hooks=[gauge])
+    times, ch7 = np.array(times), np.array(ch7)
+    assert np.max(np.abs(ch7[times < 12.0])) < 0.005            # before the wave: still
+    assert np.max(ch7) > 0.015                                  # the wave (38 mm at dx 0.028)
+    assert 14.0 < times[np.argmax(ch7 > 0.005)] < 16.5          # arrival (15.0 s at dx 0.028)
+    led = sim.volume_ledger()
+    assert led["inflow"] > 0.05 and abs(led["balance"]) < 1e-12
