@@ -435,8 +435,9 @@ class BufferSide(Side):
 
 class Inflow(BufferSide):
     """A discharge Q(t) over the side (2D, m^3/s; 1D: q(t), m^2/s) at one normal velocity V
-    for all columns: sum_j h_j(V) V w_j = Q with h_j from the outgoing invariant (subcritical),
-    or the imposed `depth` (supercritical: both given)."""
+    for all columns: sum_j h_j(V) V w_j = Q with h_j from the outgoing invariant (subcritical;
+    where that gives supercritical water, the critical depth), or the imposed `depth` as well
+    (supercritical: both given)."""
     kind = "inflow"
     surface = False
 
@@ -472,7 +473,16 @@ class Inflow(BufferSide):
             if up - lo <= 1e-15 * up:
                 break
         v = 0.5 * (lo + up)
-        return depths(v), np.full(hi.size, v), np.zeros(hi.size)
+        h = depths(v)
+        wet = h > 0.0
+        if wet.any() and v * v > self.g * float(np.mean(h[wet])):
+            # supercritical: a discharge alone cannot fix the depth (both characteristics come
+            # in), and the invariant would lock the inlet into a shallow jet; the critical depth
+            # (q^2 / g)^(1/3) of the mean unit discharge is the least deep water that carries q
+            hc = ((q / float(w * wet.sum())) ** 2 / self.g) ** (1.0 / 3.0)
+            h = np.where(wet, np.maximum(h, hc), 0.0)
+            v = q / float((h * w).sum())
+        return h, np.full(hi.size, v), np.zeros(hi.size)
 
 
 class Stage(BufferSide):

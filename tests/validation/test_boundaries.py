@@ -83,6 +83,30 @@ def test_subcritical_bump_steady_state_against_swashes(bump_steady):
     assert np.mean(eta) == pytest.approx(np.interp(10.0, x, h + topo), abs=0.01)
 
 
+@pytest.mark.slow
+def test_macdonald_channel_with_friction_against_swashes(tmp_path):
+    """MacDonald's long channel (SWASHES 1 2 1 2): q = 2 m^2/s into a dry channel, h = 0.748 m
+    out, Manning n = 0.033 over the bed made for the analytic steady depth (SWASHES' topography as
+    a 1D DEM); compared outside the boundaries' relaxation layers (4 l0 = 26 m at dx = 5 m)."""
+    x, h, u, topo = _swashes_steady(1, 2, 1, 2, 1000)
+    dem = tmp_path / "macdonald.asc"
+    dem.write_text(f"ncols {x.size}\nnrows 1\nxllcenter {x[0]}\nyllcenter 0\ncellsize "
+                   f"{x[1] - x[0]}\nNODATA_value -9999\n" + " ".join(f"{z:.9g}" for z in topo) + "\n")
+    raw = {"case": {"dim": 1, "scene": "lake", "name": "macdonald"},
+           "domain": {"x": [0.0, 1000.0], "x_lo": "inflow", "x_hi": "outflow"},
+           "boundary": {"x_lo": {"discharge": 2.0}, "x_hi": {"stage": float(h[-1] + topo[-1])}},
+           "lake": {"eta": -10.0}, "bed": {"dem": str(dem), "outside": "clamp"},
+           "friction": {"manning": 0.033},
+           "particles": {"spacing": 5.0, "hsml_min_factor": 0.2}, "run": {"t_end": 3000.0}}
+    sim = Simulation(config.from_dict(raw, str(tmp_path / "m.toml"))).run()
+    p = sim.state
+    inside = (p.x > 26.0) & (p.x < 974.0)
+    ref = np.interp(p.x[inside], x, h)
+    err = np.abs(p.depth[inside] - ref) / ref
+    assert err.max() < 0.02, err.max()                       # measured 1.3 % (mean 0.05 %)
+    assert abs(sim.volume_ledger()["balance"]) < 1e-12
+
+
 @pytest.mark.parametrize("kind,values", [
     ("stage", {"stage": 0.5}),
     ("wave", {"wave": [[0.0, 0.0], [1.0, 0.0]], "level": 0.5}),
@@ -185,6 +209,7 @@ def test_a_friction_zone_slows_the_flow_in_it():
     assert np.mean(p.depth[mid]) > hn * 1.05        # the rougher channel runs deeper (+20 %)
 
 
+@pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason="defect: a transmissive outflow (no stage, no level) holds "
                    "the water back like a weir: out / in = 0.30 after 60 s (the interior fills)")
 def test_a_transmissive_outflow_passes_the_discharge():
