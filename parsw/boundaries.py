@@ -154,6 +154,7 @@ class BufferSide(Side):
     creates = True          # rows crossing the side become fluid
     surface = True          # the face state fixes the surface (False: the depth) beyond it
     imposes = True          # the face state is imposed on the fluid next to the side (relax)
+    probe_l0 = PROBE        # where the interior is read, in l0 inside the side
 
     def __init__(self, axis, end, at, params):
         super().__init__(axis, end, at)
@@ -185,7 +186,7 @@ class BufferSide(Side):
         self.bed = None if bed.flat else bed
         self.b = np.zeros(self.tang.size) if bed.flat else bed.at(px, py, corrected=False)[0]
         # the interior is read a kernel support (and half a spacing) inside the side
-        self.probe = self.at + self.inward * (PROBE * self.l0 + 0.5 * self.dn)
+        self.probe = self.at + self.inward * (self.probe_l0 * self.l0 + 0.5 * self.dn)
         n = self.tang.size
         self.h, self.vn, self.vt = np.zeros(n), np.zeros(n), np.zeros(n)
         self.depth_max = (self.rows - 0.5) * self.dn       # the outermost row's distance
@@ -515,8 +516,11 @@ class Outflow(BufferSide):
         return "stage" in self.params or "level" in self.params
 
     @property
-    def imposes(self):            # transmissive: nothing to impose
-        return self.surface
+    def probe_l0(self):
+        """A transmissive side's face state is the interior's: read beyond the relaxation layer
+        (within it, the layer relaxed towards what it reads holds any state: a weir)."""
+        return PROBE if self.surface else RELAX + 1.0
+
 
     def target(self, t, hi, vi, ti):
         if "stage" in self.params:

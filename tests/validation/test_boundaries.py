@@ -210,15 +210,19 @@ def test_a_friction_zone_slows_the_flow_in_it():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="defect: a transmissive outflow (no stage, no level) holds "
-                   "the water back like a weir: out / in = 0.30 after 60 s (the interior fills)")
 def test_a_transmissive_outflow_passes_the_discharge():
+    """No stage, no level: the interior state goes on through the side; after the inflow's bore
+    has left, what comes in goes out (out / in 0.92 by 40 s, 0.30 when the interior was read
+    inside the relaxation layer) and the channel keeps its depth."""
     raw = {"case": {"dim": 1, "scene": "lake", "name": "t"},
            "domain": {"x": [0.0, 20.0], "x_lo": "inflow", "x_hi": "outflow"},
            "boundary": {"x_lo": {"discharge": 0.5}}, "lake": {"eta": 0.32},
-           "particles": {"spacing": 0.1}, "run": {"t_end": 60.0}}
-    led = Simulation(config.from_dict(raw, "/tmp/t.toml")).run().volume_ledger()
-    assert led["outflow"] > 0.8 * led["inflow"]
+           "particles": {"spacing": 0.1}, "run": {"t_end": 40.0}}
+    sim = Simulation(config.from_dict(raw, "/tmp/t.toml")).run()
+    led = sim.volume_ledger()
+    assert led["outflow"] > 0.85 * led["inflow"]
+    assert np.mean(sim.state.depth) < 0.5                  # not filling up (0.40; 1.14 before)
+    assert abs(led["balance"]) < 1e-12
 
 
 BUMP_TOML = """
