@@ -63,6 +63,12 @@ class Side:
     def wrap(self, p):
         """Bring particles that left through a periodic side in through its partner."""
 
+    @staticmethod
+    def sample_images(pts, axis, end, lo, hi, cell):
+        """Images this kind of side adds in point sampling (parsw/sampling.py) to the points
+        pts = [source index, x, y, sign of vx, sign of vy] within `cell` of it: none."""
+        return pts
+
 
 class Open(Side):
     """Water runs on past the side (a truncated kernel; particles that leave are no longer
@@ -80,6 +86,15 @@ class Wall(Side):
         if self.end == 0:
             return axis, "wall", at, lambda a, b: np.flatnonzero((a, b)[axis] < at + width)
         return axis, "wall", at, lambda a, b: np.flatnonzero((a, b)[axis] > at - width)
+
+    @staticmethod
+    def sample_images(pts, axis, end, lo, hi, cell):
+        """Mirror images (the normal velocity's sign flipped): a gauge by a wall reads the full
+        depth, not the half-support sum."""
+        at = (lo, hi)[end]
+        a = pts[1 + axis]
+        near = np.flatnonzero(a < at + cell) if end == 0 else np.flatnonzero(a > at - cell)
+        return _images(pts, axis, near, 2.0 * at - a[near], True)
 
     def reflect(self, p, gap):
         """A particle that ended a step closer than `gap` (a quarter of the initial spacing;
@@ -118,10 +133,43 @@ class Periodic(Side):
         return axis, "periodic", -self.period, \
             lambda a, b: np.flatnonzero((a, b)[axis] >= hi - width)
 
+    @staticmethod
+    def sample_images(pts, axis, end, lo, hi, cell):
+        """Shifted copies across the pair (once, from the low side)."""
+        if end == 1:
+            return pts
+        a = pts[1 + axis]
+        period = hi - lo
+        near_lo, near_hi = np.flatnonzero(a < lo + cell), np.flatnonzero(a > hi - cell)
+        pts = _images(pts, axis, near_lo, a[near_lo] + period, False)
+        return _images(pts, axis, near_hi, a[near_hi] - period, False)
+
     def wrap(self, p):
         if self.end == 0:                 # once per pair
             pos = "x" if self.axis == 0 else "y"
             setattr(p, pos, self.lo + np.mod(getattr(p, pos) - self.lo, self.period))
+
+
+def _images(pts, axis, near, moved, flip):
+    """pts = [source index, x, y, sx, sy] with images of the entries `near` appended: coordinate
+    `axis` replaced by `moved`, the sign of that velocity component flipped when `flip`."""
+    out = [np.concatenate([a, a[near]]) for a in pts]
+    n = pts[0].size
+    out[1 + axis][n:] = moved
+    if flip:
+        out[3 + axis][n:] *= -1.0
+    return out
+
+
+def sampling_images(case, pts, cell):
+    """The images every side of the case adds in point sampling (x sides, then y sides, so that
+    corners get images of images): Side.sample_images of each side's kind."""
+    d = case.domain
+    for axis, names, (lo, hi) in ((0, ("x_lo", "x_hi"), d.x),) + (
+            ((1, ("y_lo", "y_hi"), d.y),) if case.case.dim == 2 else ()):
+        for end, name in enumerate(names):
+            pts = SIDE_KINDS[getattr(d, name)].sample_images(pts, axis, end, lo, hi, cell)
+    return pts
 
 
 class Buffer:

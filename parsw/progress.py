@@ -50,6 +50,8 @@ class Progress:
 
     def report(self, sim, dt, now=None, final=False):
         n = sim.count()
+        # the last line carries the volume ledger where water went in or out (collective)
+        led = sim.volume_ledger() if final and sim.domain.boundaries.buffers else None
         if sim.domain.rank != 0:
             return
         now = time.perf_counter() if now is None else now
@@ -61,6 +63,9 @@ class Progress:
             eta = float("nan")             # not known before a step after the first
         text = (f"t = {sim.t:9.3f} / {self.t_end:g} s  step {sim.step:7d}  dt = {dt:.3e} s  "
                 f"{n} particles  wall {wall:7.1f} s  ETA " + (f"{eta:7.1f} s" if eta == eta else "    ..."))
+        if led is not None:
+            text += (f"  volume in {led['inflow']:.4g} out {led['outflow']:.4g} stored "
+                     f"{led['stored']:.4g} (balance {led['balance']:.1e})")
         if self.live:
             frac = min(max(sim.t / self.t_end, 0.0), 1.0)
             bar = "#" * int(30 * frac) + "-" * (30 - int(30 * frac))

@@ -7,39 +7,11 @@ walls by mirror images (normal velocity reversed), as in the physics: a gauge ne
 the full depth, not the half-support sum."""
 import numpy as np
 
+from parsw.boundaries import sampling_images
 from parsw.kernels.anisotropic import inverse_metric
 from parsw.kernels.interpolate import finish_points, point_sums
 from parsw.kernels.neighbours import make_grid
 from parsw.kernels.smoothing import KERNEL_IDS
-
-
-def _images(pts, axis, near, moved, flip):
-    """Append images of the entries `near` of pts = [idx, x, y, sx, sy] (source particle, position,
-    velocity signs): coordinate `axis` replaced by `moved`, the sign of that velocity component
-    flipped when `flip` (a wall)."""
-    out = [np.concatenate([a, a[near]]) for a in pts]
-    n = pts[0].size
-    out[1 + axis][n:] = moved
-    if flip:
-        out[3 + axis][n:] *= -1.0
-    return out
-
-
-def _side_images(pts, axis, kinds, lo, hi, cell):
-    """Periodic images (shifted by the period) or wall images (mirrored) along one axis."""
-    a = pts[1 + axis]
-    if kinds[0] == "periodic":
-        period = hi - lo
-        near_lo, near_hi = np.flatnonzero(a < lo + cell), np.flatnonzero(a > hi - cell)
-        pts = _images(pts, axis, near_lo, a[near_lo] + period, False)
-        return _images(pts, axis, near_hi, a[near_hi] - period, False)
-    for end, kind in enumerate(kinds):
-        if kind == "wall":
-            a = pts[1 + axis]
-            at = (lo, hi)[end]
-            near = np.flatnonzero(a < at + cell) if end == 0 else np.flatnonzero(a > at - cell)
-            pts = _images(pts, axis, near, 2.0 * at - a[near], True)
-    return pts
 
 
 def local_sums(case, parts, px, py, extra=None):
@@ -59,12 +31,8 @@ def local_sums(case, parts, px, py, extra=None):
     else:
         minv, amax = np.empty((0, 3)), np.ones(x.size)
     cell = 2.0 * float((get("hsml") * amax).max())
-    d = case.domain
     pts = [np.arange(x.size), x, y, np.ones(x.size), np.ones(x.size)]
-    pts = _side_images(pts, 0, (d.x_lo, d.x_hi), *d.x, cell)
-    if case.case.dim == 2:
-        pts = _side_images(pts, 1, (d.y_lo, d.y_hi), *d.y, cell)
-    idx, x, y, sx, sy = pts
+    idx, x, y, sx, sy = sampling_images(case, pts, cell)
     if aniso:                 # a mirror image's kernel is mirrored: M^-1 xy changes sign
         minv = minv[idx].copy()
         minv[:, 1] *= sx * sy
