@@ -249,9 +249,7 @@ def _run(case, out, comm, restart_path, quiet):
     from parsw.health import RunFault, newton_fault
     from parsw.io.checkpoint import read_checkpoint
     from parsw.physics import DepthSolveError
-    from parsw.io.state import write_json, write_profile_csv, write_state
     from parsw.output import Output
-    from parsw.plot import plot_dam_break, plot_snapshot
     from parsw.progress import Progress
     from parsw.scenes import EmptyScene
     from parsw.simulation import Simulation
@@ -305,49 +303,63 @@ def _run(case, out, comm, restart_path, quiet):
     ledger = sim.volume_ledger()
     n = sim.count()
     parts = sim.gather()
-    if comm.Get_rank() == 0:
-        state = out / "final.h5"
-        write_state(state, parts, sim.t, sim.step, case_text, bed)
-        from parsw.scenes import scene_of
-        errors, prof = scene_of(case).errors(case, parts, sim.t, bed)
-        png = out / "depth.png"
-        if prof is not None:
-            write_profile_csv(out / "profile.csv", prof)
-            pictured = plot_dam_break(png, case, parts, prof, sim.t)
-        else:
-            pictured = plot_snapshot(png, state)
-        steps = sim.step - (restart["step"] if restart else 0)
-        summary = dict(case=case.case.name, ranks=comm.Get_size(), particles=n, steps=steps,
-                       step=sim.step, time=sim.t, setup_s=t1 - t0, run_s=t2 - t1,
-                       wall_per_step_s=(t2 - t1) / max(steps, 1),
-                       particle_steps_per_s=sim.particle_steps / max(t2 - t1, 1e-300),
-                       redistributions=sim.redistribution.count, rebalances=sim.rebalances,
-                       snapshots=output.snapshot_count, snapshot_s=output.snapshot_s,
-                       checkpoints=output.checkpoint_count, checkpoint_s=output.checkpoint_s,
-                       volume_change=volume1 / volume0 - 1, well_balancing=sim.well_balancing,
-                       volume_ledger=ledger,
-                       **errors)
-        write_json(out / "run.json", summary)
-        print(f"{case.case.name}: {n} particles, {sim.step} steps to t = {sim.t:.3f} s on "
-              f"{comm.Get_size()} rank(s): setup {t1 - t0:.2f} s, run {t2 - t1:.2f} s "
-              f"({sim.particle_steps / max(t2 - t1, 1e-300):.3g} particle-steps/s"
-              + (f", {sim.redistribution.count} redistributions" if sim.redistribution.count else "")
-              + ")")
-        if "l1_depth_over_h0" in errors:
-            print(f"L1 error of depth / h0 = {errors['l1_depth_over_h0']:.4%}, of velocity / c0 = "
-                  f"{errors['l1_velocity_over_c0']:.4%}")
-        else:
-            for k, v in errors.items():
-                print(f"{k.replace('_', ' ')}: {v:.4g}")
-        print(f"volume change {volume1 / volume0 - 1:.1e}" + (
-            f"; ledger: in {ledger['inflow']:.6g}, out {ledger['outflow']:.6g}, stored "
-            f"{ledger['stored']:.6g} m^(d+1), balance {ledger['balance']:.1e}"
-            if ledger["inflow"] or ledger["outflow"] else ""))
-        print(f"state:   {state.resolve()}")
-        if prof is not None:
-            print(f"profile: {(out / 'profile.csv').resolve()}")
-        print(f"summary: {(out / 'run.json').resolve()}")
-        for p in written:
-            print(f"output:  {Path(p).resolve()}")
-        print(f"picture: {png.resolve()}" if pictured else "picture: none (matplotlib is not installed)")
+    if comm.Get_rank() != 0:
+        return 0
+    try:
+        return _finish(case, out, comm, sim, parts, n, ledger, volume0, volume1, written, restart,
+                       case_text, bed, t0, t1, t2)
+    except OSError as e:               # disk full, folder removed: one line, no partial file
+        return _fail(comm, f"{e.filename or out}: the final output could not be written "
+                     f"({e.strerror or e}); the files already written are whole", 2)
+
+
+def _finish(case, out, comm, sim, parts, n, ledger, volume0, volume1, written, restart,
+            case_text, bed, t0, t1, t2):
+    """Rank 0: final.h5, profile, picture, run.json and the summary lines."""
+    from parsw.io.state import write_json, write_profile_csv, write_state
+    from parsw.plot import plot_dam_break, plot_snapshot
+    state = out / "final.h5"
+    write_state(state, parts, sim.t, sim.step, case_text, bed)
+    from parsw.scenes import scene_of
+    errors, prof = scene_of(case).errors(case, parts, sim.t, bed)
+    png = out / "depth.png"
+    if prof is not None:
+        write_profile_csv(out / "profile.csv", prof)
+        pictured = plot_dam_break(png, case, parts, prof, sim.t)
+    else:
+        pictured = plot_snapshot(png, state)
+    steps = sim.step - (restart["step"] if restart else 0)
+    summary = dict(case=case.case.name, ranks=comm.Get_size(), particles=n, steps=steps,
+                   step=sim.step, time=sim.t, setup_s=t1 - t0, run_s=t2 - t1,
+                   wall_per_step_s=(t2 - t1) / max(steps, 1),
+                   particle_steps_per_s=sim.particle_steps / max(t2 - t1, 1e-300),
+                   redistributions=sim.redistribution.count, rebalances=sim.rebalances,
+                   snapshots=output.snapshot_count, snapshot_s=output.snapshot_s,
+                   checkpoints=output.checkpoint_count, checkpoint_s=output.checkpoint_s,
+                   volume_change=volume1 / volume0 - 1, well_balancing=sim.well_balancing,
+                   volume_ledger=ledger,
+                   **errors)
+    write_json(out / "run.json", summary)
+    print(f"{case.case.name}: {n} particles, {sim.step} steps to t = {sim.t:.3f} s on "
+          f"{comm.Get_size()} rank(s): setup {t1 - t0:.2f} s, run {t2 - t1:.2f} s "
+          f"({sim.particle_steps / max(t2 - t1, 1e-300):.3g} particle-steps/s"
+          + (f", {sim.redistribution.count} redistributions" if sim.redistribution.count else "")
+          + ")")
+    if "l1_depth_over_h0" in errors:
+        print(f"L1 error of depth / h0 = {errors['l1_depth_over_h0']:.4%}, of velocity / c0 = "
+              f"{errors['l1_velocity_over_c0']:.4%}")
+    else:
+        for k, v in errors.items():
+            print(f"{k.replace('_', ' ')}: {v:.4g}")
+    print(f"volume change {volume1 / volume0 - 1:.1e}" + (
+        f"; ledger: in {ledger['inflow']:.6g}, out {ledger['outflow']:.6g}, stored "
+        f"{ledger['stored']:.6g} m^(d+1), balance {ledger['balance']:.1e}"
+        if ledger["inflow"] or ledger["outflow"] else ""))
+    print(f"state:   {state.resolve()}")
+    if prof is not None:
+        print(f"profile: {(out / 'profile.csv').resolve()}")
+    print(f"summary: {(out / 'run.json').resolve()}")
+    for p in written:
+        print(f"output:  {Path(p).resolve()}")
+    print(f"picture: {png.resolve()}" if pictured else "picture: none (matplotlib is not installed)")
     return 0

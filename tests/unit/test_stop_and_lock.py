@@ -91,3 +91,27 @@ def test_the_wall_limit_stops_with_a_checkpoint(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "wall limit of 1 s was reached" in err and "checkpoint" in err, err
     assert len(list((tmp_path / "out" / "checkpoints").glob("ckpt_*.h5"))) == 1
+
+
+def test_a_full_disk_at_the_final_output_is_one_line_and_no_partial_file(tmp_path, capsys,
+                                                                          monkeypatch):
+    """ENOSPC while the final state is written (8 h5py tracebacks before): exit 2, one line naming
+    the folder and the cause; final.h5 is not left half written, no temporary file stays."""
+    import errno
+    import parsw.io.state as state
+
+    def full(path, *a, **k):
+        with state.atomic_path(path) as tmp:
+            with open(tmp, "wb") as f:
+                f.write(b"partial")
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+    monkeypatch.setattr(state, "write_state", full)
+    case = write_case(tmp_path, t_end=1.0, ckpt=0.0)
+    out = tmp_path / "out"
+    assert run_case(case, out, quiet=True) == 2
+    err = capsys.readouterr().err
+    assert "final output could not be written" in err and "No space left" in err
+    assert "Traceback" not in err
+    assert not (out / "final.h5").exists()
+    assert not [p for p in out.iterdir() if p.name.endswith(".tmp") or p.name.startswith(".")
+                and p.name != NAME]
