@@ -660,6 +660,15 @@ class Boundaries:
         for s in self.buffers:
             s.realign()
 
+    def past_open(self, x, y):
+        """Mask of the points past an open side (water that ran out of the domain)."""
+        m = np.zeros(np.shape(x), bool)
+        for s in self.sides:
+            if s.kind == "open" and np.isfinite(s.at):
+                c = x if s.axis == 0 else y
+                m |= (c < s.at) if s.end == 0 else (c > s.at)
+        return m
+
     def cfl_time(self, g):
         """min l0 / (sqrt(g h_B) + |v_B|) over the wet buffer columns (inf without): water that is
         about to come in limits the step too (a dry start has no particle yet)."""

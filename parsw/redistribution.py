@@ -28,6 +28,7 @@ strips are rebalanced (Domain.rebalance) so every rank owns the same number of n
 import numpy as np
 
 from parsw.lattice import axes, make_particles, wall_gap
+from parsw.particles import Particles
 from parsw.kernels.anisotropic import inverse_metric
 from parsw.kernels.mls import mls_points
 from parsw.kernels.neighbours import make_grid
@@ -147,6 +148,14 @@ class Redistribution:
         dom = self.domain
         case = self.case
         local = self._local(p)
+        n_before = dom.sum(p.n)
+        # water past an open side has left the domain: it keeps its particles, and the remap
+        # (onto the domain's lattice) keeps the volume inside, never refilling what left
+        past = dom.boundaries.past_open(p.x, p.y)
+        beyond = None
+        if dom.any(past.any()):
+            beyond = p.subset(np.flatnonzero(past))
+            p = p.subset(np.flatnonzero(~past))
         px, py, area = self.nodes(p, local[-1])
         val, s, used, _ = self._mls(local, px, py)
         bed = self.physics.bed
@@ -189,10 +198,18 @@ class Redistribution:
             new.vy += dp[1] * weight
         offset = dom.comm.exscan(n_new) if dom.size > 1 else 0
         new.gid += int(offset or 0)
+        volume_change = dom.sum(float(new.volume.sum())) - v_old
+        shepard = dom.sum(int((keep & (used == 0)).sum()))
+        if beyond is not None:            # ids after all the new ones
+            n_all = dom.sum(n_new)
+            off = dom.comm.exscan(beyond.n) if dom.size > 1 else 0
+            beyond.gid = n_all + int(off or 0) + np.arange(beyond.n, dtype=np.int64)
+            new = Particles(**{k: np.concatenate([getattr(new, k), getattr(beyond, k)])
+                               for k in new.as_dict()})
+            n_new = new.n
         self.count += 1
-        self.last = dict(particles_before=dom.sum(p.n), particles_after=dom.sum(n_new),
-                         shepard_nodes=dom.sum(int((keep & (used == 0)).sum())),
-                         volume_change=dom.sum(float(new.volume.sum())) - v_old)
+        self.last = dict(particles_before=n_before, particles_after=dom.sum(n_new),
+                         shepard_nodes=shepard, volume_change=volume_change)
         return new
 
 

@@ -92,3 +92,22 @@ def test_redistribution_keeps_volume_and_momentum_exactly():
         assert abs((new.volume * a).sum() - (p.volume * b).sum()) < 1e-12 * (p.volume * np.abs(p.vx)).sum()
     assert np.array_equal(new.gid, np.arange(new.n))
     assert np.all(new.mxx == 1.0) and np.all(new.mxy == 0.0)
+
+
+def test_water_that_left_through_an_open_side_is_not_put_back():
+    """Ritter's front runs out through an open x_hi; redistribution remaps the water inside the
+    domain only (before, all of it went back onto the domain's lattice: 5.9 m^2 stayed out of
+    the 100 m^2 that left)."""
+    from tests.conftest import CASES
+    case = config.with_overrides(config.load(CASES / "dambreak_1d.toml"),
+                                 ["domain.x_hi=\"open\"", "particles.spacing=10.0",
+                                  "redistribution.every=10", "run.t_end=80.0"])
+    sim = Simulation(case)
+    x1 = case.domain.x[1]
+    v0 = sim.total("volume")
+    outside = []
+    sim.run(hooks=[lambda s, dt: outside.append(float(s.state.volume[s.state.x > x1].sum()))])
+    assert sim.redistribution.count >= 10
+    assert outside[-1] > 0.01 * v0                       # water did leave
+    assert np.all(np.diff(outside) >= -1e-9 * v0)        # and none came back
+    assert sim.total("volume") == pytest.approx(v0, rel=1e-13)
