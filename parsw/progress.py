@@ -51,7 +51,8 @@ class Progress:
     def report(self, sim, dt, now=None, final=False):
         n = sim.count()
         # the last line carries the volume ledger where water went in or out (collective)
-        led = sim.volume_ledger() if final and sim.domain.boundaries.buffers else None
+        sides = getattr(getattr(sim.domain, "boundaries", None), "buffers", None)
+        led = sim.volume_ledger() if final and sides else None
         if sim.domain.rank != 0:
             return
         now = time.perf_counter() if now is None else now
