@@ -306,14 +306,14 @@ def _run(case, out, comm, restart_path, quiet):
     if comm.Get_rank() != 0:
         return 0
     try:
-        return _finish(case, out, comm, sim, parts, n, ledger, volume0, volume1, written, restart,
-                       case_text, bed, t0, t1, t2)
+        return _finish(case, out, comm, sim, output, parts, n, ledger, volume0, volume1, written,
+                       restart, case_text, bed, t0, t1, t2)
     except OSError as e:               # disk full, folder removed: one line, no partial file
         return _fail(comm, f"{e.filename or out}: the final output could not be written "
                      f"({e.strerror or e}); the files already written are whole", 2)
 
 
-def _finish(case, out, comm, sim, parts, n, ledger, volume0, volume1, written, restart,
+def _finish(case, out, comm, sim, output, parts, n, ledger, volume0, volume1, written, restart,
             case_text, bed, t0, t1, t2):
     """Rank 0: final.h5, profile, picture, run.json and the summary lines."""
     from parsw.io.state import write_json, write_profile_csv, write_state
