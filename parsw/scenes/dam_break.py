@@ -1,5 +1,12 @@
 """Dam break: water at rest behind a dam at x = dam_x, released at t = 0 (Ritter on a dry bed,
-Stoker on a wet one; over a non-flat bed the depths are surface levels above the bed's zero)."""
+Stoker on a wet one).
+
+Each side of the dam is set by a depth or by a level, never both: depth_upstream /
+depth_downstream are depths above the local bed (over a sloping bed the water follows the bed),
+level_upstream / level_downstream are surface elevations (the water surface is flat and the
+depth is level - bed, dry where the bed is above the level). On a flat bed (no [bed]) the two
+mean the same. The upstream side needs one of its pair; the downstream side may have neither
+(a dry bed in front of the dam)."""
 import numpy as np
 
 from parsw.checks import REQUIRED, finite, nonneg, positive
@@ -7,42 +14,86 @@ from parsw.lattice import columns, spacing, wet
 
 SECTION = {
     "dam_x": (finite, REQUIRED, "position of the dam [m]"),
-    "depth_upstream": (positive, REQUIRED, "depth behind the dam (x < dam_x) [m]; over a bed, "
-                       "the surface level above the bed's zero"),
-    "depth_downstream": (nonneg, 0.0, "depth in front of the dam [m]; 0 is a dry bed"),
+    "depth_upstream": (positive, None, "depth above the local bed behind the dam (x < dam_x) "
+                       "[m]; or level_upstream, exactly one of the two"),
+    "level_upstream": (finite, None, "surface elevation behind the dam [m] (a flat surface over "
+                       "the bed: depth = level - bed); or depth_upstream, exactly one of the two"),
+    "depth_downstream": (nonneg, None, "depth above the local bed in front of the dam [m]; 0 is "
+                         "a dry bed (the default where level_downstream is not set either)"),
+    "level_downstream": (finite, None, "surface elevation in front of the dam [m] (depth = "
+                         "level - bed, dry where the bed is higher); or depth_downstream, at "
+                         "most one of the two"),
 }
+
+PAIRS = {"upstream": ("depth_upstream", "level_upstream"),
+         "downstream": ("depth_downstream", "level_downstream")}
+
+
+def side(d, which):
+    """(value, is_level) of one side of the dam: the depth or the level it was given by."""
+    depth_key, level_key = PAIRS[which]
+    level = getattr(d, level_key)
+    if level is not None:
+        return level, True
+    return getattr(d, depth_key) or 0.0, False
+
+
+def flat_depth(d, which):
+    """The depth of one side on a flat bed (no [bed]: a level is then the depth)."""
+    v, is_level = side(d, which)
+    return max(v, 0.0) if is_level else v
 
 
 def lattice(case):
-    """depth_upstream on [x_lo, dam_x), depth_downstream on [dam_x, x_hi): global arrays (x, y,
-    depth0, area) on a cell-centred lattice, ordered by x then y."""
+    """The upstream side on [x_lo, dam_x), the downstream one on [dam_x, x_hi): global arrays
+    (x, y, value, area, is_level) on a cell-centred lattice, ordered by x then y; value is the
+    depth where is_level is false, the surface elevation where it is true."""
     d = case.dam_break
     x0, x1 = case.domain.x
     dx, dy = spacing(case)
-    parts = [(columns(x0, d.dam_x, dx), d.depth_upstream)]
-    if d.depth_downstream > 0.0:
+    parts = [(columns(x0, d.dam_x, dx), *side(d, "upstream"))]
+    down, down_is_level = side(d, "downstream")
+    if down_is_level or down > 0.0:
         # the downstream lattice continues the upstream one across the dam
         start = x0 + dx * np.floor((d.dam_x - x0) / dx + 1e-9)
-        parts.append((columns(start, x1, dx), d.depth_downstream))
-    xc = np.concatenate([cols for cols, _ in parts])
-    hc = np.concatenate([np.full(cols.size, h) for cols, h in parts])
+        parts.append((columns(start, x1, dx), down, down_is_level))
+    xc = np.concatenate([cols for cols, _, _ in parts])
+    hc = np.concatenate([np.full(cols.size, h) for cols, h, _ in parts])
+    lc = np.concatenate([np.full(cols.size, lv) for cols, _, lv in parts])
     if case.case.dim == 1:
-        return xc, np.zeros_like(xc), hc, np.full(xc.size, dx)
+        return xc, np.zeros_like(xc), hc, np.full(xc.size, dx), lc
     yc = columns(*case.domain.y, dy)
     X, Y = np.meshgrid(xc, yc, indexing="ij")
-    return X.ravel(), Y.ravel(), np.repeat(hc, yc.size), np.full(X.size, dx * dy)
+    return (X.ravel(), Y.ravel(), np.repeat(hc, yc.size), np.full(X.size, dx * dy),
+            np.repeat(lc, yc.size))
 
 
 def particles(case):
-    x, y, h, area = lattice(case)
-    if case.bed.shapes or case.bed.dem:
+    x, y, h, area, is_level = lattice(case)
+    if not _flat(case):
         from parsw.bathymetry import bed_of
-        h = h - bed_of(case)(x, y)
+        # a level is a surface elevation: the depth is what lies above the bed
+        h = np.where(is_level, h - bed_of(case)(x, y), h)
+    elif is_level.any():
+        h = np.maximum(h, 0.0)
     return wet(case, x, y, area, h)
 
 
 def check(case, err):
     d = case.dam_break
+    for which, (depth_key, level_key) in PAIRS.items():
+        given = [k for k in (depth_key, level_key) if getattr(d, k) is not None]
+        if len(given) == 2:
+            raise err(f"[dam_break] {depth_key} = {getattr(d, depth_key)}, {level_key} = "
+                      f"{getattr(d, level_key)}", f"expected one of the two: {depth_key} (depth "
+                      f"above the local bed) or {level_key} (surface elevation)")
+        if not given and which == "upstream":
+            raise err(f"[dam_break] {depth_key} / {level_key}", f"missing; expected one of the "
+                      f"two: {depth_key} (depth above the local bed, a positive number) or "
+                      f"{level_key} (surface elevation, a finite number)")
+    if _flat(case) and d.level_upstream is not None and d.level_upstream <= 0.0:
+        raise err(f"[dam_break] level_upstream = {d.level_upstream}", "expected a level above "
+                  "the flat bed (0): no water behind the dam otherwise")
     x0, x1 = case.domain.x
     if not x0 < d.dam_x <= x1:
         raise err(f"[dam_break] dam_x = {d.dam_x}", f"expected a position inside ({x0}, {x1}]")
@@ -58,12 +109,14 @@ def defaults(case):
     0.108 % at dx 5 against 0.166 % with the variational form, at the same cost). The MUSCL Vila
     form is more accurate still (0.071 %) but not the default: the front's impact on an end wall
     at dx 10 stops it (tests/validation/test_stability.py), where Vila's survives."""
+    d = {}
+    if case.dam_break.level_downstream is None:
+        d["dam_break.depth_downstream"] = 0.0           # neither given: a dry bed downstream
     if case.case.dim == 2:
-        d = {"numerics.kernel_shape": "elliptic", "redistribution.every": 20}
+        d.update({"numerics.kernel_shape": "elliptic", "redistribution.every": 20})
         if _flat(case):
             d["numerics.momentum"] = "vila"
-        return d
-    return {}
+    return d
 
 
 def _flat(case):
@@ -88,7 +141,8 @@ def profile(case, parts, t, n_points=2000, n_lines=4):
         hs.append(h)
         us.append(u)
     d = case.dam_break
-    he, ue = stoker(px, t, d.dam_x, d.depth_upstream, d.depth_downstream, case.numerics.gravity)
+    he, ue = stoker(px, t, d.dam_x, flat_depth(d, "upstream"), flat_depth(d, "downstream"),
+                    case.numerics.gravity)
     return dict(x=px, depth=np.mean(hs, axis=0), velocity=np.mean(us, axis=0),
                 depth_exact=he, velocity_exact=ue)
 
@@ -97,7 +151,7 @@ def l1(case, parts, t):
     """(L1 of depth over the channel / h0 (ANUGA's measure), L1 of velocity over the wet part of
     the exact solution / sqrt(g h0), profile)."""
     prof = profile(case, parts, t)
-    h0 = case.dam_break.depth_upstream
+    h0 = flat_depth(case.dam_break, "upstream")
     l1h = float(np.mean(np.abs(prof["depth"] - prof["depth_exact"])) / h0)
     wet_ = prof["depth_exact"] > 0
     c0 = np.sqrt(case.numerics.gravity * h0)

@@ -143,7 +143,7 @@ scene = "dam_break"
 x = [0.0, 100.0]
 [dam_break]
 dam_x = 20.0
-depth_upstream = 32.0
+level_upstream = 32.0
 [bed]
 shapes = [{type = "plane", z0 = 30.0, slope = [-0.3]}]
 [particles]
