@@ -167,6 +167,8 @@ def dry_run(case, comm):
 def keys():
     """Print the case-file schema: [section] key = default  # meaning."""
     from parsw.config import FREE_SECTIONS, REQUIRED, SCHEMA
+    print("# every case-file key: default, meaning, what it accepts. The equations behind them: "
+          "docs/physics.md; from Python: docs/api.md")
     for section, table in SCHEMA.items():
         print(f"[{section}]")
         for key, (check, default, meaning) in table.items():

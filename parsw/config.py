@@ -58,7 +58,7 @@ SCHEMA = {
                           "rest state's residual is removed (false: the plain scheme)"),
         "outside": (choice("refuse", "clamp"), "refuse", "a DEM that does not cover the domain: "
                      "refuse the case, or clamp (the edge cells' values extend outwards)"),
-        "terrain_following": (boolean, False, "the steep-bed acceleration (physics.md 3) with the bed "
+        "terrain_following": (boolean, False, "the steep-bed acceleration (docs/physics.md 3) with the bed "
                               "curvature"),
     },
     "particles": {

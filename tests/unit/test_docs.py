@@ -45,3 +45,29 @@ def test_import_parsw_loads_neither_mpi_nor_numba_and_exports_lazily():
     r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True,
                        text=True, timeout=120)
     assert r.returncode == 0, r.stderr
+
+
+PHYSICS = ROOT / "docs" / "physics.md"
+
+
+def test_physics_md_has_the_sections_the_code_cites():
+    text = PHYSICS.read_text()
+    headings = re.findall(r"^## (\d+)\. ", text, flags=re.M)
+    assert headings == [str(k) for k in range(1, 10)]
+    for item in ("9a", "9b", "9e", "9f"):
+        assert f"**{item} " in text, item
+    for ref in ("De Leffe", "Vacondio", "Vila", "SWASHES", "Bonet"):
+        assert ref in text, ref
+    for form in ("variational", "vila", "eta_gradient", "vila_muscl"):
+        assert f"**{form}**" in text, form
+
+
+def test_readme_and_keys_point_to_docs():
+    readme = (ROOT / "README.md").read_text()
+    assert re.findall(r"(?<![/\w])physics\.md", readme) == []      # always docs/physics.md
+    assert "docs/physics.md" in readme and "docs/api.md" in readme
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    r = subprocess.run([sys.executable, "-m", "parsw", "keys"], cwd=ROOT, env=env,
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0 and "docs/physics.md" in r.stdout.splitlines()[0]
+    assert "level_upstream" in r.stdout
