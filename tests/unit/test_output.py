@@ -341,6 +341,9 @@ class _Sim:
     class domain:
         rank, size, comm = 0, 1, None
 
+        class boundaries:           # no buffer side: the last line carries no ledger
+            buffers = ()
+
     def __init__(self):
         self.t, self.step = 0.0, 0
 
