@@ -1,12 +1,24 @@
 """The flood map: the maxima reached on a raster over the domain of the depth, the surface
-elevation, the speed and the depth x speed (the hazard product, m^2/s), and the arrival time (the
-first time the depth there exceeded `output.arrival_depth`).
+elevation, the speed and the depth x speed (the hazard product, m^2/s), the arrival time (the
+first time the depth there exceeded `output.arrival_depth`) and the wet duration (the simulated
+time during which it exceeded it).
 
 Every step each rank raises the cells under its own particles (kernels/raster.py); the ranks'
 maxima are combined only when the map is written (a maximum of maxima; the arrival is kept as the
-maximum of -t, so that it reduces the same way), so the map costs one pass over the particles per
-step and no communication. Cells never wet read NODATA (-9999) in the ESRI ASCII grids and NaN in
-flood.h5.
+maximum of -t, so that it reduces the same way), so the maxima cost one pass over the particles
+per step and no communication. The wet duration cannot be a maximum of the ranks' own durations
+(a cell wet under one rank's particles in one step and another's in the next would count once):
+every step each rank marks the cells its particles make wet (a cell whose centre lies within
+one smoothing length of a particle deeper than arrival_depth; the maxima's footprint, half the
+particle spacing, leaves holes that move from step to step where the flow stretches the
+particles apart along one direction, which a maximum fills over time but a duration would not;
+so the duration's front can lead the arrival's by about a smoothing length), the marks are combined over the ranks (one Allreduce MAX of nx x ny
+bytes per step, none on one rank), and every rank adds that step's dt to the cells wet anywhere.
+So the duration is the same array on every rank, whatever the rank count, and sums the same dt
+in the same order (a restart continues it bit for bit). A cell counts as wet over a step when it
+is wet at the step's end; a cell wet the whole run reads t_end (to rounding). Cells never wet
+read NODATA (-9999) in the ESRI ASCII grids and NaN in flood.h5 (the wet duration too: NaN where
+the depth never exceeded arrival_depth, like the arrival time).
 
 The raster is the DEM's own grid where the bed is a DEM (same cell and alignment, over the
 domain, the DEM's .prj beside every grid), else cells of output.flood_cell (default twice the
@@ -19,14 +31,19 @@ from parsw.io.atomic import atomic_path
 from parsw.io.raster import write_esri_ascii
 from parsw.kernels.raster import raster_max
 
-# layer -> (meaning, unit); arrival_time is kept as the maximum of -t
-LAYERS = {
+# layer -> (meaning, unit): the maxima, reduced over ranks with MAX; arrival_time is kept as the
+# maximum of -t
+MAXIMA = {
     "max_depth": ("largest depth reached", "m"),
     "max_eta": ("highest surface elevation reached", "m"),
     "max_speed": ("largest depth-averaged speed |v| reached", "m/s"),
     "max_depth_speed": ("largest depth x speed reached (hazard)", "m^2/s"),
     "arrival_time": ("first time the depth exceeded output.arrival_depth", "s"),
 }
+# every layer written (flood_<layer>.asc, flood.h5) and checkpointed (output/flood_<layer>)
+LAYERS = dict(MAXIMA, wet_duration=(
+    "simulated time during which the depth exceeded output.arrival_depth (a step counts when "
+    "the cell is wet at its end)", "s"))
 
 
 def _dem_grid(case):
@@ -65,9 +82,13 @@ class FloodMap:
             self.y0 = -0.5 * self.cell
             self.ny = 1
         self.arrival_depth = case.output.arrival_depth
-        self.layers = np.full((len(LAYERS), self.nx, self.ny), -np.inf)
+        self.layers = np.full((len(MAXIMA), self.nx, self.ny), -np.inf)
+        self.wet_duration = np.zeros((self.nx, self.ny))   # the same on every rank
+        self._wet = np.empty((1, self.nx, self.ny))         # this step's wet cells (scratch)
 
-    def update(self, p, bed=None, t=0.0):
+    def update(self, p, bed=None, t=0.0, dt=0.0, comm=None):
+        """Raise the maxima under p's particles at time t; add dt to the wet duration of the
+        cells wet (on any rank of comm: collective when comm has several ranks) at t."""
         eta = p.depth if bed is None else p.depth + bed
         speed = np.hypot(p.vx, p.vy)
         arrived = np.where(p.depth > self.arrival_depth, -t, -np.inf)
@@ -75,22 +96,36 @@ class FloodMap:
         spacing = np.sqrt(p.volume / p.depth) if self.dim == 2 else p.volume / p.depth
         raster_max(p.x, p.y, values, 0.5 * spacing, p.n, self.x0, self.y0, self.cell,
                    self.nx, self.ny, self.layers)
+        if dt > 0.0:
+            self._wet.fill(0.0)
+            wet = (p.depth > self.arrival_depth).astype(float)[None, :]
+            raster_max(p.x, p.y, wet, p.hsml, p.n, self.x0, self.y0, self.cell,
+                       self.nx, self.ny, self._wet)
+            mask = self._wet[0] > 0.0
+            if comm is not None and comm.Get_size() > 1:
+                from parsw.parallel.mpi import MPI
+                mine = mask.view(np.uint8)
+                mask = np.empty_like(mine)
+                comm.Allreduce(mine, mask, op=MPI.MAX)
+                mask = mask.view(bool)
+            self.wet_duration[mask] += dt
 
     def reduced_layers(self, comm):
-        """Collective: the layers' maxima over all ranks, as kept (-inf where never wet, the
-        arrival as -t): what a checkpoint stores, so that any rank count restarts."""
+        """Collective: {layer: (nx, ny) array} over all ranks, as kept (the maxima -inf where
+        never wet, the arrival as -t; the wet duration as it is, the same on every rank): what a
+        checkpoint stores, so that any rank count restarts."""
         from parsw.parallel.mpi import MPI
         g = np.empty_like(self.layers)
         comm.Allreduce(self.layers, g, op=MPI.MAX)
-        return g
+        return dict(zip(MAXIMA, g), wet_duration=self.wet_duration.copy())
 
     def reduced(self, comm):
         """Collective: the maps over all ranks, {name: (nx, ny) array}, NaN where never wet
-        (never arrived)."""
+        (never arrived; the wet duration NaN where never arrived)."""
         g = self.reduced_layers(comm)
-        g = np.where(np.isfinite(g), g, np.nan)
-        maps = dict(zip(LAYERS, g))
+        maps = {k: np.where(np.isfinite(v), v, np.nan) for k, v in g.items()}
         maps["arrival_time"] = -maps["arrival_time"]
+        maps["wet_duration"][np.isnan(maps["arrival_time"])] = np.nan
         return maps
 
     def write(self, out, maps):
@@ -121,10 +156,15 @@ class FloodMap:
 
     def state(self):
         """The per-rank layers as flat arrays (a checkpoint's output/flood_<layer>)."""
-        return dict(zip(LAYERS, self.layers.copy()))
+        return dict(zip(MAXIMA, self.layers.copy()), wet_duration=self.wet_duration.copy())
 
-    def restore(self, st):
-        """Layers of a checkpoint; those it lacks (written before they existed) start empty."""
-        for k, name in enumerate(LAYERS):
-            if name in st:
-                self.layers[k] = np.array(st[name], dtype=float)
+    def restore(self, st, maxima=True):
+        """Layers of a checkpoint; those it lacks (written before they existed) start empty
+        (a wet duration from 0 at the restart). maxima=False: only the wet duration (the ranks
+        other than 0, whose maxima start empty: a max of maxima)."""
+        if maxima:
+            for k, name in enumerate(MAXIMA):
+                if name in st:
+                    self.layers[k] = np.array(st[name], dtype=float)
+        if "wet_duration" in st:
+            self.wet_duration[...] = np.array(st["wet_duration"], dtype=float)

@@ -47,16 +47,17 @@ class Output:
         return min(stops) if stops else None
 
     def __call__(self, sim, dt):
-        self._observe(sim)
+        self._observe(sim, dt)
         if self.ckpt_every > 0 and sim.t >= self.next_ckpt - TOL * max(1.0, self.next_ckpt):
             while self.next_ckpt <= sim.t + TOL * max(1.0, sim.t):
                 self.next_ckpt += self.ckpt_every
             self.checkpoint(sim)
 
-    def _observe(self, sim):
+    def _observe(self, sim, dt=0.0):
         if self.flood is not None:
             p = sim.state
-            self.flood.update(p, None if self.bed is None else self.bed(p.x, p.y), sim.t)
+            self.flood.update(p, None if self.bed is None else self.bed(p.x, p.y), sim.t, dt,
+                              self.comm)
         self.gauges.sample(sim)
         if self.snapshots is not None and sim.t >= self.next_snap - TOL * max(1.0, self.next_snap):
             self._snapshot(sim)
@@ -93,7 +94,7 @@ class Output:
         st = self.state()
         if self.flood is not None:    # the maxima over all ranks, so any rank count can restart
             st["arrays"].update({f"flood_{k}": v for k, v in
-                                 zip(LAYERS, self.flood.reduced_layers(self.comm))})
+                                 self.flood.reduced_layers(self.comm).items()})
         t0 = time.perf_counter()
         write_checkpoint(path, sim, self.case_text, st, self.parallel)
         self.checkpoint_s += time.perf_counter() - t0
@@ -122,9 +123,10 @@ class Output:
         self.gauges.restore(dict(times=a.get("gauge_times", []), values=a.get("gauge_values", []),
                                  next_t=s["gauge_next"]))
         if self.flood is not None and "flood_max_depth" in a:
-            # the maxima so far live on rank 0; the others start empty (a max of maxima)
-            if self.comm.Get_rank() == 0:
-                self.flood.restore({k: a[f"flood_{k}"] for k in LAYERS if f"flood_{k}" in a})
+            # the maxima so far live on rank 0; the others start empty (a max of maxima); the
+            # wet duration is the same on every rank
+            self.flood.restore({k: a[f"flood_{k}"] for k in LAYERS if f"flood_{k}" in a},
+                               maxima=self.comm.Get_rank() == 0)
 
     # -- the end of the run -------------------------------------------------------------------
     def finish(self, sim):

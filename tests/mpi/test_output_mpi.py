@@ -66,7 +66,7 @@ def test_gauges_and_flood_map_equal_one_rank(runs):
                 assert np.allclose(fp[g][q][...], fs[g][q][...], rtol=1e-10, atol=1e-10), (g, q)
         assert np.max(fp["front/depth"][...]) > 1.0
     with h5py.File(d / "par" / "flood.h5") as fp, h5py.File(d / "ser" / "flood.h5") as fs:
-        assert set(fp) == set(fs) and "arrival_time" in fp
+        assert set(fp) == set(fs) and {"arrival_time", "wet_duration"} <= set(fp)
         for name in fs:               # every layer, the arrival time included (a max of -t)
             a, b = fp[name][...], fs[name][...]
             assert np.array_equal(np.isnan(a), np.isnan(b)), name
@@ -84,6 +84,10 @@ def test_restart_at_n_ranks_bit_for_bit(runs):
         assert aa["step"] == ab["step"]
         for k in a:
             assert np.array_equal(a[k], b[k]), k
+        with h5py.File(d / "par" / "flood.h5") as fa, h5py.File(d / "restarted" / "flood.h5") as fb:
+            assert "wet_duration" in fa
+            for name in fa:           # the maxima and the wet duration continue bit for bit
+                assert np.array_equal(fa[name][...], fb[name][...], equal_nan=True), name
 
 
 @pytest.mark.skipif(not has_mpio(), reason="h5py without MPI: only the fallback exists")

@@ -163,8 +163,37 @@ def test_flood_map_speed_hazard_and_arrival(full_run):
     assert np.nanmax(sp) < 2.5 * c0 and np.nanmax(sp) > c0         # the front runs at ~2 c0
     assert np.all(hz[np.isfinite(hz)] <= (d * sp)[np.isfinite(hz)] * (1 + 1e-5) + 1e-6)
     with h5py.File(out / "flood.h5") as f:
-        assert set(f) == {"max_depth", "max_eta", "max_speed", "max_depth_speed", "arrival_time"}
+        assert set(f) == {"max_depth", "max_eta", "max_speed", "max_depth_speed", "arrival_time",
+                          "wet_duration"}
         assert f["arrival_time"].attrs["unit"] == "s"
+
+
+def test_flood_map_wet_duration(full_run):
+    # the reservoir is wet the whole run: t_end (the sum of every step's dt); below the dam a cell
+    # is wet from the front's passage on (Ritter: it never dries by 10 s), so its duration is
+    # shorter downstream, about t_end less the arrival (the wet mask reaches a smoothing length
+    # around the wet particles, the arrival's footprint half a spacing: at most a cell ahead)
+    case_path, out = full_run
+    with h5py.File(out / "flood.h5") as f:
+        dur, arr = f["wet_duration"][...].T, f["arrival_time"][...].T
+        assert f["wet_duration"].attrs["unit"] == "s"
+        assert "arrival_depth" in f["wet_duration"].attrs["meaning"]
+    asc, x0, _, cell = read_esri_ascii(out / "flood_wet_duration.asc")
+    assert np.array_equal(np.isnan(asc), np.isnan(arr))            # NODATA where never arrived
+    assert np.allclose(asc[~np.isnan(asc)], dur[~np.isnan(dur)], rtol=1e-5)
+    xc = x0 + (np.arange(dur.shape[0]) + 0.5) * cell
+    assert np.all(dur[xc < 900] == pytest.approx(10.0, rel=1e-12))  # the reservoir: all of t_end
+    front = (xc > 1000) & np.isfinite(arr).all(axis=1)
+    assert front.sum() >= 5
+    d, a = dur[front], arr[front]
+    assert np.all(d > 0) and np.all(d <= 10.0 * (1 + 1e-12))
+    first = d.max(axis=1)
+    assert np.all(np.diff(first) <= 1e-12) and first[0] > first[-1] + 5.0     # later downstream
+    # no holes behind the front: the duration is the time since the front came, within a cell's
+    # passage (the front runs at about 2 c0: a 20 m cell in 0.3 s; a step is at most 0.66 s)
+    prev = np.concatenate([[0.0], a.min(axis=1)[:-1]])             # the upstream cell's arrival
+    assert np.all(first >= 10.0 - a.min(axis=1) - 1e-9)
+    assert np.all(first <= 10.0 - prev + 0.7)
 
 
 def test_restart_continues_bit_for_bit(full_run, tmp_path):
@@ -178,6 +207,9 @@ def test_restart_continues_bit_for_bit(full_run, tmp_path):
     assert np.array_equal(np.loadtxt(out / "gauges.csv", delimiter=",", skiprows=1),
                           np.loadtxt(res / "gauges.csv", delimiter=",", skiprows=1))
     assert (out / "flood_max_depth.asc").read_text() == (res / "flood_max_depth.asc").read_text()
+    with h5py.File(out / "flood.h5") as a, h5py.File(res / "flood.h5") as b:
+        for name in a:
+            assert np.array_equal(a[name][...], b[name][...], equal_nan=True), name
 
 
 def test_restart_reads_checkpoints_written_before_the_volume_rename(full_run, tmp_path):
