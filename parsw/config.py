@@ -166,6 +166,9 @@ SCHEMA = {
                        "DEM, else twice the particle spacing"),
         "arrival_depth": (positive, 0.01, "flood map: the arrival time of a cell is the first time "
                           "its depth exceeds this [m]"),
+        "raster_format": (choice("asc", "tif"), "asc", "flood-map rasters: \"asc\" ESRI ASCII grids "
+                          "(with the DEM's .prj beside them), \"tif\" GeoTIFF (float32, the DEM's CRS "
+                          "inside; needs rasterio)"),
         "progress_every": (positive, 5.0, "wall seconds between progress reports"),
         "checkpoint_on_signal": (boolean, True, "on SIGTERM / SIGINT (and run.wall_limit) write a "
                                  "checkpoint before stopping"),
@@ -525,6 +528,7 @@ def _check_consistency(c):
             raise _err(p, f"[bed] dem = {c.bed.dem!r}", str(e)) from None
         _check_dem_covers(c, raster)
     _check_friction(c)
+    _check_raster_format(c)
     _check_obstacles(c)
     _check_names(c)
     _check_size(c)
@@ -663,6 +667,17 @@ def _check_obstacles(c):
     if not obstacles_of(c).clear(X.ravel(), Y.ravel(), 0.0).any():
         raise _err(c.path, "[obstacles]", "the obstacles cover the whole domain; expected room "
                    "for water")
+
+
+def _check_raster_format(c):
+    """GeoTIFF flood maps need rasterio: refused before any work without it."""
+    if c.output.flood_map and c.output.raster_format == "tif":
+        try:
+            import rasterio  # noqa: F401
+        except ImportError:
+            raise _err(c.path, '[output] raster_format = "tif"', "GeoTIFF flood maps need "
+                       "rasterio, which is not importable (pip install rasterio, or parsw[geo]); "
+                       'or set raster_format = "asc" (ESRI ASCII grids)') from None
 
 
 def _check_names(c):

@@ -21,14 +21,15 @@ read NODATA (-9999) in the ESRI ASCII grids and NaN in flood.h5 (the wet duratio
 the depth never exceeded arrival_depth, like the arrival time).
 
 The raster is the DEM's own grid where the bed is a DEM (same cell and alignment, over the
-domain, the DEM's .prj beside every grid), else cells of output.flood_cell (default twice the
+domain, the DEM's .prj beside every grid, or its CRS inside every GeoTIFF with
+output.raster_format = "tif"), else cells of output.flood_cell (default twice the
 particle spacing) from the domain's corner."""
 from pathlib import Path
 
 import numpy as np
 
 from parsw.io.atomic import atomic_path
-from parsw.io.raster import write_esri_ascii
+from parsw.io.raster import write_esri_ascii, write_geotiff
 from parsw.kernels.raster import raster_max
 
 # layer -> (meaning, unit): the maxima, reduced over ranks with MAX; arrival_time is kept as the
@@ -82,6 +83,7 @@ class FloodMap:
             self.y0 = -0.5 * self.cell
             self.ny = 1
         self.arrival_depth = case.output.arrival_depth
+        self.raster_format = case.output.raster_format
         self.layers = np.full((len(MAXIMA), self.nx, self.ny), -np.inf)
         self.wet_duration = np.zeros((self.nx, self.ny))   # the same on every rank
         self._wet = np.empty((1, self.nx, self.ny))         # this step's wet cells (scratch)
@@ -129,11 +131,17 @@ class FloodMap:
         return maps
 
     def write(self, out, maps):
-        """flood_<layer>.asc for every layer and flood.h5 (rank 0)."""
+        """flood_<layer>.asc (with the DEM's .prj) or flood_<layer>.tif (output.raster_format;
+        the DEM's CRS inside) for every layer, flood.h5 and flood.xdmf (rank 0)."""
         import h5py
         out = Path(out)
         paths = []
         for name, a in maps.items():
+            if self.raster_format == "tif":
+                p = out / f"flood_{name}.tif"
+                write_geotiff(p, a, self.x0, self.y0, self.cell, self.prj)
+                paths.append(p)
+                continue
             p = out / f"flood_{name}.asc"
             write_esri_ascii(p, a, self.x0, self.y0, self.cell)
             paths.append(p)

@@ -1,4 +1,4 @@
-"""Raster files: ESRI ASCII grids (read and write) and GeoTIFF (read, with rasterio). One array
+"""Raster files: ESRI ASCII grids (read and write) and GeoTIFF (read and write, with rasterio). One array
 convention everywhere in parsw: z[ix, iy], ix along x (west to east), iy along y (south to north),
 NaN where the file says NODATA; (x0, y0) the centre of cell [0, 0]."""
 from pathlib import Path
@@ -106,6 +106,24 @@ def write_esri_ascii(path, a, x0, y0, cell):
         with open(tmp, "w") as f:
             f.write(header)
             np.savetxt(f, rows, fmt="%.6g")
+
+
+def write_geotiff(path, a, x0, y0, cell, crs_wkt=None):
+    """Single-band float32 GeoTIFF of an (nx, ny) array whose cell [0, 0] has its lower-left
+    corner at (x0, y0): north-up (rows from the top down), NaN written as NODATA (-9999, also
+    set as the band's nodata), the CRS from crs_wkt (a .prj's WKT, ESRI or OGC) when given.
+    Needs rasterio. Written whole or not at all."""
+    import rasterio
+    from rasterio.crs import CRS
+    from rasterio.transform import Affine
+    nx, ny = a.shape
+    rows = np.where(np.isfinite(a), a, NODATA).T[::-1].astype(np.float32)
+    crs = CRS.from_user_input(crs_wkt) if crs_wkt else None
+    with atomic_path(path) as tmp:
+        with rasterio.open(tmp, "w", driver="GTiff", width=nx, height=ny, count=1,
+                           dtype="float32", nodata=NODATA, crs=crs,
+                           transform=Affine(cell, 0.0, x0, 0.0, -cell, y0 + ny * cell)) as dst:
+            dst.write(rows, 1)
 
 
 def read_esri_ascii(path):

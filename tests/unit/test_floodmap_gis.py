@@ -16,8 +16,9 @@ PRJ = ('PROJCS["WGS_1984_UTM_Zone_54N",GEOGCS["GCS_WGS_1984",DATUM["D_WGS_1984",
        'PARAMETER["Scale_Factor",0.9996],PARAMETER["Latitude_Of_Origin",0.0],UNIT["Meter",1.0]]')
 
 
-def test_flood_rasters_take_the_dem_grid_and_crs(tmp_path):
-    # a 2 m DEM from (1000, 2000): a bowl; the domain starts 3 m into it (off the DEM's cells)
+def bowl_case(tmp_path, output=""):
+    """A lake in a 2 m DEM bowl from (1000, 2000) with its .prj; the domain starts 3 m into the
+    DEM (off its cells). Returns the case file."""
     nx, ny, cell = 40, 30, 2.0
     xc = 1000.0 + (np.arange(nx) + 0.5) * cell
     yc = 2000.0 + (np.arange(ny) + 0.5) * cell
@@ -30,14 +31,25 @@ def test_flood_rasters_take_the_dem_grid_and_crs(tmp_path):
     (tmp_path / "lake.toml").write_text(
         '[case]\ndim = 2\nscene = "lake"\n[domain]\nx = [1003.0, 1077.0]\ny = [2003.0, 2057.0]\n'
         'y_sides = "wall"\n[lake]\neta = 0.6\n[bed]\ndem = "bowl.asc"\n[particles]\nspacing = 1.0\n'
-        '[run]\nt_end = 0.2\n')
+        '[run]\nt_end = 0.2\n' + output)
+    return tmp_path / "lake.toml"
+
+
+def test_flood_rasters_take_the_dem_grid_and_crs(tmp_path):
+    cell = 2.0
     out = tmp_path / "out"
-    assert run_case(tmp_path / "lake.toml", out, quiet=True) == 0
+    assert run_case(bowl_case(tmp_path), out, quiet=True) == 0
     with rasterio.open(tmp_path / "bowl.asc") as dem:
         dem_t, dem_crs = dem.transform, dem.crs
-    for name in ("max_depth", "max_speed", "arrival_time"):
-        assert (out / f"flood_{name}.prj").read_text() == PRJ
-        with rasterio.open(out / f"flood_{name}.asc") as r:
+    check_rasters(out, "asc", dem_t, dem_crs, cell)
+
+
+def check_rasters(out, suffix, dem_t, dem_crs, cell):
+    for name in ("max_depth", "max_speed", "arrival_time", "wet_duration"):
+        if suffix == "asc":
+            assert (out / f"flood_{name}.prj").read_text() == PRJ
+        with rasterio.open(out / f"flood_{name}.{suffix}") as r:
+            assert r.nodata == -9999.0
             t = r.transform
             assert r.crs == dem_crs
             assert t.a == dem_t.a and t.e == dem_t.e                       # the DEM's cell
@@ -50,3 +62,38 @@ def test_flood_rasters_take_the_dem_grid_and_crs(tmp_path):
             if name == "max_depth":
                 a = r.read(1, masked=True)
                 assert a.count() > 100 and float(a.max()) == pytest.approx(0.6, abs=0.05)
+
+
+def test_flood_rasters_as_geotiff_carry_the_dem_crs(tmp_path):
+    # raster_format = "tif": one GeoTIFF per layer, the DEM's grid and CRS inside, no .asc/.prj;
+    # the values are those of flood.h5 (float32), NODATA where never wet
+    import h5py
+    out = tmp_path / "out"
+    case = bowl_case(tmp_path, '[output]\nraster_format = "tif"\n')
+    assert run_case(case, out, quiet=True) == 0
+    with rasterio.open(tmp_path / "bowl.asc") as dem:
+        dem_t, dem_crs = dem.transform, dem.crs
+    assert dem_crs is not None and dem_crs.to_epsg() == 32654
+    check_rasters(out, "tif", dem_t, dem_crs, 2.0)
+    assert not list(out.glob("flood_*.asc")) and not list(out.glob("flood_*.prj"))
+    with h5py.File(out / "flood.h5") as f, rasterio.open(out / "flood_max_depth.tif") as r:
+        assert r.driver == "GTiff" and r.dtypes[0] == "float32"
+        full = f["max_depth"][...]                  # rows from the south; GeoTIFF: north
+        got = r.read(1)
+        assert np.array_equal(got == -9999.0, np.isnan(full[::-1]))
+        assert np.allclose(got[got != -9999.0], full[::-1][~np.isnan(full[::-1])], rtol=1e-6)
+    from parsw.io.raster import read_raster
+    z, *_ = read_raster(out / "flood_max_depth.tif")     # parsw's own reader takes it back
+    assert np.array_equal(np.isnan(z), np.isnan(full.T))
+    assert np.allclose(z[~np.isnan(z)], full.T[~np.isnan(z)], rtol=1e-6)
+
+
+def test_geotiff_without_rasterio_is_refused_naming_the_key(tmp_path, monkeypatch):
+    from parsw import config
+    monkeypatch.setitem(__import__("sys").modules, "rasterio", None)     # import fails
+    case = bowl_case(tmp_path, '[output]\nraster_format = "tif"\n')
+    with pytest.raises(config.CaseError, match=r'\[output\] raster_format = "tif".*rasterio'):
+        config.load(case)
+    bad = bowl_case(tmp_path, '[output]\nraster_format = "png"\n')
+    with pytest.raises(config.CaseError, match=r"\[output\] raster_format"):
+        config.load(bad)
