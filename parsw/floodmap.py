@@ -160,7 +160,36 @@ class FloodMap:
                 f.attrs["cell"] = self.cell
                 f.attrs["arrival_depth"] = self.arrival_depth
         paths.append(h5)
+        xdmf = out / "flood.xdmf"
+        self.write_xdmf(xdmf, h5.name, maps)
+        paths.append(xdmf)
         return paths
+
+    def write_xdmf(self, path, h5name, names):
+        """XDMF index of flood.h5 (ParaView opens it): a 3DCoRectMesh one node thick at z = 0
+        whose nodes are the raster's cell centres, ny x nx of them from (x0 + cell/2,
+        y0 + cell/2), spacing cell, each layer a node-centred scalar there. (XDMF lists
+        dimensions, origin and spacing slowest first: (z, y, x), as the (ny, nx) datasets.)
+        Node-centred because VTK's XDMF reader drops cell data on a mesh one node thick, and a
+        2DCoRectMesh it lays in the y-z plane; ParaView draws the layers between the cell
+        centres (the outer half cells are not drawn; a 1D channel's single row is a line)."""
+        h = 0.5 * self.cell
+        lines = ['<?xml version="1.0" ?>', '<Xdmf Version="3.0">', '<Domain>',
+                 '<Grid Name="flood" GridType="Uniform">',
+                 f'<Topology TopologyType="3DCoRectMesh" Dimensions="1 {self.ny} {self.nx}"/>',
+                 '<Geometry GeometryType="ORIGIN_DXDYDZ">',
+                 f'<DataItem Dimensions="3" NumberType="Float" Precision="8" Format="XML">'
+                 f'0.0 {self.y0 + h!r} {self.x0 + h!r}</DataItem>',
+                 f'<DataItem Dimensions="3" NumberType="Float" Precision="8" Format="XML">'
+                 f'1.0 {self.cell!r} {self.cell!r}</DataItem>',
+                 '</Geometry>']
+        for name in names:
+            lines += [f'<Attribute Name="{name}" AttributeType="Scalar" Center="Node">',
+                      f'<DataItem Dimensions="1 {self.ny} {self.nx}" NumberType="Float" '
+                      f'Precision="8" Format="HDF">{h5name}:/{name}</DataItem>', '</Attribute>']
+        lines += ['</Grid>', '</Domain>', '</Xdmf>', '']
+        with atomic_path(path) as tmp:
+            Path(tmp).write_text("\n".join(lines))
 
     def state(self):
         """The per-rank layers as flat arrays (a checkpoint's output/flood_<layer>)."""

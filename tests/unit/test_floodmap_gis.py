@@ -42,6 +42,17 @@ def test_flood_rasters_take_the_dem_grid_and_crs(tmp_path):
     with rasterio.open(tmp_path / "bowl.asc") as dem:
         dem_t, dem_crs = dem.transform, dem.crs
     check_rasters(out, "asc", dem_t, dem_crs, cell)
+    # flood.xdmf in VTK's reader: its points the rasters' cell centres (x and y in their order)
+    xdmf2 = pytest.importorskip("vtkmodules.vtkIOXdmf2")
+    rd = xdmf2.vtkXdmfReader()
+    rd.SetFileName(str(out / "flood.xdmf"))
+    rd.Update()
+    img = rd.GetOutputDataObject(0)
+    with rasterio.open(out / "flood_max_depth.asc") as r:
+        t, w, h = r.transform, r.width, r.height
+    assert img.GetDimensions() == (w, h, 1)
+    assert img.GetBounds() == pytest.approx((t.c + cell / 2, t.c + (w - 0.5) * cell,
+                                             t.f - (h - 0.5) * cell, t.f - cell / 2, 0, 0))
 
 
 def check_rasters(out, suffix, dem_t, dem_crs, cell):

@@ -196,6 +196,47 @@ def test_flood_map_wet_duration(full_run):
     assert np.all(first <= 10.0 - prev + 0.7)
 
 
+def vtk_read(path):
+    """VTK's own XDMF reader (what ParaView uses): the dataset it makes of an index."""
+    xdmf2 = pytest.importorskip("vtkmodules.vtkIOXdmf2")
+    r = xdmf2.vtkXdmfReader()
+    r.SetFileName(str(path))
+    r.Update()
+    return r.GetOutputDataObject(0)
+
+
+def test_xdmf_indexes_open_in_vtk(full_run):
+    # snapshots.xdmf (a time series), final.xdmf and flood.xdmf open in VTK's XDMF reader with
+    # their fields and sizes; flood.xdmf: an image whose points are the raster's cell centres
+    from vtkmodules.util.numpy_support import vtk_to_numpy
+    case, out = full_run
+    final, _ = read_state(out / "final.h5")
+    n = final["gid"].size
+    for name, fields in (("final.xdmf", set(final)),
+                         ("snapshots.xdmf", {"depth", "eta", "bed", "speed", "velocity", "gid"})):
+        o = vtk_read(out / name)
+        pd = o.GetPointData()
+        got = {pd.GetArrayName(i) for i in range(pd.GetNumberOfArrays())}
+        assert fields <= got, name
+        if name == "final.xdmf":
+            assert o.GetNumberOfPoints() == n and o.GetNumberOfCells() == n
+            gid = vtk_to_numpy(pd.GetArray("gid"))
+            assert np.array_equal(np.sort(gid), np.sort(final["gid"]))
+    o = vtk_read(out / "flood.xdmf")
+    assert o.GetClassName() == "vtkImageData"
+    with h5py.File(out / "flood.h5") as f:
+        ny, nx = f["max_depth"].shape
+        x0, y0, cell = f.attrs["x0"], f.attrs["y0"], f.attrs["cell"]
+        assert o.GetDimensions() == (nx, ny, 1) and (nx, ny) == (100, 3)
+        assert o.GetBounds() == pytest.approx((x0 + cell / 2, x0 + (nx - 0.5) * cell,
+                                               y0 + cell / 2, y0 + (ny - 0.5) * cell, 0, 0))
+        pd = o.GetPointData()
+        assert {pd.GetArrayName(i) for i in range(pd.GetNumberOfArrays())} == set(f)
+        for name in f:                # x fastest: the (ny, nx) dataset in C order
+            assert np.array_equal(vtk_to_numpy(pd.GetArray(name)), f[name][...].ravel(),
+                                  equal_nan=True), name
+
+
 def test_restart_continues_bit_for_bit(full_run, tmp_path):
     case, out = full_run
     ckpts = sorted((out / "checkpoints").glob("ckpt_*.h5"))
