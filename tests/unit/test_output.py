@@ -414,6 +414,9 @@ class _Sim:
     class domain:
         rank, size, comm = 0, 1, None
 
+        class boundaries:         # no buffer sides: the last line carries no volume ledger
+            buffers = ()
+
     def __init__(self):
         self.t, self.step = 0.0, 0
 
