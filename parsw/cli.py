@@ -21,10 +21,13 @@ def _parser():
                      help="validate the case, print its particle count, memory and the physics it "
                           "turns on, and stop")
     sub.add_parser("keys", help="list every case-file key with its default and meaning")
-    plot = sub.add_parser("plot", help="PNG map of the depth of a snapshot (or final.h5)")
-    plot.add_argument("snapshot", help="snapshots/snap_NNNNNN.h5 or final.h5 of a run, or an XDMF "
-                      "index (snapshots.xdmf: its last snapshot)")
+    plot = sub.add_parser("plot", help="PNG map of a snapshot, final.h5 or a flood.h5 layer")
+    plot.add_argument("snapshot", help="snapshots/snap_NNNNNN.h5, final.h5 or flood.h5 of a run, "
+                      "or an XDMF index (snapshots.xdmf: its last snapshot)")
     plot.add_argument("--out", help="PNG file (default: beside the snapshot, .png)")
+    plot.add_argument("--field", help="what to draw: depth (default), eta, speed, hazard (depth x "
+                      "speed) or bed for particles; for flood.h5 a layer: max_depth (default), "
+                      "max_eta, max_speed, max_depth_speed, arrival_time, wet_duration")
     pg = sub.add_parser("plot-gauges", help="PNG of gauge series, against a measured record")
     pg.add_argument("gauges", help="gauges.csv of a run")
     pg.add_argument("--measured", help="measured record, NTHMP column format (e.g. ts2b.txt)")
@@ -84,7 +87,7 @@ def main(argv=None):
 
 def plot(args, comm):
     """`parsw plot` and `parsw plot-gauges` (rank 0 draws)."""
-    from parsw.plot import plot_gauges, plot_snapshot
+    from parsw.plot import PARTICLE_FIELDS, plot_flood, plot_gauges, plot_snapshot
     if comm.Get_rank() != 0:
         return 0
     src = Path(args.snapshot if args.command == "plot" else args.gauges)
@@ -96,7 +99,22 @@ def plot(args, comm):
             src = _last_h5_of(src)
             if src is None or not src.is_file():
                 return _fail(comm, f"{args.snapshot}: an XDMF index with no readable snapshot")
-        ok = plot_snapshot(png, src)
+        import h5py
+        try:
+            with h5py.File(src, "r") as f:
+                flood = "particles" not in f
+        except OSError:
+            return _fail(comm, f"{src}: not an HDF5 file of a run")
+        try:
+            if flood:
+                ok = plot_flood(png, src, args.field or "max_depth")
+            elif (args.field or "depth") not in PARTICLE_FIELDS:
+                return _fail(comm, f"--field {args.field}: expected one of "
+                             f"{', '.join(PARTICLE_FIELDS)} for particles")
+            else:
+                ok = plot_snapshot(png, src, args.field or "depth")
+        except ValueError as e:
+            return _fail(comm, str(e))
     else:
         if args.measured and not Path(args.measured).is_file():
             return _fail(comm, f"{args.measured}: no such measured file")

@@ -10,7 +10,7 @@ per step and no communication. The wet duration cannot be a maximum of the ranks
 (a cell wet under one rank's particles in one step and another's in the next would count once):
 every step each rank marks the cells its particles make wet (a cell whose centre lies within
 one smoothing length of a particle deeper than arrival_depth; the maxima's footprint, half the
-particle spacing, leaves holes that move from step to step where the flow stretches the
+diagonal of a particle's lattice cell, leaves holes that move from step to step where the flow stretches the
 particles apart along one direction, which a maximum fills over time but a duration would not;
 so the duration's front can lead the arrival's by about a smoothing length), the marks are combined over the ranks (one Allreduce MAX of nx x ny
 bytes per step, none on one rank), and every rank adds that step's dt to the cells wet anywhere.
@@ -96,7 +96,11 @@ class FloodMap:
         arrived = np.where(p.depth > self.arrival_depth, -t, -np.inf)
         values = np.stack([p.depth, eta, speed, p.depth * speed, arrived])
         spacing = np.sqrt(p.volume / p.depth) if self.dim == 2 else p.volume / p.depth
-        raster_max(p.x, p.y, values, 0.5 * spacing, p.n, self.x0, self.y0, self.cell,
+        # the footprint covers the particle's own lattice cell: half its diagonal in 2D (half a
+        # spacing left the cells between diagonal neighbours unmarked: stripes of late
+        # "arrival" over water wet from the start, where the raster is finer than the particles)
+        reach = (np.sqrt(0.5) if self.dim == 2 else 0.5) * spacing
+        raster_max(p.x, p.y, values, reach, p.n, self.x0, self.y0, self.cell,
                    self.nx, self.ny, self.layers)
         if dt > 0.0:
             self._wet.fill(0.0)

@@ -1,5 +1,9 @@
 """Pictures of a run: depth and velocity along the channel against the exact solution, and a
-planform map of the particles coloured by depth (2D)."""
+planform map of the particles coloured by a field (2D), a flood-map layer, gauge series."""
+from pathlib import Path
+
+import numpy as np
+
 from parsw.io.atomic import atomic_path
 
 
@@ -62,9 +66,57 @@ def _obstacles_in(case_text):
         return {}
 
 
-def plot_snapshot(png, snapshot):
-    """PNG map of the particles of a snapshot (snapshots/snap_*.h5 or final.h5) coloured by depth;
-    a channel (all y = 0) is drawn as depth against x. Returns False without matplotlib."""
+# what `parsw plot --field` draws from a particle file: (label, function of the particle group)
+PARTICLE_FIELDS = {
+    "depth": ("depth [m]", lambda g: g["depth"][...]),
+    "eta": ("surface elevation [m]", lambda g: g["eta"][...] if "eta" in g else g["xyz"][:, 2]),
+    "speed": ("speed [m/s]", lambda g: g["speed"][...] if "speed" in g
+              else np.hypot(g["vx"][...], g["vy"][...])),
+    "hazard": ("depth x speed [m^2/s]", lambda g: g["depth"][...] * (
+        g["speed"][...] if "speed" in g else np.hypot(g["vx"][...], g["vy"][...]))),
+    "bed": ("bed elevation [m]", lambda g: g["bed"][...] if "bed" in g
+            else g["xyz"][:, 2] - g["depth"][...]),
+}
+
+
+def plot_flood(png, flood_h5, field="max_depth"):
+    """PNG of one layer of flood.h5 (max_depth, max_eta, max_speed, max_depth_speed,
+    arrival_time, wet_duration) on its raster, in metres, NODATA blank, with a colour bar.
+    Returns False without matplotlib; raises ValueError naming the layers for an unknown one."""
+    import h5py
+    plt = pyplot()
+    if plt is None:
+        return False
+    with h5py.File(flood_h5, "r") as f:
+        if field not in f:
+            raise ValueError(f"{flood_h5}: no layer {field!r}; expected one of {', '.join(f)}")
+        z = f[field][...]
+        unit = f[field].attrs.get("unit", "")
+        meaning = f[field].attrs.get("meaning", field)
+        x0, y0, cell = (float(f.attrs[k]) for k in ("x0", "y0", "cell"))
+    ny, nx = z.shape
+    fig, ax = plt.subplots(figsize=(9, 4.5), constrained_layout=True)
+    if ny == 1:                         # a channel: the layer against x
+        ax.plot(x0 + (np.arange(nx) + 0.5) * cell, z[0], "-")
+        ax.set_ylabel(f"{field} [{unit}]")
+    else:
+        im = ax.imshow(np.ma.masked_invalid(z), origin="lower", cmap="viridis",
+                       extent=(x0, x0 + nx * cell, y0, y0 + ny * cell), interpolation="nearest")
+        ax.set_aspect("equal")
+        ax.set_ylabel("y [m]")
+        fig.colorbar(im, ax=ax, label=f"{field} [{unit}]", shrink=0.8)
+    ax.set_xlabel("x [m]")
+    ax.set_title(f"{Path(flood_h5).name}: {meaning}")
+    with atomic_path(png) as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
+    plt.close(fig)
+    return True
+
+
+def plot_snapshot(png, snapshot, field="depth"):
+    """PNG map of the particles of a snapshot (snapshots/snap_*.h5 or final.h5) coloured by
+    `field` (PARTICLE_FIELDS: depth, eta, speed, hazard, bed); a channel (all y = 0) is drawn as
+    the field against x. Returns False without matplotlib."""
     import h5py
     import numpy as np
     plt = pyplot()
@@ -76,21 +128,22 @@ def plot_snapshot(png, snapshot):
             x, y = g["xyz"][:, 0], g["xyz"][:, 1]
         else:
             x, y = g["x"][...], g["y"][...]
-        depth = g["depth"][...]
+        label, get = PARTICLE_FIELDS[field]
+        depth = get(g)
         t = float(f.attrs.get("time", np.nan))
         case_text = f.attrs.get("case", "")
     obstacles = _obstacles_in(case_text)
     fig, ax = plt.subplots(figsize=(9, 4.5), constrained_layout=True)
     if np.all(y == 0):
         ax.plot(x, depth, ".", ms=2)
-        ax.set_ylabel("depth [m]")
+        ax.set_ylabel(label)
     else:
         sc = ax.scatter(x, y, c=depth, s=max(0.2, min(6.0, 2e4 / max(x.size, 1))), cmap="viridis",
                         linewidths=0)
         if np.ptp(x) < 5 * max(np.ptp(y), 1e-300):      # maps to scale; long channels stretched
             ax.set_aspect("equal")
         ax.set_ylabel("y [m]")
-        fig.colorbar(sc, ax=ax, label="depth [m]", shrink=0.8)
+        fig.colorbar(sc, ax=ax, label=label, shrink=0.8)
         for name, verts in obstacles.items():
             v = np.array(list(verts) + [verts[0]])
             ax.fill(v[:, 0], v[:, 1], color="0.35")

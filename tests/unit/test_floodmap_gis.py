@@ -108,3 +108,22 @@ def test_geotiff_without_rasterio_is_refused_naming_the_key(tmp_path, monkeypatc
     bad = bowl_case(tmp_path, '[output]\nraster_format = "png"\n')
     with pytest.raises(config.CaseError, match=r"\[output\] raster_format"):
         config.load(bad)
+
+
+def test_a_raster_finer_than_the_particles_has_no_holes_over_still_water(tmp_path):
+    """A still lake filling a walled basin, flood cells 0.7 of the particle spacing: every cell is
+    wet from t = 0 (before, cells between diagonal neighbours were left out: stripes of
+    late or missing arrival over water wet from the start)."""
+    from parsw.cli import run_case
+    from parsw.io.raster import read_esri_ascii
+    case = tmp_path / "lake.toml"
+    case.write_text('[case]\ndim = 2\nscene = "lake"\n[domain]\nx = [0.0, 4.0]\ny = [0.0, 3.0]\n'
+                    'y_sides = "wall"\n[lake]\neta = 0.5\n[bed]\nshapes = [{type = "plane", '
+                    'z0 = 0.0, slope = [0.0, 0.0]}]\n[particles]\nspacing = 0.2\n[run]\n'
+                    't_end = 0.2\n[output]\nflood_cell = 0.14\n')
+    assert run_case(str(case), tmp_path / "out", quiet=True) == 0
+    arr, x0, y0, cell = read_esri_ascii(tmp_path / "out" / "flood_arrival_time.asc")
+    xc = x0 + (np.arange(arr.shape[0]) + 0.5) * cell
+    yc = y0 + (np.arange(arr.shape[1]) + 0.5) * cell
+    inside = arr[np.ix_(xc < 4.0, yc < 3.0)]           # cells whose centre is in the basin
+    assert np.all(inside == 0.0)

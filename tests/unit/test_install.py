@@ -61,3 +61,12 @@ def test_the_serial_stand_in_has_the_interface_parsw_uses():
     a = Simulation(case, comm=serial.COMM_WORLD.Dup()).run(t_end=5.0)
     b = Simulation(case, comm=MPI.COMM_SELF.Dup()).run(t_end=5.0)
     assert np.array_equal(a.state.x, b.state.x) and np.array_equal(a.state.depth, b.state.depth)
+
+
+def test_numba_caches_beside_a_checkout_and_in_the_user_cache_for_a_read_only_install(
+        monkeypatch, tmp_path):
+    import parsw.kernels as k
+    assert k._cache_dir() is None                      # a writable checkout: __pycache__
+    monkeypatch.setattr(k.os, "access", lambda path, mode: False)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    assert k._cache_dir() == str(tmp_path / "parsw" / "numba")

@@ -495,6 +495,26 @@ def test_plot_takes_an_xdmf_index(full_run, tmp_path):
     assert (tmp_path / "last.png").stat().st_size > 1000
 
 
+def test_plot_draws_the_field_asked_for_and_flood_layers(full_run, tmp_path):
+    """`parsw plot --field`: speed of the final state, the arrival time of flood.h5; an unknown
+    field or layer is refused naming the ones there are (exit 2); the picture depends on the
+    field."""
+    from parsw.plot import plot_snapshot
+    case, out = full_run
+    for src, field in (("final.h5", "speed"), ("final.h5", "hazard"), ("flood.h5", "arrival_time")):
+        png = tmp_path / f"{field}.png"
+        r = _cli("plot", str(out / src), "--field", field, "--out", str(png), cwd=tmp_path)
+        assert r.returncode == 0, r.stderr
+        assert png.stat().st_size > 1000
+    r = _cli("plot", str(out / "flood.h5"), "--field", "nope", cwd=tmp_path)
+    assert r.returncode == 2 and "max_depth" in r.stderr and "arrival_time" in r.stderr
+    r = _cli("plot", str(out / "final.h5"), "--field", "nope", cwd=tmp_path)
+    assert r.returncode == 2 and "depth, eta, speed" in r.stderr
+    plot_snapshot(tmp_path / "d.png", out / "final.h5", "depth")
+    plot_snapshot(tmp_path / "s.png", out / "final.h5", "speed")
+    assert (tmp_path / "d.png").read_bytes() != (tmp_path / "s.png").read_bytes()
+
+
 def test_version_and_dry_run(tmp_path):
     from parsw import __version__
     r = _cli("--version", cwd=tmp_path)
