@@ -32,7 +32,7 @@ def _parser():
     pg.add_argument("gauges", help="gauges.csv of a run")
     pg.add_argument("--measured", help="measured record, NTHMP column format (e.g. ts2b.txt)")
     pg.add_argument("--shift", type=float, default=0.0,
-                    help="model time = measured time - SHIFT [s] (conical island: 22)")
+                    help="model time = measured time - SHIFT [s] (conical island: 25.97)")
     pg.add_argument("--quantity", default="eta", choices=["eta", "depth", "vx", "vy"])
     pg.add_argument("--datum", type=float, default=None,
                     help="subtract this level from parsw's surface (default with --measured: "
