@@ -55,6 +55,38 @@ def save_png(plt, fig, png, dpi=110):
     plt.close(fig)
 
 
+def _bed_map(case_text, n=160):
+    """(X, Y, B) of the case's bed over its whole domain for contours, from the case text stored
+    with a snapshot (analytic shapes; a DEM where its path still resolves), or None (a flat bed,
+    a 1D case, a DEM not found)."""
+    import tomllib
+    if isinstance(case_text, bytes):
+        case_text = case_text.decode()
+    try:
+        from parsw import config
+        from parsw.bathymetry import bed_of
+        case = config.from_dict(tomllib.loads(case_text), "<snapshot>")
+        if case.case.dim != 2 or not (case.bed.shapes or case.bed.dem):
+            return None
+        (x0, x1), (y0, y1) = case.domain.x, case.domain.y
+        X, Y = np.meshgrid(np.linspace(x0, x1, n), np.linspace(y0, y1, n), indexing="ij")
+        return X, Y, bed_of(case)(X.ravel(), Y.ravel()).reshape(X.shape), (x0, x1, y0, y1)
+    except Exception:                 # noqa: BLE001 - a picture without contours is still one
+        return None
+
+
+def _domain_of(case_text):
+    """(x0, x1, y0, y1) of the case text's domain, or None."""
+    import tomllib
+    if isinstance(case_text, bytes):
+        case_text = case_text.decode()
+    try:
+        d = tomllib.loads(case_text)["domain"]
+        return (*d["x"], *d["y"]) if "y" in d else None
+    except (tomllib.TOMLDecodeError, KeyError, TypeError, ValueError):
+        return None
+
+
 def _obstacles_in(case_text):
     """The [obstacles] polygons of the case text stored with a snapshot ({} if none)."""
     import tomllib
@@ -130,6 +162,7 @@ def plot_snapshot(png, snapshot, field="depth"):
             x, y = g["x"][...], g["y"][...]
         label, get = PARTICLE_FIELDS[field]
         depth = get(g)
+        g_bed = {"bed": PARTICLE_FIELDS["bed"][1](g)}
         t = float(f.attrs.get("time", np.nan))
         case_text = f.attrs.get("case", "")
     obstacles = _obstacles_in(case_text)
@@ -144,6 +177,21 @@ def plot_snapshot(png, snapshot, field="depth"):
             ax.set_aspect("equal")
         ax.set_ylabel("y [m]")
         fig.colorbar(sc, ax=ax, label=label, shrink=0.8)
+        bed = _bed_map(case_text)
+        if bed is not None:            # bed contours over the whole domain, 10 levels
+            cs = ax.contour(bed[0], bed[1], bed[2], levels=10, colors="0.45", linewidths=0.5)
+            ax.clabel(cs, fontsize=6, fmt="%.3g")
+        elif "bed" in g_bed and x.size > 3 and np.ptp(g_bed["bed"]) > 0:
+            # the bed under the particles (a DEM the case text's path no longer finds)
+            try:
+                cs = ax.tricontour(x, y, g_bed["bed"], levels=10, colors="0.45", linewidths=0.5)
+                ax.clabel(cs, fontsize=6, fmt="%.3g")
+            except (ValueError, RuntimeError):
+                pass
+        box = _domain_of(case_text)
+        if box is not None:            # the whole domain, no blank margins
+            ax.set_xlim(box[0], box[1])
+            ax.set_ylim(box[2], box[3])
         for name, verts in obstacles.items():
             v = np.array(list(verts) + [verts[0]])
             ax.fill(v[:, 0], v[:, 1], color="0.35")
