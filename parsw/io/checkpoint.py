@@ -67,7 +67,7 @@ def _differences(case, text):
     new = case.as_dict()
     out = []
     for section in new:
-        if section in ("run", "output"):
+        if section in ("run", "output", "parallel"):
             continue
         a, b = old.get(section, {}), new[section]
         for key in sorted(set(a) | set(b)):

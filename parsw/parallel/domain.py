@@ -217,12 +217,61 @@ class Domain:
                 edges[r] = 0.5 * (self.kth_smallest(xs, k - 1) + self.kth_smallest(xs, k))
         return edges
 
-    def rebalance(self, fields, x):
+    def weighted_quantile(self, xs, ws, target, bins=256, few=64):
+        """The point x* of the values xs (this rank's, sorted; weights ws >= 0) spread over all
+        ranks where the weight of the points below reaches `target`: half-way between the
+        point that reaches it and the one before. Histogram refinement as kth_smallest (one
+        Allreduce of `bins` weight sums a round), the last few points gathered. Collective."""
+        cw = np.concatenate([[0.0], np.cumsum(ws)])
+        lo = self.min(xs[0] if xs.size else np.inf)
+        hi = np.nextafter(self.max(xs[-1] if xs.size else -np.inf), np.inf)
+        base = 0.0                                   # weight below lo
+        while True:
+            i0, i1 = np.searchsorted(xs, [lo, hi])
+            n_in = self.sum(int(i1 - i0))
+            if n_in <= few or not hi > lo:
+                before = self.max(xs[i0 - 1] if i0 > 0 else -np.inf)   # the point below lo
+                parts = self.comm.allgather((xs[i0:i1], ws[i0:i1]))
+                pts = np.concatenate([q[0] for q in parts])
+                wts = np.concatenate([q[1] for q in parts])
+                order = np.argsort(pts, kind="stable")
+                pts, wts = pts[order], wts[order]
+                cum = base + np.cumsum(wts)
+                k = min(int(np.searchsorted(cum, target)), pts.size - 1)
+                prev = pts[k - 1] if k > 0 else before
+                return float(pts[k]) if not np.isfinite(prev) else 0.5 * (float(prev) + float(pts[k]))
+            edges = np.linspace(lo, hi, bins + 1)
+            edges[-1] = hi
+            below = cw[np.searchsorted(xs, edges)]          # this rank's weight below each edge
+            total = np.empty_like(below)
+            self.comm.Allreduce(below, total, op=MPI.SUM)
+            j = int(np.searchsorted(total, target, side="right")) - 1
+            j = min(max(j, 0), bins - 1)
+            base = float(total[j])
+            if edges[j] == lo and edges[j + 1] == hi:
+                few = n_in
+            lo, hi = edges[j], edges[j + 1]
+
+    def weighted_edges(self, x, w):
+        """Edges giving every rank the same total weight (a per-particle cost) of the points x
+        over all ranks, from reductions. Collective."""
+        order = np.argsort(np.asarray(x, dtype=np.float64), kind="stable")
+        xs = np.asarray(x, dtype=np.float64)[order]
+        ws = np.asarray(w, dtype=np.float64)[order]
+        total = self.sum(float(ws.sum()))
+        edges = np.empty(self.size + 1)
+        edges[0], edges[-1] = -np.inf, np.inf
+        for r in range(1, self.size):
+            edges[r] = self.weighted_quantile(xs, ws, r * total / self.size) if total > 0 else 0.0
+        return edges
+
+    def rebalance(self, fields, x, weights=None):
         """Move the strip edges so that every rank owns the same number of particles (the
-        quantiles of all x, found by reductions: balanced_edges) and send every particle to its
-        new owner, however far. Collective; returns this rank's new fields dict (received blocks
-        in source-rank order)."""
-        self.edges = self.balanced_edges(x)
+        quantiles of all x, found by reductions: balanced_edges), or with `weights` (a cost per
+        particle) the same work (weighted_edges), and send every particle to its new owner,
+        however far. Collective; returns this rank's new fields dict (received blocks in
+        source-rank order)."""
+        self.edges = self.balanced_edges(x) if weights is None else self.weighted_edges(x, weights)
         owner = owner_of(x, self.edges)
         send = [{k: v[owner == r] for k, v in fields.items()} for r in range(self.size)]
         recv = self.comm.alltoall(send)

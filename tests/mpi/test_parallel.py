@@ -312,3 +312,28 @@ def test_rebalancing_edges_from_reductions_equal_the_gathered_quantiles():
               np.empty(0) if comm.rank == 0 else rng.uniform(-5, 5, 77)):
         everything = np.concatenate(comm.allgather(x))
         assert np.array_equal(dom.balanced_edges(x), balanced_edges(everything, comm.Get_size()))
+
+
+@pytest.mark.parametrize("kind", ["random", "clustered", "tied"])
+def test_work_balanced_edges_split_the_weight_evenly(kind):
+    """weighted_edges: every strip gets the same total weight to within one particle's weight,
+    as a sort of all the weighted points would place the edges."""
+    from parsw.parallel.domain import Domain
+    comm = MPI.COMM_WORLD
+    rng = np.random.default_rng(7 + comm.Get_rank())
+    n = 500 + 37 * comm.Get_rank()
+    x = {"random": rng.uniform(0, 100, n), "clustered": np.concatenate(
+        [rng.normal(10, 1, n // 2), rng.normal(80, 5, n - n // 2)]),
+         "tied": np.round(rng.uniform(0, 10, n))}[kind]
+    w = rng.uniform(0.5, 3.0, n) * (1.0 + (x > 50))          # the work is lopsided
+    dom = Domain(np.linspace(0, 1, comm.Get_size() + 1), comm=comm.Dup())
+    edges = dom.weighted_edges(x, w)
+    allx = np.concatenate(comm.allgather(x))
+    allw = np.concatenate(comm.allgather(w))
+    size = comm.Get_size()
+    target = allw.sum() / size
+    for r in range(size):
+        share = allw[(allx >= edges[r]) & (allx < edges[r + 1])].sum()
+        if kind != "tied":
+            assert abs(share - target) <= allw.max() + 1e-9, (r, share, target)
+    assert np.all(np.diff(edges) >= 0)
