@@ -18,22 +18,29 @@ ledger.
             absorbing towards still water at `level`
 
 The last four are buffer sides (physics.md 6, after Vacondio et al. 2012): a buffer zone a
-kernel support deep outside the side holds rows of particles on the case's lattice carrying the
-imposed state (depth h_B, normal and tangential velocity), so that the fluid next to the side has
-full kernel support. The rows move with the imposed normal velocity; a row that crosses the side
-becomes fluid particles (booked as volume in) and a new row appears behind; fluid particles that
-cross the side outwards are removed (booked as volume out). The unimposed variable comes from the
-Riemann invariant carried by the outgoing characteristic, R- = v_n - 2 sqrt(g h) (v_n the
-inward normal velocity), read from the fluid a kernel support inside the side:
+kernel support deep outside the side holds particles carrying the face state (depth h_B, normal
+and tangential velocity), so that the fluid next to the side has full kernel support. Buffer
+particles move with their column's normal velocity; those that cross the side inwards become
+fluid (booked as volume in); fluid that crosses it outwards leaves the domain (booked as volume
+out) and joins the buffer, so no row ever appears at the side itself; lattice rows appear only at
+the buffer's outer end, and buffer particles past its depth are dropped. The unimposed variable
+comes from the Riemann invariant carried by the outgoing characteristic, R- = v_n - 2 sqrt(g h)
+(v_n the inward normal velocity), read from the fluid PROBE l0 inside the side:
   imposed v_n:  sqrt(h_B) = sqrt(h_I) + (v_n - v_I) / (2 sqrt g)
   imposed h_B:  v_n = v_I + 2 sqrt(g) (sqrt(h_B) - sqrt(h_I))
   incident wave over still depth d: R+ = 4 sqrt(g (d + eta)) - 2 sqrt(g d) (a simple wave into
             still water), h_B = ((R+ - R-) / 4)^2 / g, v_n = (R+ + R-) / 2
-  supercritical outflow (v_I < -sqrt(g h_I)): everything copied from the interior.
+  supercritical outflow (v_I < -sqrt(g h_I)): everything copied from the interior; an inflow
+            whose invariant gives supercritical water: the critical depth of its unit discharge.
 The interior depth is the interior surface elevation over the bed at the side, h_I = eta_I - b,
-so still water over a sloping bed reads as still. The buffer state is one per lattice column
-along the side, updated once per step from global sums (the same on every rank), so buffer rows
-and entering particles are the same whatever the strips.
+so still water over a sloping bed reads as still. Two devices make the fluid take on the face
+state, which it would otherwise feel only as a pressure through one kernel support (a 2 m
+stage held the interior at 2.12 m): the fluid within RELAX l0 of the side is relaxed towards the
+face's normal velocity, and a buffer that imposes a depth carries 2 face - interior (GHOST, a
+ghost cell for a Dirichlet value). A transmissive outflow reads its interior beyond that layer.
+The buffer state is one per lattice column along the side, updated once per step from global
+sums (the same on every rank), so buffers and entering particles are the same whatever the
+strips.
 
 Sides come from `[domain] x_lo, x_hi` and, in 2D, `y_lo, y_hi` (or `y_sides` for both); the
 buffer sides' values from `[boundary.<side>]` tables (parsw/config.py)."""
@@ -199,7 +206,6 @@ class BufferSide(Side):
     """A side with a buffer zone (module docstring). Subclasses define `target`, the buffer
     state from the time and the interior state next to the side."""
     kind = None
-    creates = True          # rows crossing the side become fluid
     surface = True          # the face state fixes the surface (False: the depth) beyond it
     imposes = True          # the face state is imposed on the fluid next to the side (relax)
     probe_l0 = PROBE        # where the interior is read, in l0 inside the side
@@ -233,7 +239,7 @@ class BufferSide(Side):
         px, py = self.points(self.at)
         self.bed = None if bed.flat else bed
         self.b = np.zeros(self.tang.size) if bed.flat else bed.at(px, py, corrected=False)[0]
-        # the interior is read a kernel support (and half a spacing) inside the side
+        # the interior is read probe_l0 smoothing lengths (and half a spacing) inside the side
         self.probe = self.at + self.inward * (self.probe_l0 * self.l0 + 0.5 * self.dn)
         n = self.tang.size
         self.h, self.vn, self.vt = np.zeros(n), np.zeros(n), np.zeros(n)
