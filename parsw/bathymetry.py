@@ -100,6 +100,17 @@ def _add_radial(out, dx, dy, r, f, fr, frr):
     out[5] += frr * ey * ey + tang * (1 - ey * ey)
 
 
+def _add_shape(out, dim, dx, dy, r, f, fr, frr):
+    """Add a radial shape b = f(r) (f' = fr, f'' = frr): along the channel in 1D (r = |x - c|,
+    b' = f' sign(x - c)), as _add_radial in 2D."""
+    if dim == 1:
+        out[0] += f
+        out[1] += fr * np.sign(dx)
+        out[3] += frr
+    else:
+        _add_radial(out, dx, dy, r, f, fr, frr)
+
+
 def shape_values(s, x, y, dim, out):
     t = s["type"]
     if t == "plane":
@@ -124,11 +135,7 @@ def shape_values(s, x, y, dim, out):
         on = (r > s["crest_radius"]) & (r < s["toe_radius"])
         f = s["height"] * np.clip((s["toe_radius"] - r) / span, 0.0, 1.0)
         fr = np.where(on, -s["height"] / span, 0.0)
-        if dim == 1:
-            out[0] += f
-            out[1] += fr * np.sign(dx)
-        else:
-            _add_radial(out, dx, dy, r, f, fr, np.zeros_like(r))
+        _add_shape(out, dim, dx, dy, r, f, fr, np.zeros_like(r))
     elif t == "bump":
         dx, dy, r = _radial(x, y, s["center"], dim)
         on = r < s["radius"]
@@ -137,12 +144,7 @@ def shape_values(s, x, y, dim, out):
         f = np.where(on, 0.5 * h * (1 + np.cos(a * r)), 0.0)
         fr = np.where(on, -0.5 * h * a * np.sin(a * r), 0.0)
         frr = np.where(on, -0.5 * h * a * a * np.cos(a * r), 0.0)
-        if dim == 1:
-            out[0] += f
-            out[1] += fr * np.sign(dx)
-            out[3] += frr
-        else:
-            _add_radial(out, dx, dy, r, f, fr, frr)
+        _add_shape(out, dim, dx, dy, r, f, fr, frr)
     elif t == "cap":
         dx, dy, r = _radial(x, y, s["center"], dim)
         on = r < s["radius"]
@@ -150,12 +152,7 @@ def shape_values(s, x, y, dim, out):
         f = np.where(on, s["height"] - k * r * r, 0.0)
         fr = np.where(on, -2.0 * k * r, 0.0)
         frr = np.where(on, -2.0 * k, 0.0)
-        if dim == 1:
-            out[0] += f
-            out[1] += fr * np.sign(dx)
-            out[3] += frr
-        else:
-            _add_radial(out, dx, dy, r, f, fr, frr)
+        _add_shape(out, dim, dx, dy, r, f, fr, frr)
 
 
 class Raster:
@@ -191,10 +188,8 @@ def read_dem(path):
     naming the file."""
     from parsw.io.raster import RasterError, read_raster
     path = Path(path)
-    if not path.is_file():
-        raise BedError(f"{path}: no such DEM file")
     try:
-        z, x0, y0, cell = read_raster(path)
+        z, x0, y0, cell = read_raster(path, "DEM")
     except RasterError as e:
         raise BedError(str(e)) from None
     if not np.all(np.isfinite(z)):
@@ -242,8 +237,6 @@ def bed_of(case):
     shapes += list(scene_of(case).bed_shapes(case))   # beds a scene sets itself (Thacker)
     raster = None
     if b.dem:
-        p = Path(b.dem)
-        if not p.is_absolute():
-            p = Path(case.path).parent / p
-        raster = read_dem(p)
+        from parsw.checks import beside_case
+        raster = read_dem(beside_case(case.path, b.dem))
     return Bed(dim, shapes, raster)

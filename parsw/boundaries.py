@@ -36,7 +36,7 @@ The interior depth is the interior surface elevation over the bed at the side, h
 so still water over a sloping bed reads as still. Two devices make the fluid take on the face
 state, which it would otherwise feel only as a pressure through one kernel support (a 2 m
 stage held the interior at 2.12 m): the fluid within RELAX l0 of the side is relaxed towards the
-face's normal velocity, and a buffer that imposes a depth carries 2 face - interior (GHOST, a
+face's normal velocity, and a buffer that imposes a depth carries 2 face - interior (a
 ghost cell for a Dirichlet value). A transmissive outflow reads its interior beyond that layer.
 The buffer state is one per lattice column along the side, updated once per step from global
 sums (the same on every rank), so buffers and entering particles are the same whatever the
@@ -47,7 +47,6 @@ buffer sides' values from `[boundary.<side>]` tables (parsw/config.py)."""
 import numpy as np
 
 SKIN = 0.1          # as physics.SKIN: the buffer is deep enough for l up to 2 l0 (1 + SKIN)
-GHOST = True        # a depth-imposing buffer carries 2 face - interior (the face the mean of both)
 RELAX = 4.0         # the fluid within RELAX l0 (two kernel supports) of a buffer side is relaxed to the face state
 PROBE = 2.0         # the interior state is read PROBE l0 (and half a spacing) inside a buffer side
 
@@ -328,11 +327,9 @@ class BufferSide(Side):
         reach the fluid less: 2.18 m against 2.12 m for a 2.0 m stage at q = 4.42 m^2/s.)"""
         out = vn < 0.0
         sup = vi < -np.sqrt(g * hi)
-        if GHOST:
-            # the face state is the mean of the fluid's and the buffer's: the buffer carries
-            # 2 face - interior (as a ghost cell for a Dirichlet value), bounded to [1/2, 3/2] face
-            wet = hi > 0.0
-            h = np.where(wet, np.clip(2.0 * h - hi, 0.5 * h, 1.5 * h), h)
+        # the face state is the mean of the fluid's and the buffer's: the buffer carries
+        # 2 face - interior (as a ghost cell for a Dirichlet value), bounded to [1/2, 3/2] face
+        h = np.where(hi > 0.0, np.clip(2.0 * h - hi, 0.5 * h, 1.5 * h), h)
         return (np.where(sup, hi, h), np.where(sup, vi, vn), np.where(sup | out, ti, 0.0))
 
     def _with_depth(self, h, hi, vi, ti):
@@ -749,9 +746,8 @@ class Boundaries:
         from parsw.parallel.strips import owner_of
         sides = self.buffers
         x, y = fields["x"], fields["y"]
-        if RELAX:
-            for s in sides:
-                s.relax(fields)
+        for s in sides:
+            s.relax(fields)
         gone = np.zeros(x.size, bool)
         lefts = []
         for s in sides:

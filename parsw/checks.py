@@ -99,3 +99,11 @@ def safe_name(v):
 
 safe_name.expected = ("letters, digits, '_', '-' and '.' (not first), at most 64 characters: "
                       "it names files")
+
+
+def beside_case(case_path, name):
+    """A file named in a case: as given when absolute, else relative to the case file's folder
+    (the DEM, the Manning map, a measured record)."""
+    from pathlib import Path
+    p = Path(name)
+    return p if p.is_absolute() else Path(case_path).parent / p

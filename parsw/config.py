@@ -11,7 +11,8 @@ import numpy as np
 from pathlib import Path
 
 from parsw.checks import (REQUIRED, between, boolean, choice, finite, int_in, nonneg, pair, point,
-                          polygon, positive, SAFE, safe_name, string, table_list, zone)
+                          polygon, positive, SAFE, beside_case, safe_name, string, table_list,
+                          zone)
 from parsw.boundaries import BUFFER_KINDS, SIDE_KEYS, SIDE_KINDS
 from parsw.forms import FORMS
 from parsw.kernels.smoothing import KERNEL_IDS
@@ -521,7 +522,7 @@ def _check_consistency(c):
         except BedError as e:
             raise CaseError(f"{p}: {e}") from None        # BedError reads "[bed] ...: expected ..."
     if c.bed.dem:
-        dem = Path(c.bed.dem) if Path(c.bed.dem).is_absolute() else Path(p).parent / c.bed.dem
+        dem = beside_case(p, c.bed.dem)
         try:
             raster = read_dem(dem)
         except BedError as e:
@@ -555,18 +556,25 @@ def _check_dem_covers(c, raster):
     if c.bed.outside == "clamp":
         return
     nx, ny = raster.z.shape
-    lo_x, hi_x = raster.x0 - 0.5 * raster.cell, raster.x0 + (nx - 0.5) * raster.cell
-    lo_y, hi_y = raster.y0 - 0.5 * raster.cy, raster.y0 + (ny - 0.5) * raster.cy
+    extent = _short_of(c, raster.x0 - 0.5 * raster.cell, raster.x0 + (nx - 0.5) * raster.cell,
+                       raster.y0 - 0.5 * raster.cy, raster.y0 + (ny - 0.5) * raster.cy)
+    if extent is not None:
+        raise _err(c.path, f"[bed] dem = {c.bed.dem!r}", f"the DEM covers {extent}, not the whole "
+                   f"domain; expected a DEM over the domain, or [bed] outside = \"clamp\"")
+
+
+def _short_of(c, lo_x, hi_x, lo_y, hi_y):
+    """The extent "x [lo, hi], y [lo, hi]" of a raster that does not cover the case's domain
+    (to 1e-9 relative), or None where it does."""
     x0, x1 = c.domain.x
     tol = 1e-9 * max(1.0, abs(x0), abs(x1))
     short = x0 < lo_x - tol or x1 > hi_x + tol
     if c.case.dim == 2:
         y0, y1 = c.domain.y
         short |= y0 < lo_y - tol or y1 > hi_y + tol
-    if short:
-        extent = f"x [{lo_x:g}, {hi_x:g}]" + (f", y [{lo_y:g}, {hi_y:g}]" if c.case.dim == 2 else "")
-        raise _err(c.path, f"[bed] dem = {c.bed.dem!r}", f"the DEM covers {extent}, not the whole "
-                   f"domain; expected a DEM over the domain, or [bed] outside = \"clamp\"")
+    if not short:
+        return None
+    return f"x [{lo_x:g}, {hi_x:g}]" + (f", y [{lo_y:g}, {hi_y:g}]" if c.case.dim == 2 else "")
 
 
 def _check_friction(c):
@@ -580,16 +588,8 @@ def _check_friction(c):
             grid = read_manning_map(map_path(c))
         except FrictionMapError as e:
             raise _err(c.path, where, str(e)) from None
-        lo_x, hi_x, lo_y, hi_y = FrictionMap(fr.manning, c.case.dim, grid).extent()
-        x0, x1 = c.domain.x
-        tol = 1e-9 * max(1.0, abs(x0), abs(x1))
-        short = x0 < lo_x - tol or x1 > hi_x + tol
-        if c.case.dim == 2:
-            y0, y1 = c.domain.y
-            short |= y0 < lo_y - tol or y1 > hi_y + tol
-        if short:
-            extent = f"x [{lo_x:g}, {hi_x:g}]" + (f", y [{lo_y:g}, {hi_y:g}]" if c.case.dim == 2
-                                                  else "")
+        extent = _short_of(c, *FrictionMap(fr.manning, c.case.dim, grid).extent())
+        if extent is not None:
             raise _err(c.path, where, f"the map covers {extent}, not the whole domain; expected a "
                        "map over the domain (NODATA cells where it has no data: [friction] "
                        "manning applies there)")

@@ -52,9 +52,8 @@ def _dem_grid(case):
     if not case.bed.dem:
         return None
     from parsw.bathymetry import read_dem
-    path = Path(case.bed.dem)
-    if not path.is_absolute():
-        path = Path(case.path).parent / path
+    from parsw.checks import beside_case
+    path = beside_case(case.path, case.bed.dem)
     r = read_dem(path)
     prj = path.with_suffix(".prj")
     return (r.x0 - 0.5 * r.cell, r.y0 - 0.5 * r.cy, r.cell,

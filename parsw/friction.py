@@ -34,8 +34,8 @@ def map_path(case):
     name = case.friction.manning_map
     if not name:
         return None
-    p = Path(name)
-    return p if p.is_absolute() else Path(case.path).parent / p
+    from parsw.checks import beside_case
+    return beside_case(case.path, name)
 
 
 def read_manning_map(path):
@@ -44,10 +44,8 @@ def read_manning_map(path):
     unreadable, or has non-finite (other than NODATA) or negative cells."""
     from parsw.io.raster import RasterError, read_raster
     path = Path(path)
-    if not path.is_file():
-        raise FrictionMapError(f"{path}: no such Manning map file")
     try:
-        z, x0, y0, cell = read_raster(path)
+        z, x0, y0, cell = read_raster(path, "Manning map")
     except RasterError as e:
         raise FrictionMapError(str(e)) from None
     if np.any(np.isinf(z)):

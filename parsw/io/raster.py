@@ -14,12 +14,12 @@ class RasterError(ValueError):
     """A raster file cannot be read; the message names the file and what was expected."""
 
 
-def read_raster(path):
+def read_raster(path, what=None):
     """(z, x0, y0, cell) of an ESRI ASCII grid (.asc, any other suffix) or a GeoTIFF (.tif,
-    .tiff; needs rasterio). Raises RasterError naming the file."""
+    .tiff; needs rasterio). Raises RasterError naming the file (and `what` it is: "DEM", ...)."""
     path = Path(path)
     if not path.is_file():
-        raise RasterError(f"{path}: no such file")
+        raise RasterError(f"{path}: no such {what + ' ' if what else ''}file")
     if path.suffix.lower() in (".tif", ".tiff"):
         return _read_geotiff(path)
     return _read_esri_ascii(path)

@@ -170,32 +170,40 @@ class Domain:
         every = self.rebalance_every
         return self.size > 1 and (redistributed or bool(every and step % every == 0))
 
-    def kth_smallest(self, xs, k, bins=256, few=64):
-        """The k-th smallest (0-based) of the values spread over all ranks (xs: this rank's,
-        sorted), without gathering them: histogram refinement, one Allreduce of `bins` counts a
-        round, until at most `few` values are left in the bracket (or the bracket cannot narrow:
-        tied values), which are then gathered. Collective; exact (the same value as sorting all
-        of them)."""
+    def _bracket(self, xs, cum, target, bins=256, few=64):
+        """Histogram refinement over the values spread over all ranks (xs: this rank's, sorted;
+        cum[i]: this rank's count or weight of its first i values): the bracket [lo, hi) holding
+        the value where the global cumulative count or weight reaches `target`, narrowed by one
+        Allreduce of `bins` sums a round until at most `few` values are in it (or it cannot
+        narrow in floating point: tied values). Collective. Returns (i0, i1, base): this rank's
+        values xs[i0:i1] in the bracket, the global count or weight below it."""
         lo = self.min(xs[0] if xs.size else np.inf)
         hi = np.nextafter(self.max(xs[-1] if xs.size else -np.inf), np.inf)
-        base = 0                                   # values below lo
+        base = cum[0] * 0                          # below lo: none (of cum's type)
         while True:
-            i0, i1 = np.searchsorted(xs, [lo, hi])
-            n_in = self.sum(int(i1 - i0))
+            i0, i1 = (int(i) for i in np.searchsorted(xs, [lo, hi]))
+            n_in = self.sum(i1 - i0)
             if n_in <= few or not hi > lo:
-                pts = np.sort(np.concatenate(self.comm.allgather(xs[i0:i1])))
-                return float(pts[k - base])
+                return i0, i1, base
             edges = np.linspace(lo, hi, bins + 1)
             edges[-1] = hi
-            below = np.searchsorted(xs, edges).astype(np.int64)     # this rank's values < edge
+            below = cum[np.searchsorted(xs, edges)]          # this rank's share below each edge
             total = np.empty_like(below)
             self.comm.Allreduce(below, total, op=MPI.SUM)
-            j = int(np.searchsorted(total, k, side="right")) - 1    # total[j] <= k < total[j+1]
+            j = int(np.searchsorted(total, target, side="right")) - 1   # total[j] <= target
             j = min(max(j, 0), bins - 1)
-            base = int(total[j])
+            base = total[j]
             if edges[j] == lo and edges[j + 1] == hi:     # no narrower in floating point: a tie
                 few = n_in
             lo, hi = edges[j], edges[j + 1]
+
+    def kth_smallest(self, xs, k, bins=256, few=64):
+        """The k-th smallest (0-based) of the values spread over all ranks (xs: this rank's,
+        sorted), without gathering them: the bracket of _bracket on the counts, its few values
+        then gathered. Collective; exact (the same value as sorting all of them)."""
+        i0, i1, base = self._bracket(xs, np.arange(xs.size + 1, dtype=np.int64), k, bins, few)
+        pts = np.sort(np.concatenate(self.comm.allgather(xs[i0:i1])))
+        return float(pts[k - int(base)])
 
     def balanced_edges(self, x):
         """Edges giving every rank the same number of the points x over all ranks, as
@@ -220,37 +228,20 @@ class Domain:
     def weighted_quantile(self, xs, ws, target, bins=256, few=64):
         """The point x* of the values xs (this rank's, sorted; weights ws >= 0) spread over all
         ranks where the weight of the points below reaches `target`: half-way between the
-        point that reaches it and the one before. Histogram refinement as kth_smallest (one
-        Allreduce of `bins` weight sums a round), the last few points gathered. Collective."""
+        point that reaches it and the one before. The bracket of _bracket on the weights, its
+        few points then gathered. Collective."""
         cw = np.concatenate([[0.0], np.cumsum(ws)])
-        lo = self.min(xs[0] if xs.size else np.inf)
-        hi = np.nextafter(self.max(xs[-1] if xs.size else -np.inf), np.inf)
-        base = 0.0                                   # weight below lo
-        while True:
-            i0, i1 = np.searchsorted(xs, [lo, hi])
-            n_in = self.sum(int(i1 - i0))
-            if n_in <= few or not hi > lo:
-                before = self.max(xs[i0 - 1] if i0 > 0 else -np.inf)   # the point below lo
-                parts = self.comm.allgather((xs[i0:i1], ws[i0:i1]))
-                pts = np.concatenate([q[0] for q in parts])
-                wts = np.concatenate([q[1] for q in parts])
-                order = np.argsort(pts, kind="stable")
-                pts, wts = pts[order], wts[order]
-                cum = base + np.cumsum(wts)
-                k = min(int(np.searchsorted(cum, target)), pts.size - 1)
-                prev = pts[k - 1] if k > 0 else before
-                return float(pts[k]) if not np.isfinite(prev) else 0.5 * (float(prev) + float(pts[k]))
-            edges = np.linspace(lo, hi, bins + 1)
-            edges[-1] = hi
-            below = cw[np.searchsorted(xs, edges)]          # this rank's weight below each edge
-            total = np.empty_like(below)
-            self.comm.Allreduce(below, total, op=MPI.SUM)
-            j = int(np.searchsorted(total, target, side="right")) - 1
-            j = min(max(j, 0), bins - 1)
-            base = float(total[j])
-            if edges[j] == lo and edges[j + 1] == hi:
-                few = n_in
-            lo, hi = edges[j], edges[j + 1]
+        i0, i1, base = self._bracket(xs, cw, target, bins, few)
+        before = self.max(xs[i0 - 1] if i0 > 0 else -np.inf)      # the point below the bracket
+        parts = self.comm.allgather((xs[i0:i1], ws[i0:i1]))
+        pts = np.concatenate([q[0] for q in parts])
+        wts = np.concatenate([q[1] for q in parts])
+        order = np.argsort(pts, kind="stable")
+        pts, wts = pts[order], wts[order]
+        cum = float(base) + np.cumsum(wts)
+        k = min(int(np.searchsorted(cum, target)), pts.size - 1)
+        prev = pts[k - 1] if k > 0 else before
+        return float(pts[k]) if not np.isfinite(prev) else 0.5 * (float(prev) + float(pts[k]))
 
     def weighted_edges(self, x, w):
         """Edges giving every rank the same total weight (a per-particle cost) of the points x

@@ -33,6 +33,8 @@ from pathlib import Path
 
 import numpy as np
 
+from parsw.checks import beside_case
+
 GAUGES = ("G6", "G9", "G16", "G22")
 
 
@@ -170,7 +172,7 @@ class Tracker:
         if m.gauges is None:
             return dict(error=float("nan"))
         t, vals = g.arrays()
-        path = Path(m.gauges) if Path(m.gauges).is_absolute() else Path(self.case.path).parent / m.gauges
+        path = beside_case(self.case.path, m.gauges)
         names, tm, mv = read_gauge_table(path)
         tm = tm - m.shift
         level = self.case.solitary.depth if self.case.solitary is not None else 0.0

@@ -63,14 +63,14 @@ def test_wave_side_across_every_strip_equals_one_rank():
 def test_steady_bump_and_absorbing_side_hold_on_strips():
     """The SWASHES bump steady within 1 % and a solitary wave leaving an absorbing side with
     under 3 % reflection, on 2 and 3 ranks (the serial figures: 0.4 %, 0.7 %)."""
-    from tests.validation.test_boundaries import _solitary_on, _swashes_steady, bump_case
+    from tests.validation.test_boundaries import _solitary, _swashes_steady, bump_case
     comm = MPI.COMM_WORLD
     sim = Simulation(bump_case(t_end=90.0), comm=comm.Dup()).run()
     g = sim.gather()
     led = sim.volume_ledger()
     assert abs(led["balance"]) < 1e-12
-    ref_long = _solitary_on(comm, "wall", 60.0, 11.0)
-    short = _solitary_on(comm, "outflow", 30.0, 11.0, {"level": 1.0})
+    ref_long, _ = _solitary("wall", 60.0, 11.0, comm=comm)
+    short, _ = _solitary("outflow", 30.0, 11.0, {"level": 1.0}, comm=comm)
 
     def check():
         x, h, _, _ = _swashes_steady(1, 1, 1, 1, 250)

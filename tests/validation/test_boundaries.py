@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 
 from parsw import config
-from parsw.sampling import interpolate
 from parsw.simulation import Simulation
 
 G = 9.81
@@ -128,27 +127,10 @@ def test_still_water_stays_still_through_a_buffer_side_over_a_slope(kind, values
     assert led["inflow"] == 0.0 and led["outflow"] == 0.0
 
 
-def _solitary_case(kind, length, t_end, values=None):
-    raw = {"case": {"dim": 1, "scene": "solitary", "name": "sol"},
-           "domain": {"x": [0.0, length], "x_lo": "wall", "x_hi": kind},
-           "solitary": {"depth": 1.0, "height": 0.1, "x0": 10.0},
-           "particles": {"spacing": 0.05}, "run": {"t_end": t_end}}
-    if values:
-        raw["boundary"] = {"x_hi": values}
-    return config.from_dict(raw, "/tmp/sol.toml")
-
-
-def _solitary_on(comm, kind, length, t_end, values=None):
-    """The depth at x = 1 .. 28 m (271 points) at t_end, from a run on `comm` (collective)."""
+def _solitary(kind, length, t_end, values=None, comm=None):
+    """(depth at x = 1 .. 28 m (271 points) at t_end, the Simulation) of a solitary wave
+    (H/d = 0.1) leaving through x_hi of `kind`, run on `comm` (default: a 1-rank run)."""
     from parsw.sampling import interpolate_global
-    case = _solitary_case(kind, length, t_end, values)
-    sim = Simulation(case, comm=comm.Dup()).run()
-    px = np.linspace(1.0, 28.0, 271)
-    h, _, _ = interpolate_global(case, sim.domain.comm, sim.state, px, np.zeros_like(px))
-    return h
-
-
-def _solitary(kind, length, t_end, values=None):
     raw = {"case": {"dim": 1, "scene": "solitary", "name": "sol"},
            "domain": {"x": [0.0, length], "x_lo": "wall", "x_hi": kind},
            "solitary": {"depth": 1.0, "height": 0.1, "x0": 10.0},
@@ -156,9 +138,9 @@ def _solitary(kind, length, t_end, values=None):
     if values:
         raw["boundary"] = {"x_hi": values}
     case = config.from_dict(raw, "/tmp/sol.toml")
-    sim = Simulation(case).run()
+    sim = Simulation(case, comm=None if comm is None else comm.Dup()).run()
     px = np.linspace(1.0, 28.0, 271)
-    h, _, _ = interpolate(case, sim.state.as_dict(), px, np.zeros_like(px))
+    h, _, _ = interpolate_global(case, sim.domain.comm, sim.state, px, np.zeros_like(px))
     return h, sim
 
 
