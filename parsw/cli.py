@@ -322,26 +322,41 @@ def _run(case, out, comm, restart_path, quiet):
     volume1 = sim.total("volume")
     ledger = sim.volume_ledger()
     n = sim.count()
-    parts = sim.gather()
+    memory = sim.memory()
+    from parsw.io import state as state_io
+    try:           # every rank writes its own rows: nothing is gathered to one rank
+        state_io.write_state(out / "final.h5", sim.domain.comm, sim.state, sim.t, sim.step,
+                             case_text, bed)
+    except OSError as e:               # disk full, folder removed: one line, no partial file
+        return _fail(comm, _unwritten(e, out), 2)
     if comm.Get_rank() != 0:
         return 0
     try:
-        return _finish(case, out, comm, sim, output, parts, n, ledger, volume0, volume1, written,
-                       restart, case_text, bed, t0, t1, t2)
-    except OSError as e:               # disk full, folder removed: one line, no partial file
-        return _fail(comm, f"{e.filename or out}: the final output could not be written "
-                     f"({e.strerror or e}); the files already written are whole", 2)
+        return _finish(case, out, comm, sim, output, n, ledger, volume0, volume1, written,
+                       restart, bed, memory, t0, t1, t2)
+    except OSError as e:
+        return _fail(comm, _unwritten(e, out), 2)
 
 
-def _finish(case, out, comm, sim, output, parts, n, ledger, volume0, volume1, written, restart,
-            case_text, bed, t0, t1, t2):
-    """Rank 0: final.h5, profile, picture, run.json and the summary lines."""
-    from parsw.io.state import write_json, write_profile_csv, write_state
+def _unwritten(e, out):
+    return (f"{e.filename or out}: the final output could not be written "
+            f"({e.strerror or e}); the files already written are whole")
+
+
+def _finish(case, out, comm, sim, output, n, ledger, volume0, volume1, written, restart, bed,
+            memory, t0, t1, t2):
+    """Rank 0, after final.h5 is written: the scene's errors and profile, the picture, run.json
+    and the summary lines. Only scenes with an exact solution to compare with (their errors)
+    read the final state back whole, on rank 0; the picture reads at most plot.MAX_POINTS."""
+    from parsw.io.state import read_state, write_json, write_profile_csv
     from parsw.plot import plot_dam_break, plot_snapshot
-    state = out / "final.h5"
-    write_state(state, parts, sim.t, sim.step, case_text, bed)
     from parsw.scenes import scene_of
-    errors, prof = scene_of(case).errors(case, parts, sim.t, bed)
+    state = out / "final.h5"
+    scene = scene_of(case)
+    errors, prof = {}, None
+    if scene.has_errors:
+        parts, _ = read_state(state)
+        errors, prof = scene.errors(case, parts, sim.t, bed)
     png = out / "depth.png"
     if prof is not None:
         write_profile_csv(out / "profile.csv", prof)
@@ -357,7 +372,7 @@ def _finish(case, out, comm, sim, output, parts, n, ledger, volume0, volume1, wr
                    snapshots=output.snapshot_count, snapshot_s=output.snapshot_s,
                    checkpoints=output.checkpoint_count, checkpoint_s=output.checkpoint_s,
                    volume_change=volume1 / volume0 - 1, well_balancing=sim.well_balancing,
-                   volume_ledger=ledger,
+                   volume_ledger=ledger, **memory,
                    **errors)
     write_json(out / "run.json", summary)
     print(f"{case.case.name}: {n} particles, {sim.step} steps to t = {sim.t:.3f} s on "

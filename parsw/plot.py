@@ -99,6 +99,23 @@ def _obstacles_in(case_text):
 
 
 # what `parsw plot --field` draws from a particle file: (label, function of the particle group)
+MAX_POINTS = 2_000_000       # a map reads at most this many particles (every k-th row)
+
+
+class _Rows:
+    """Every `step`-th row of the datasets of an HDF5 group, read on access as arrays (a map of a
+    large run reads a bounded sample, never the whole file)."""
+
+    def __init__(self, group, step):
+        self.group, self.step = group, step
+
+    def __contains__(self, name):
+        return name in self.group
+
+    def __getitem__(self, name):
+        return self.group[name][::self.step]
+
+
 PARTICLE_FIELDS = {
     "depth": ("depth [m]", lambda g: g["depth"][...]),
     "eta": ("surface elevation [m]", lambda g: g["eta"][...] if "eta" in g else g["xyz"][:, 2]),
@@ -156,6 +173,7 @@ def plot_snapshot(png, snapshot, field="depth"):
         return False
     with h5py.File(snapshot, "r") as f:
         g = f["particles"]
+        g = _Rows(g, max(1, -(-g["depth"].shape[0] // MAX_POINTS)))
         if "xyz" in g:
             x, y = g["xyz"][:, 0], g["xyz"][:, 1]
         else:

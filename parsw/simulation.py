@@ -336,6 +336,22 @@ class Simulation:
     def count(self):
         return self.domain.sum(self.state.n)
 
+    def memory(self):
+        """Collective: the peak resident memory of the process so far [MB], largest rank and
+        mean over ranks, and the ghost layer of the last evaluation: halo particles (copies from
+        the neighbour strips) per owned particle, largest rank and over all ranks (the
+        scaling study's peak_rss_mb_max and ghosts_per_owned)."""
+        import resource
+        rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0    # kB on Linux
+        halo = int(self.physics.stats.get("halo", 0))
+        mine = np.array([[rss, halo, self.state.n]], dtype=np.float64)
+        allr = np.concatenate(self.domain.comm.allgather(mine))                 # (ranks, 3)
+        ratio = allr[:, 1] / np.maximum(allr[:, 2], 1)
+        return dict(peak_rss_mb_max=float(allr[:, 0].max()),
+                    peak_rss_mb_mean=float(allr[:, 0].mean()),
+                    ghosts_per_owned=float(allr[:, 1].sum() / max(allr[:, 2].sum(), 1)),
+                    ghosts_per_owned_max=float(ratio.max()))
+
     def gather(self):
         """All particles on rank 0 (None elsewhere), sorted by global id."""
         g = self.domain.gather_to_root(self.state.as_dict())

@@ -33,10 +33,11 @@ def _notice(comm):
     _noticed = True
 
 
-def write_blocks(path, comm, blocks, attrs=None, extra=None, parallel=None):
+def write_blocks(path, comm, blocks, attrs=None, extra=None, parallel=None, dataset_attrs=None):
     """Write `blocks` (name -> this rank's rows, same names and trailing shapes on every rank)
-    as datasets concatenated in rank order, file attributes `attrs`, and rank 0's `extra`
-    (name -> array, written as given). Collective; returns the row offset of this rank's block.
+    as datasets concatenated in rank order, file attributes `attrs`, rank 0's `extra`
+    (name -> array, written as given; keep it small: it is not spread over the ranks) and
+    `dataset_attrs` (name -> {attribute: value}, the same on every rank). Collective; returns the row offset of this rank's block.
     A dataset name may contain '/' (groups). `parallel`: None = mpio when available."""
     import h5py
     path = Path(path)
@@ -74,6 +75,8 @@ def write_blocks(path, comm, blocks, attrs=None, extra=None, parallel=None):
                         dsets[name][...] = a
                 for name in dsets:
                     dsets[name].attrs["crc32"] = crcs[name]
+                    for k, v in (dataset_attrs or {}).get(name, {}).items():
+                        dsets[name].attrs[k] = v
         except Exception as e:          # noqa: BLE001 - reported on every rank below
             err = f"{type(e).__name__}: {e}"
     else:
@@ -87,6 +90,8 @@ def write_blocks(path, comm, blocks, attrs=None, extra=None, parallel=None):
                     for name in blocks:
                         d = f.create_dataset(name, data=np.concatenate([g[name] for g in gathered]))
                         d.attrs["crc32"] = crcs[name]
+                        for k, v in (dataset_attrs or {}).get(name, {}).items():
+                            d.attrs[k] = v
                     for name, a in (extra or {}).items():
                         d = f.create_dataset(name, data=np.asarray(a))
                         d.attrs["crc32"] = crcs[name]
@@ -102,6 +107,12 @@ def write_blocks(path, comm, blocks, attrs=None, extra=None, parallel=None):
     TEMPORARY.discard(tmp)
     comm.Barrier()
     return offset
+
+
+def block_offset(comm, n):
+    """The first row of this rank's block of n rows in a file written by write_blocks (the rows
+    of the ranks before it). Collective."""
+    return int(comm.exscan(int(n)) or 0) if comm.Get_size() > 1 else 0
 
 
 def _attrs(f, attrs):

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from parsw.io.atomic import atomic_path
-from parsw.io.parallel_h5 import write_blocks
+from parsw.io.parallel_h5 import block_offset, write_blocks
 
 # name -> (meaning, unit): the attributes listed in the XDMF files
 SCALARS = {
@@ -66,10 +66,11 @@ class Snapshots:
         path = self.dir / name
         blocks = particle_blocks(sim.state, self.comm.Get_rank(), bed)
         n = sim.count()
-        vertex = {"particles/vertex": np.arange(n, dtype=np.int64)}
+        first = block_offset(self.comm, sim.state.n)      # the polyvertex ids, a block per rank
+        blocks["particles/vertex"] = np.arange(first, first + sim.state.n, dtype=np.int64)
         write_blocks(path, self.comm, blocks,
                      attrs=dict(time=sim.t, step=sim.step, case=self.case_text),
-                     extra=vertex, parallel=self.parallel)
+                     parallel=self.parallel)
         self.series.append((float(sim.t), name, int(n)))
         if self.comm.Get_rank() == 0:
             write_xdmf(self.dir / f"snap_{k:06d}.xdmf", [(sim.t, name, n)], "")

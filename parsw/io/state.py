@@ -1,5 +1,6 @@
-"""The particle state as an HDF5 file (gathered on rank 0) with its XDMF index, and profiles as
-CSV."""
+"""The particle state as an HDF5 file written by all ranks together (io/parallel_h5.py: each
+rank its own rows, in rank order; nothing is gathered to one rank) with its XDMF index, and
+profiles as CSV."""
 from pathlib import Path
 
 import numpy as np
@@ -8,27 +9,26 @@ from parsw.io.atomic import atomic_path
 from parsw.particles import FIELDS
 
 
-def write_state(path, parts, t, step, case_text, bed=None):
-    """All fields of the gathered particles with time, step and the case file's text, plus
-    `xyz` (x, y, surface elevation: bed(x, y) + depth, bed 0 where None) and `vertex` for the
-    XDMF index written beside it (final.xdmf)."""
-    import h5py
-    with atomic_path(path) as tmp:
-        with h5py.File(tmp, "w") as f:
-            f.attrs["time"] = t
-            f.attrs["step"] = step
-            f.attrs["case"] = case_text
-            grp = f.create_group("particles")
-            for name, (dtype, unit, meaning) in FIELDS.items():
-                d = grp.create_dataset(name, data=np.asarray(parts[name], dtype=dtype))
-                d.attrs["unit"] = unit
-                d.attrs["meaning"] = meaning
-            n = len(parts["gid"])
-            b = 0.0 if bed is None else bed(parts["x"], parts["y"])
-            grp.create_dataset("xyz", data=np.column_stack([parts["x"], parts["y"],
-                                                           parts["depth"] + b]))
-            grp.create_dataset("vertex", data=np.arange(n, dtype=np.int64))
-    write_state_xdmf(Path(path).with_suffix(".xdmf"), Path(path).name, n)
+def write_state(path, comm, p, t, step, case_text, bed=None, parallel=None):
+    """Collective: every field of each rank's Particles p, time, step and the case file's text,
+    plus `xyz` (x, y, surface elevation: bed(x, y) + depth, bed 0 where None) and `vertex` for
+    the XDMF index written beside it (final.xdmf). Rows are in rank order (read_state sorts them
+    by global id)."""
+    from parsw.io.parallel_h5 import block_offset, write_blocks
+    first = block_offset(comm, p.n)
+    blocks, meta = {}, {}
+    for name, (dtype, unit, meaning) in FIELDS.items():
+        blocks[f"particles/{name}"] = np.ascontiguousarray(getattr(p, name), dtype=dtype)
+        meta[f"particles/{name}"] = dict(unit=unit, meaning=meaning)
+    b = 0.0 if bed is None else bed(p.x, p.y)
+    blocks["particles/xyz"] = np.column_stack([p.x, p.y, p.depth + b]) if p.n \
+        else np.empty((0, 3))
+    blocks["particles/vertex"] = np.arange(first, first + p.n, dtype=np.int64)
+    write_blocks(path, comm, blocks, attrs=dict(time=t, step=step, case=case_text),
+                 parallel=parallel, dataset_attrs=meta)
+    n = int(comm.allreduce(int(p.n)))
+    if comm.Get_rank() == 0:
+        write_state_xdmf(Path(path).with_suffix(".xdmf"), Path(path).name, n)
 
 
 def write_state_xdmf(path, h5name, n):
@@ -52,11 +52,15 @@ def write_state_xdmf(path, h5name, n):
 
 
 def read_state(path):
-    """(fields dict, attrs dict) of a file written by write_state."""
+    """(fields dict, attrs dict) of a file written by write_state, rows sorted by global id."""
     import h5py
     with h5py.File(path, "r") as f:
-        return ({k: f["particles"][k][...] for k in f["particles"] if k not in ("vertex", "xyz")},
-                dict(f.attrs))
+        fields = {k: f["particles"][k][...] for k in f["particles"] if k not in ("vertex", "xyz")}
+        attrs = {k: v for k, v in f.attrs.items() if k != "crc32"}
+    if "gid" in fields:
+        order = np.argsort(fields["gid"], kind="stable")
+        fields = {k: v[order] for k, v in fields.items()}
+    return fields, attrs
 
 
 def write_profile_csv(path, profile):

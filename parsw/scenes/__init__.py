@@ -52,6 +52,11 @@ class Scene:
     errors: Callable = _no_errors
     error_measure: Callable = _none
 
+    @property
+    def has_errors(self):
+        """Whether the scene compares a finished run with what it is known to do."""
+        return self.errors is not _no_errors
+
 
 OPTIONAL = ("check", "defaults", "bed_shapes", "rest_level", "errors", "error_measure")
 

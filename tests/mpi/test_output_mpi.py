@@ -32,7 +32,12 @@ def runs():
     if COMM.rank == 0:
         write_case(d)
     COMM.Barrier()
-    assert run_case(case, d / "par", comm=COMM, quiet=True) == 0
+
+    def gathered(*a, **k):
+        raise AssertionError("a run gathered all particles to one rank")
+    with pytest.MonkeyPatch.context() as mp:      # no step of a run gathers the particles
+        mp.setattr("parsw.parallel.domain.Domain.gather_to_root", gathered)
+        assert run_case(case, d / "par", comm=COMM, quiet=True) == 0
     if COMM.rank == 0:
         assert run_case(case, d / "ser", comm=MPI.COMM_SELF, quiet=True) == 0
     COMM.Barrier()
@@ -53,6 +58,23 @@ def test_snapshots_collective_and_readable(runs):
     with meshio.xdmf.TimeSeriesReader(d / "par" / "snapshots.xdmf") as r:
         r.read_points_cells()
         assert [r.read_data(k)[0] for k in range(r.num_steps)] == pytest.approx([0, 2.5, 5, 7.5, 10])
+
+
+def test_final_state_written_by_every_rank_equals_one_rank(runs):
+    """final.h5 is written collectively (each rank its rows, no gather): the same particles as
+    the 1-rank run once sorted by global id, and its XDMF index reads."""
+    case, d = runs
+    if COMM.rank != 0:
+        return
+    par, _ = read_state(d / "par" / "final.h5")
+    ser, _ = read_state(d / "ser" / "final.h5")
+    assert np.array_equal(par["gid"], ser["gid"])
+    for k in ("x", "y", "depth", "vx", "vy", "volume"):
+        np.testing.assert_allclose(par[k], ser[k], rtol=0, atol=1e-10 * max(1, np.abs(ser[k]).max()))
+    with h5py.File(d / "par" / "final.h5") as f:
+        assert np.array_equal(f["particles/vertex"][...], np.arange(par["gid"].size))
+    m = meshio.read(d / "par" / "final.xdmf")
+    assert m.points.shape[0] == par["gid"].size
 
 
 def test_gauges_and_flood_map_equal_one_rank(runs):
