@@ -139,9 +139,11 @@ def _last_h5_of(xdmf):
 def dry_run(case, comm):
     """What a run of `case` would be: particles, memory, physics (rank 0 prints)."""
     from parsw.config import BYTES_PER_NODE, BYTES_PER_PARTICLE, lattice_nodes
-    from parsw.scenes import EmptyScene, initial_particles, rest_level
-    try:
-        n = initial_particles(case).n
+    from parsw.parallel.initial import column_counts
+    from parsw.scenes import EmptyScene, check_not_empty, rest_level
+    try:               # counted column by column over the ranks: no rank makes them all
+        n = int(column_counts(case, comm)[0].sum())
+        check_not_empty(case, n)
     except EmptyScene as e:
         return _fail(comm, str(e))
     if comm.Get_rank() != 0:

@@ -38,9 +38,12 @@ def axes(case):
     return xs, ys, dx, dy
 
 
-def nodes(case):
-    """The lattice over the whole domain: (x, y, area) arrays, ordered by x then y."""
+def nodes(case, window=None):
+    """The lattice over the whole domain, or over its columns window = (i0, i1) (x centres
+    i0 .. i1 - 1 of `axes`: one rank's strip): (x, y, area) arrays, ordered by x then y."""
     xs, ys, dx, dy = axes(case)
+    if window is not None:
+        xs = xs[window[0]:window[1]]
     if case.case.dim == 1:
         return xs, np.zeros_like(xs), np.full(xs.size, dx)
     X, Y = np.meshgrid(xs, ys, indexing="ij")

@@ -9,20 +9,24 @@ from parsw.integrator import INTEGRATORS
 from parsw.kernels.cfl import min_cfl_time
 from parsw.lattice import axes
 from parsw.parallel.domain import Domain
-from parsw.parallel.strips import balanced_edges, owner_of
+from parsw.parallel.initial import strip_particles
+from parsw.parallel.strips import owner_of
 from parsw.particles import FIELDS, Particles
 from parsw.physics import DepthSolveError, ShallowWater
 from parsw.redistribution import Redistribution
-from parsw.scenes import initial_particles, rest_level, rest_particles
+from parsw.scenes import rest_level, rest_particles
 
 
-def make_domain(case, x_all, comm=None, edges=None):
-    """Strips balanced on the initial particle count (or the given edges), with the case's
-    boundaries."""
+def make_domain(case, comm=None, edges=None):
+    """The strips of `comm` (None: a duplicate of COMM_WORLD) with the case's boundaries: the
+    given edges, or provisional ones (equal shares of the domain's x extent) that the caller
+    moves (Domain.rebalance)."""
     from parsw.parallel.mpi import MPI
     comm = MPI.COMM_WORLD.Dup() if comm is None else comm
     if edges is None:
-        edges = balanced_edges(x_all, comm.Get_size())
+        size = comm.Get_size()
+        x0, x1 = case.domain.x
+        edges = np.concatenate([[-np.inf], x0 + (x1 - x0) * np.arange(1, size) / size, [np.inf]])
     return Domain(edges, boundaries_of(case), comm, case.parallel.rebalance_every)
 
 
@@ -37,16 +41,28 @@ class Simulation:
         self.wall = 0.0
         self.rebalances = 0
         self.dt_first = self.dt_min = None      # the first CFL step of this process, run.dt_min
-        if restart is None:
-            allp = initial_particles(case)
+        from parsw.parallel.mpi import MPI
+        comm = MPI.COMM_WORLD.Dup() if comm is None else comm
+        if restart is None:        # each rank makes its own strip (parallel/initial.py)
+            mine, edges, _ = strip_particles(case, comm, edges)
             self.t, self.step = 0.0, 0
         else:
-            allp = Particles(**restart["fields"])
+            mine = Particles(**restart["fields"])
             self.t, self.step = restart["time"], restart["step"]
             if restart["edges"] is not None:
                 edges = restart["edges"]
         self.integrator = INTEGRATORS[case.numerics.integrator]
-        self.domain = make_domain(case, allp.x, comm, edges)
+        self.domain = make_domain(case, comm, edges)
+        if restart is not None and restart["edges"] is None:
+            # another rank count: this rank read a share of the rows; strips balanced on the
+            # count (reductions), every particle sent to its owner
+            d = self.domain.rebalance(dict(mine.as_dict(), _ax=restart["ax"], _ay=restart["ay"],
+                                           **{k: restart[k] for k in ("grad", "dlnh")
+                                              if restart[k] is not None}), mine.x)
+            restart = dict(restart, ax=d.pop("_ax"), ay=d.pop("_ay"),
+                           grad=d.pop("grad", None), dlnh=d.pop("dlnh", None),
+                           edges=self.domain.edges)
+            mine = Particles.from_dict(d)
         self.physics = ShallowWater(case, self.domain)
         self.redistribution = Redistribution(case, self.physics, self.domain)
         self.beta_max = self.residual_max = None
@@ -63,8 +79,8 @@ class Simulation:
                 # ... and the conservative forms' residual at rest removed
                 self.residual_max = self.balance_forces(level)
         self.well_balancing = self._balancing_state(level)
-        if restart is not None and restart["edges"] is not None:
-            self.state = allp               # this rank's own block, in its own order
+        if restart is not None:
+            self.state = mine               # this rank's own block, in its own order
             self.acc = (restart["ax"], restart["ay"])
             self.physics.grad = restart["grad"]
             self.physics.dlnh = restart["dlnh"]
@@ -72,18 +88,14 @@ class Simulation:
             self.particle_steps = 0
             self._restore_water(restart)
             return
-        mine = owner_of(allp.x, self.domain.edges) == self.domain.rank
-        self.state = allp.subset(np.flatnonzero(mine))
+        self.state = mine
         self.n_global = self.count()
-        if restart is None:
-            self.next_gid = self.n_global             # initial ids 0 .. n - 1
-            v0 = self.total("volume")
-            # each entry a sum over ranks: the global initial volume on rank 0 only
-            self.ledger = dict(initial=v0 if self.domain.rank == 0 else 0.0, inflow=0.0,
-                               outflow=0.0, remapped=0.0)
-            self.update_buffers()
-        else:
-            self._restore_water(restart)
+        self.next_gid = self.n_global             # initial ids 0 .. n - 1
+        v0 = self.total("volume")
+        # each entry a sum over ranks: the global initial volume on rank 0 only
+        self.ledger = dict(initial=v0 if self.domain.rank == 0 else 0.0, inflow=0.0,
+                           outflow=0.0, remapped=0.0)
+        self.update_buffers()
         self.acc = self.physics.evaluate(self.state)      # depth at t = 0, k1 of the first step
         self.particle_steps = 0       # sum over steps of the particle count (it changes at
                                       # redistributions and where water enters or leaves)

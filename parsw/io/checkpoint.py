@@ -14,7 +14,8 @@ file whose data does not match them, or that breaks an invariant (a non-finite o
 field where it must be positive, duplicate global ids, counts that do not add up), naming the
 dataset.
 Restarted at the same rank count, each rank takes back its own block in its own order, so the
-run continues bit for bit. At another rank count the particles are re-partitioned (same physics,
+run continues bit for bit. At another rank count each rank reads an equal share of the rows and the particles
+are re-partitioned by reductions and one exchange (no rank reads the whole file; same physics,
 summation order differs at round-off)."""
 import json
 import tomllib
@@ -162,7 +163,8 @@ def _dataset(f, name):
 
 
 def read_checkpoint(path, comm):
-    """Collective, after check_checkpoint: this rank's share. Returns dict(fields, ax, ay, grad, dlnh,
+    """Collective, after check_checkpoint: this rank's share (its own block at the same rank
+    count, an equal share of the rows at another). Returns dict(fields, ax, ay, grad, dlnh,
     edges (None when re-partitioned), time, step, output arrays, schedule)."""
     import h5py
     rank, size = comm.Get_rank(), comm.Get_size()
@@ -172,8 +174,9 @@ def read_checkpoint(path, comm):
         if same:
             lo = int(counts[:rank].sum())
             sl = slice(lo, lo + int(counts[rank]))
-        else:
-            sl = slice(None)
+        else:           # an equal share of the rows; Simulation sends each particle to its strip
+            n = int(counts.sum())
+            sl = slice(n * rank // size, n * (rank + 1) // size)
         fields = {k: f[_dataset(f, k)][sl] for k in FIELDS}
         ax, ay = f["stage/ax"][sl], f["stage/ay"][sl]
         grad = f["stage/grad"][sl] if "stage/grad" in f else None

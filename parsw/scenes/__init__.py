@@ -4,8 +4,12 @@
 A scene module defines:
     SECTION            its case-file table [<name>]: key -> (check, default, meaning), the checks
                        of parsw/checks.py (config validates it like any section)
-    particles(case)    the wet lattice nodes at t = 0: (x, y, depth, area, vx, vy) arrays, usually
-                       parsw.lattice.wet(case, *parsw.lattice.nodes(case), depth, ...)
+    particles(case, window=None)
+                       the wet lattice nodes at t = 0: (x, y, depth, area, vx, vy) arrays, usually
+                       parsw.lattice.wet(case, *parsw.lattice.nodes(case, window), depth, ...);
+                       window = (i0, i1): only the lattice columns i0 .. i1 - 1 (one rank's strip:
+                       parsw/parallel/initial.py). A scene whose particles() takes no window is
+                       made whole and cut to the window.
 and may define:
     check(case, err)        consistency checks across keys; raise err(where, what was expected)
     defaults(case)          {"section.key": value} for keys the file left unset (the devices the
@@ -17,6 +21,7 @@ and may define:
     error_measure(case)     the name of the error parsw workprecision scores it by, or None
 """
 import importlib
+import inspect
 import pkgutil
 from dataclasses import dataclass
 from typing import Callable
@@ -67,8 +72,26 @@ def _load():
         mod = importlib.import_module(f"{__name__}.{info.name}")
         doc = (mod.__doc__ or info.name).strip().splitlines()[0]
         extra = {k: getattr(mod, k) for k in OPTIONAL if hasattr(mod, k)}
-        scenes[info.name] = Scene(info.name, doc, mod.SECTION, mod.particles, **extra)
+        make = mod.particles
+        if "window" not in inspect.signature(make).parameters:
+            make = _cut_to_window(make)
+        scenes[info.name] = Scene(info.name, doc, mod.SECTION, make, **extra)
     return scenes
+
+
+def _cut_to_window(make):
+    """particles(case, window) of a scene that makes the whole lattice only."""
+    import numpy as np
+
+    def particles(case, window=None):
+        arrays = make(case)
+        if window is None:
+            return arrays
+        from parsw.lattice import spacing
+        i = np.rint((arrays[0] - case.domain.x[0]) / spacing(case)[0] - 0.5)
+        keep = (i >= window[0]) & (i < window[1])
+        return tuple(a[keep] for a in arrays)
+    return particles
 
 
 SCENES = _load()
@@ -83,16 +106,25 @@ class EmptyScene(ValueError):
     """The scene puts no water on any lattice node; the message names the file and the keys."""
 
 
-def initial_particles(case):
-    """All particles of the case's scene at t = 0 (before the depth solve), global ids in lattice
-    order. Raises EmptyScene if no lattice node is wet."""
+def initial_particles(case, window=None):
+    """The particles of the case's scene at t = 0 (before the depth solve) on the whole lattice,
+    or on its columns window = (i0, i1): global ids in lattice order over the whole lattice,
+    0 .. n - 1 over a window (parsw/parallel/initial.py numbers strips). Raises EmptyScene if
+    no lattice node is wet (whole lattice only)."""
     from parsw.lattice import make_particles
-    p = make_particles(case, *scene_of(case).particles(case))
-    if p.n == 0 and not _brings_water(case):
+    p = make_particles(case, *scene_of(case).particles(case, window))
+    if window is None:
+        check_not_empty(case, p.n)
+    return p
+
+
+def check_not_empty(case, n):
+    """Raise EmptyScene when the scene wets no node (n: all ranks' count) and no side brings
+    water."""
+    if n == 0 and not _brings_water(case):
         raise EmptyScene(f"{case.path}: [case] scene = {case.case.scene!r}: no lattice node is wet "
                          f"(every depth at most [particles] wet_depth = {case.particles.wet_depth:g} "
                          "m, or covered by obstacles); expected water somewhere in the domain")
-    return p
 
 
 def _brings_water(case):

@@ -12,10 +12,10 @@ SECTION = {
 }
 
 
-def particles(case):
+def particles(case, window=None):
     from parsw.bathymetry import bed_of
     c = case.column
-    x, y, area = nodes(case)
+    x, y, area = nodes(case, window)
     r2 = (x - c.center[0]) ** 2 + ((y - c.center[1]) ** 2 if case.case.dim == 2 else 0.0)
     inside = r2 < c.radius**2
     h = np.where(inside, c.depth, 0.0) - np.where(inside, bed_of(case)(x, y), 0.0)

@@ -44,10 +44,11 @@ def flat_depth(d, which):
     return max(v, 0.0) if is_level else v
 
 
-def lattice(case):
-    """The upstream side on [x_lo, dam_x), the downstream one on [dam_x, x_hi): global arrays
-    (x, y, value, area, is_level) on a cell-centred lattice, ordered by x then y; value is the
-    depth where is_level is false, the surface elevation where it is true."""
+def lattice(case, window=None):
+    """The upstream side on [x_lo, dam_x), the downstream one on [dam_x, x_hi): arrays
+    (x, y, value, area, is_level) on a cell-centred lattice, ordered by x then y, over the
+    domain or its lattice columns window = (i0, i1) (lattice.nodes); value is the depth where
+    is_level is false, the surface elevation where it is true."""
     d = case.dam_break
     x0, x1 = case.domain.x
     dx, dy = spacing(case)
@@ -60,6 +61,10 @@ def lattice(case):
     xc = np.concatenate([cols for cols, _, _ in parts])
     hc = np.concatenate([np.full(cols.size, h) for cols, h, _ in parts])
     lc = np.concatenate([np.full(cols.size, lv) for cols, _, lv in parts])
+    if window is not None:             # the columns' indices on the full lattice
+        i = np.rint((xc - x0) / dx - 0.5).astype(np.int64)
+        keep = (i >= window[0]) & (i < window[1])
+        xc, hc, lc = xc[keep], hc[keep], lc[keep]
     if case.case.dim == 1:
         return xc, np.zeros_like(xc), hc, np.full(xc.size, dx), lc
     yc = columns(*case.domain.y, dy)
@@ -68,8 +73,8 @@ def lattice(case):
             np.repeat(lc, yc.size))
 
 
-def particles(case):
-    x, y, h, area, is_level = lattice(case)
+def particles(case, window=None):
+    x, y, h, area, is_level = lattice(case, window)
     if not _flat(case):
         from parsw.bathymetry import bed_of
         # a level is a surface elevation: the depth is what lies above the bed

@@ -10,9 +10,9 @@ SECTION = {
 }
 
 
-def particles(case):
+def particles(case, window=None):
     from parsw.bathymetry import bed_of
-    x, y, area = nodes(case)
+    x, y, area = nodes(case, window)
     return wet(case, x, y, area, case.lake.eta - bed_of(case)(x, y))
 
 

@@ -10,11 +10,11 @@ SECTION = {
 }
 
 
-def particles(case):
+def particles(case, window=None):
     from parsw.analytic import solitary
     from parsw.bathymetry import bed_of
     s = case.solitary
-    x, y, area = nodes(case)
+    x, y, area = nodes(case, window)
     e, u = solitary(x, 0.0, s.depth, s.height, s.x0, case.numerics.gravity)
     return wet(case, x, y, area, s.depth + e - bed_of(case)(x, y), u)
 

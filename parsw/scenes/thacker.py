@@ -13,10 +13,10 @@ SECTION = {
 }
 
 
-def particles(case):
+def particles(case, window=None):
     from parsw.analytic import thacker
     t = case.thacker
-    x, y, area = nodes(case)
+    x, y, area = nodes(case, window)
     _, h, u, v = thacker(x, y, 0.0, t.center, t.radius, t.depth, t.amplitude, case.case.dim,
                          case.numerics.gravity)
     return wet(case, x, y, area, h, u, v)

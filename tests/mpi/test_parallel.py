@@ -7,7 +7,7 @@ from mpi4py import MPI
 from parsw import config
 from parsw.scenes import initial_particles
 from parsw.simulation import Simulation, make_domain
-from parsw.parallel.strips import owner_of
+from parsw.parallel.strips import balanced_edges, owner_of
 from tests.conftest import CASES
 
 pytestmark = pytest.mark.mpi(min_size=2)
@@ -37,7 +37,7 @@ def test_every_ghost_is_right():
     comm = MPI.COMM_WORLD
     case = small("dambreak_2d.toml", particles=dict(spacing=10.0))
     allp = initial_particles(case)
-    dom = make_domain(case, allp.x, comm.Dup())
+    dom = make_domain(case, comm.Dup(), balanced_edges(allp.x, comm.Get_size()))
     mine = owner_of(allp.x, dom.edges) == dom.rank
     x, y, gid = allp.x[mine], allp.y[mine], allp.gid[mine]
     width = 40.0
@@ -76,7 +76,7 @@ def test_migration_keeps_each_particle_once():
     comm = MPI.COMM_WORLD
     case = small("dambreak_2d.toml", particles=dict(spacing=10.0))
     allp = initial_particles(case)
-    dom = make_domain(case, allp.x, comm.Dup())
+    dom = make_domain(case, comm.Dup(), balanced_edges(allp.x, comm.Get_size()))
     mine = np.flatnonzero(owner_of(allp.x, dom.edges) == dom.rank)
     fields = {k: v[mine].copy() for k, v in allp.as_dict().items()}
     rng = np.random.default_rng(7 + dom.rank)
@@ -337,3 +337,40 @@ def test_work_balanced_edges_split_the_weight_evenly(kind):
         if kind != "tied":
             assert abs(share - target) <= allw.max() + 1e-9, (r, share, target)
     assert np.all(np.diff(edges) >= 0)
+
+
+@pytest.mark.parametrize("name", ["dambreak_1d.toml", "dambreak_2d.toml", "building_2d.toml",
+                                  "conical_island.toml", "thacker_2d.toml"])
+def test_each_rank_makes_only_its_strip_and_the_strips_are_the_whole_set(name, monkeypatch):
+    """parallel/initial.py: the strips made rank by rank (a count per lattice column, reduced;
+    then each rank its own columns) are the whole initial set cut at strips.balanced_edges: the
+    same ids, positions and volumes; no rank makes more than its strip plus a counting chunk."""
+    from parsw import lattice
+    from parsw.parallel import initial
+    comm = MPI.COMM_WORLD
+    case = config.with_overrides(config.load(CASES / name), [])
+    if case.case.dim == 2:
+        case = config.with_overrides(case, [f"particles.spacing={case.particles.spacing * 2!r}"])
+    whole = initial_particles(case)
+    made = []
+    real = lattice.wet
+
+    def counting(case, x, *a, **k):        # how many nodes each call of the scene makes
+        made.append(x.size)
+        return real(case, x, *a, **k)
+    for mod in list(__import__("sys").modules.values()):
+        if getattr(mod, "wet", None) is real and mod.__name__.startswith("parsw.scenes"):
+            monkeypatch.setattr(mod, "wet", counting)
+    monkeypatch.setattr(initial, "CHUNK", 4096)
+    mine, edges, n = initial.strip_particles(case, comm.Dup())
+    assert n == whole.n
+    assert np.array_equal(edges, balanced_edges(whole.x, comm.Get_size()))
+    assert np.all(owner_of(mine.x, edges) == comm.rank)
+    ids = np.concatenate(comm.allgather(mine.gid))
+    assert np.array_equal(np.sort(ids), np.arange(whole.n))
+    ref = whole.subset(mine.gid)
+    for k in ("x", "y", "volume", "depth", "hsml", "vx", "vy", "hsml_coef"):
+        assert np.array_equal(getattr(mine, k), getattr(ref, k)), k
+    xs, ys, _, _ = lattice.axes(case)
+    strip_nodes = np.sum((xs >= edges[comm.rank]) & (xs < edges[comm.rank + 1])) * ys.size
+    assert made and max(made) <= max(strip_nodes, 4096 + ys.size), (max(made), strip_nodes)
