@@ -133,6 +133,8 @@ def test_dam_break_2d_elliptic_equals_one_rank():
     case = small("dambreak_2d.toml", particles=dict(spacing=10.0),
                  numerics=dict(kernel_shape="elliptic"), redistribution=dict(every=0))
     # stretched kernels reach twice as far: wider strips (the front still crosses the edges)
+    if MPI.COMM_WORLD.size > 3:
+        pytest.skip("4 strips of 600 m are narrower than the stretched kernels' ghost layer")
     _compare(case, t_end=15.0, first=700, last=1300)
 
 
@@ -246,6 +248,8 @@ def test_building_across_a_strip_edge_equals_one_rank():
     # in the middle strip (3 ranks: edges at 8 and 12.5 m, wider than the front's ghost layer): no particle enters it, and N ranks equal 1 rank
     from parsw.obstacles import Obstacles
     comm = MPI.COMM_WORLD
+    if comm.size > 3:
+        pytest.skip("the building case's strips at 4 ranks are narrower than the ghost layer")
     case = small("building_2d.toml", particles=dict(spacing=0.2))
     ob = Obstacles(dict(case.obstacles))
     size = comm.Get_size()
