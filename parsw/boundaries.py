@@ -595,6 +595,7 @@ class Boundaries:
         self.obstacles = obstacles
         self.gap = gap
         self.case = None
+        self._probe_bed = None          # the bed at the buffer sides' probe lines (update)
 
     @property
     def sides(self):
@@ -691,11 +692,12 @@ class Boundaries:
         return Buffer.join([b for s in self.buffers if self._holds(s, rank, size)
                             and (b := s.buffer(lo, hi, width)) is not None])
 
-    def update(self, p, bed_at, t, comm):
+    def update(self, p, bed_at, t, comm, bed_points=None):
         """The buffer state of every buffer side at time t from the fluid next to it (collective:
         one sum of interpolation sums over the ranks, the result broadcast from rank 0 so that
         every rank holds the same state). bed_at(x, y): the (corrected) bed elevation, which
-        with the depth gives the owned particles' surface elevation."""
+        with the depth gives the owned particles' surface elevation; bed_points(x, y): the
+        same at the probe lines, given alike on every rank (collective, read once)."""
         sides = self.buffers
         if not sides:
             return
@@ -714,7 +716,9 @@ class Boundaries:
         pts = [s.points(s.probe) for s in sides]
         px = np.concatenate([a for a, _ in pts])
         py = np.concatenate([b for _, b in pts])
-        h, u, v, e = interpolate_global(self.case, comm, p, px, py, eta, bed_at(px, py))
+        if self._probe_bed is None:        # the probe lines and the bed under them are fixed
+            self._probe_bed = (bed_points or bed_at)(px, py)
+        h, u, v, e = interpolate_global(self.case, comm, p, px, py, eta, self._probe_bed)
         states, k = [], 0
         for s in sides:
             n = s.tang.size

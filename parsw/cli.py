@@ -293,7 +293,8 @@ def _run(case, out, comm, restart_path, quiet):
         extra = (f", {wb['how']}: largest bed correction {wb['largest_bed_correction_m']:.3g} m"
                  if wb["state"] == "on" else f": {wb['reason']}")
         print(f"well-balancing {wb['state']} ({wb['form']} momentum){extra}", flush=True)
-    output = Output(case, out, sim.domain.comm, case_text, bed=bed)
+    output = Output(case, out, sim.domain.comm, case_text, bed=bed,
+                    bed_points=sim.bed_points if bed is not None else None)
     if restart is None:
         output.begin(sim)
     else:

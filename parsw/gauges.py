@@ -16,13 +16,17 @@ QUANTITIES = ("eta", "depth", "vx", "vy")
 
 
 class Gauges:
-    def __init__(self, case, bed=None):
+    def __init__(self, case, bed=None, bed_points=None):
+        """bed(x, y): the bed at this rank's particles (None: flat); bed_points(x, y): the bed
+        at points given alike on every rank (collective: Simulation.bed_points; default bed,
+        right on one rank)."""
         self.case = case
         self.names = list(case.gauges)
         pts = np.array([case.gauges[k] for k in self.names], dtype=float).reshape(-1, 2)
         self.px, self.py = pts[:, 0].copy(), pts[:, 1].copy()
         self.bed_fn = bed
-        self.bed = np.zeros(len(self.names)) if bed is None else np.asarray(bed(self.px, self.py))
+        at = bed_points if bed_points is not None else bed
+        self.bed = np.zeros(len(self.names)) if bed is None else np.asarray(at(self.px, self.py))
         self.every = case.output.gauge_every
         self.times = []
         self.rows = []            # (n_gauges, 4) per sample

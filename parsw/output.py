@@ -15,8 +15,10 @@ TOL = 1e-9
 
 
 class Output:
-    def __init__(self, case, out, comm, case_text, parallel=None, bed=None):
-        """bed: callable b(x, y) (None: flat, b = 0), for surface elevations."""
+    def __init__(self, case, out, comm, case_text, parallel=None, bed=None, bed_points=None):
+        """bed: callable b(x, y) at this rank's particles (None: flat, b = 0), for surface
+        elevations; bed_points: the collective one at points given alike on every rank
+        (Simulation.bed_points, for the gauges)."""
         self.bed = bed
         self.case = case
         self.out = Path(out)
@@ -28,7 +30,7 @@ class Output:
         self.ckpt_every = o.checkpoint_every
         self.keep = o.checkpoint_keep
         self.snapshots = Snapshots(out, comm, case_text, parallel) if self.snap_every > 0 else None
-        self.gauges = Gauges(case, bed)
+        self.gauges = Gauges(case, bed, bed_points)
         self.flood = FloodMap(case) if o.flood_map else None
         self.next_snap = 0.0
         self.next_ckpt = self.ckpt_every

@@ -66,6 +66,7 @@ class Simulation:
         self.physics = ShallowWater(case, self.domain)
         self.redistribution = Redistribution(case, self.physics, self.domain)
         self.beta_max = self.residual_max = None
+        self._strip_rasters = []          # the well-balancing rasters, held in strips
         bnd = self.domain.boundaries
         bnd.bind(case, self.physics.bed)
         level = rest_level(case)
@@ -107,7 +108,7 @@ class Simulation:
         bnd = self.domain.boundaries
         if bnd.buffers:
             p, ph = self.state, self.physics
-            bnd.update(p, ph.bed_at, self.t, self.domain.comm)
+            bnd.update(p, ph.bed_at, self.t, self.domain.comm, self.bed_points)
 
     def water_state(self):
         """What a checkpoint carries of the water through the sides (collective): the buffer
@@ -166,27 +167,60 @@ class Simulation:
                     largest_bed_correction_m=self.beta_max,
                     largest_residual_m_s2=self.residual_max)
 
-    def _rest_raster(self, level, values_of):
-        """A raster over the full initial lattice of values_of(rest particles of this rank),
-        assembled over all ranks (0 at nodes dry at rest)."""
-        from parsw.parallel.mpi import MPI
-        from parsw.bathymetry import Raster
-        rest = rest_particles(self.case, level)
-        mine = owner_of(rest.x, self.domain.edges) == self.domain.rank
-        p = rest.subset(np.flatnonzero(mine))
-        vals = values_of(p)
+    def _rest_raster(self, level, values_of, source):
+        """The StripRaster (parallel/strip_raster.py) of values_of(the rest particles of this
+        rank's strip) at the initial lattice's nodes (0 at nodes dry at rest): each rank makes
+        and holds only its strip's columns, and a window of the columns its particles reach."""
+        from parsw.parallel.strip_raster import StripRaster
+        dom = self.domain
         xs, ys, dx, dy = axes(self.case)
-        out = []
+        c0, c1 = StripRaster.columns_of(xs, dom.edges[dom.rank], dom.edges[dom.rank + 1])
+        p = rest_particles(self.case, level, (c0, c1))
+        vals = values_of(p)
+        ix = np.rint((p.x - xs[0]) / dx).astype(int) - c0
+        iy = np.rint((p.y - ys[0]) / dy).astype(int) if ys.size > 1 else np.zeros(p.n, int)
+        blocks = []
         for v in vals:
-            grid = np.zeros((xs.size, ys.size))
-            if p.n:
-                ix = np.rint((p.x - xs[0]) / dx).astype(int)
-                iy = np.rint((p.y - ys[0]) / dy).astype(int) if ys.size > 1 else np.zeros(p.n, int)
-                grid[ix, iy] = v
-            total = np.empty_like(grid)
-            self.domain.comm.Allreduce(grid, total, op=MPI.SUM)    # each node on one rank only
-            out.append(Raster(total, xs[0], ys[0], dx, "well-balancing", dy))
-        return out
+            grid = np.zeros((c1 - c0, ys.size))
+            grid[ix, iy] = v
+            blocks.append(grid)
+        sr = StripRaster(dom.comm, xs, ys, dx, dy, c0, c1, blocks, source)
+        self._strip_rasters.append(sr)
+        return sr, self._window(sr)
+
+    def _window(self, sr):
+        """Collective: the window of a strip raster for this rank's strip now."""
+        dom = self.domain
+        # the bed is read at the owned particles only, which stay within a step's travel
+        # (< CFL l <= the cap) of the strip until they migrate; gauges and probe lines ask
+        # collectively (bed_points)
+        margin = 1.25 * self.physics.cap + 4.0 * self.case.particles.spacing
+        return sr.window(dom.edges[dom.rank], dom.edges[dom.rank + 1], margin)
+
+    def _refresh_windows(self):
+        """After the strips moved: every strip raster's window anew (collective)."""
+        for sr in self._strip_rasters:
+            rasters = self._window(sr)
+            if sr.source == "well-balancing bed":
+                (self.physics.bed.correction,) = rasters
+            else:
+                self.physics.residual = rasters
+
+    def bed_points(self, x, y):
+        """Collective: the bed (its well-balancing correction included) at points given alike on
+        every rank (gauges, the buffer sides' probe lines), each answered by the rank whose strip
+        holds it."""
+        ph, dom = self.physics, self.domain
+        if not ph.has_bed:
+            return np.zeros(np.shape(x))
+        x = np.asarray(x, dtype=float)
+        y = np.asarray(y, dtype=float)
+        b = ph.bed.at(x, y, corrected=False)[0]
+        for sr in self._strip_rasters:
+            if sr.source == "well-balancing bed":
+                b = b + sr.at_points(0, x, y if ph.dim == 2 else np.full_like(x, sr.ys[0]),
+                                     dom.edges, dom.rank)
+        return b
 
     def balance_forces(self, level):
         """Well-balancing for the conservative forms (physics.md 5): the plain scheme's
@@ -196,8 +230,9 @@ class Simulation:
         bilinear between nodes. Still water then has zero acceleration exactly (its particles
         sit on the nodes) and stays still; moving water keeps the conservative pair forces.
         Returns the largest |residual| [m/s^2]."""
-        self.physics.residual = self._rest_raster(level, self.physics.evaluate)
-        return float(max(np.max(np.abs(r.z)) for r in self.physics.residual))
+        sr, self.physics.residual = self._rest_raster(level, self.physics.evaluate,
+                                                      "well-balancing residual")
+        return sr.largest
 
     def balance_bed(self, level):
         """Well-balancing of still water at surface `level` (physics.md 5): the summation depth
@@ -211,8 +246,8 @@ class Simulation:
         def beta(p):
             self.physics.solve(p)
             return (level - p.depth - self.physics.bed(p.x, p.y),)
-        (self.physics.bed.correction,) = self._rest_raster(level, beta)
-        return float(np.max(np.abs(self.physics.bed.correction.z)))
+        sr, (self.physics.bed.correction,) = self._rest_raster(level, beta, "well-balancing bed")
+        return sr.largest
 
     def _cfl_lengths(self):
         """The lengths the CFL step uses: l, or the smallest semi-axis l / a_max (det A = 1) of
@@ -286,6 +321,7 @@ class Simulation:
             p = Particles.from_dict(carried)
             ph.dlnh = carried.get("_dlnh")
             self.rebalances += 1
+            self._refresh_windows()
         self.state = p
         self.update_buffers()
         if acc is None:

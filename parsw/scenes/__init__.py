@@ -141,9 +141,10 @@ def rest_level(case):
     return scene_of(case).rest_level(case)
 
 
-def rest_particles(case, level):
-    """The particles of still water at surface `level` over the case's bed (a lake)."""
+def rest_particles(case, level, window=None):
+    """The particles of still water at surface `level` over the case's bed (a lake), on the
+    whole lattice or its columns window = (i0, i1)."""
     from parsw.bathymetry import bed_of
     from parsw.lattice import make_particles, nodes, wet
-    x, y, area = nodes(case)
+    x, y, area = nodes(case, window)
     return make_particles(case, *wet(case, x, y, area, level - bed_of(case)(x, y)))

@@ -167,10 +167,45 @@ def test_island_lake_balance_raster_equals_one_rank():
     case = small("island_lake.toml", particles=dict(spacing=0.5))
     par = Simulation(case, comm=comm.Dup(), edges=_edges(comm.Get_size(), 9.5, 16.5))
     ser = Simulation(case, comm=MPI.COMM_SELF.Dup())
-    assert np.allclose(par.physics.bed.correction.z, ser.physics.bed.correction.z, rtol=0, atol=1e-13)
+    a, b = par._strip_rasters[0].span               # this rank's window of the raster
+    assert np.allclose(par.physics.bed.correction.z, ser.physics.bed.correction.z[a:b], rtol=0,
+                       atol=1e-13)
     par.run(max_steps=50)
     vmax = par.domain.max(float(np.max(np.hypot(par.state.vx, par.state.vy))))
     assert vmax < 1e-10
+
+
+def test_well_balancing_rasters_held_in_strips_equal_the_whole_raster():
+    """parallel/strip_raster.py: each rank makes the rest state of its strip only and holds a
+    window of the correction raster, not the whole; the window equals the whole raster (made by a
+    1-rank run) there, also after the strips moved, and points asked alike on every rank
+    (gauges, probe lines) get the whole raster's values."""
+    from parsw.lattice import axes
+    from parsw.particles import Particles
+    comm = MPI.COMM_WORLD
+    case = small("island_lake.toml", particles=dict(spacing=0.1, hsml_max_factor=2.0))
+    par = Simulation(case, comm=comm.Dup())
+    ser = Simulation(case, comm=MPI.COMM_SELF.Dup())       # every rank its own whole raster
+    ncol = axes(case)[0].size
+    rng = np.random.default_rng(5)
+    px, py = rng.uniform(7.9, 18.0, 40), rng.uniform(8.8, 18.8, 40)
+
+    def check():
+        a, b = par._strip_rasters[0].span
+        assert b - a < ncol                         # a window, not the whole raster
+        np.testing.assert_allclose(par.physics.bed.correction.z,
+                                   ser.physics.bed.correction.z[a:b], rtol=0, atol=1e-13)
+        np.testing.assert_allclose(par.bed_points(px, py), ser.physics.bed_at(px, py), rtol=0,
+                                   atol=1e-13)
+        b_par = par.physics.bed_at(par.state.x, par.state.y)
+        np.testing.assert_allclose(b_par, ser.physics.bed_at(par.state.x, par.state.y), rtol=0,
+                                   atol=1e-13)
+    check()
+    p = par.state
+    d = par.domain.rebalance(p.as_dict(), p.x, weights=1.0 + 5.0 * (p.x > 14.0))   # lopsided
+    par.state = Particles.from_dict(d)
+    par._refresh_windows()
+    check()
 
 
 def test_no_particle_crosses_a_wall_also_across_strip_edges():
