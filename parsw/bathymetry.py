@@ -183,11 +183,30 @@ class Raster:
                      np.ascontiguousarray(y, dtype=float).ravel(), flat)
 
 
+_DEMS = {}           # (path, mtime, size) -> Raster: a DEM is read once per process
+
+
 def read_dem(path):
-    """Raster of an ESRI ASCII grid, or a GeoTIFF (rasterio) (io/raster.py). Raises BedError
-    naming the file."""
-    from parsw.io.raster import RasterError, read_raster
+    """Raster of an ESRI ASCII grid, or a GeoTIFF (rasterio) (io/raster.py), read once per
+    process while the file is unchanged (the set-up makes the scene chunk by chunk). Raises
+    BedError naming the file."""
     path = Path(path)
+    try:
+        st = path.stat()
+        key = (str(path.resolve()), st.st_mtime_ns, st.st_size)
+    except OSError:
+        key = None
+    if key is not None and key in _DEMS:
+        return _DEMS[key]
+    r = _read_dem(path)
+    if key is not None:
+        _DEMS.clear()                 # one DEM at a time
+        _DEMS[key] = r
+    return r
+
+
+def _read_dem(path):
+    from parsw.io.raster import RasterError, read_raster
     try:
         z, x0, y0, cell = read_raster(path, "DEM")
     except RasterError as e:
