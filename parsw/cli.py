@@ -277,6 +277,8 @@ def _run(case, out, comm, restart_path, quiet):
     from parsw.simulation import Simulation
     from parsw.stop import StopRequests, StopRun
 
+    from parsw.simulation import peak_rss_mb
+    rss_start = peak_rss_mb()              # the interpreter and the libraries, before set-up
     case_text = config.to_toml(case)       # the effective case: file, defaults and --set
     t0 = time.perf_counter()
     progress = None if quiet else Progress(case.run.t_end, case.output.progress_every)
@@ -325,7 +327,7 @@ def _run(case, out, comm, restart_path, quiet):
     volume1 = sim.total("volume")
     ledger = sim.volume_ledger()
     n = sim.count()
-    memory = sim.memory()
+    memory = sim.memory(rss_start)
     from parsw.io import state as state_io
     try:           # every rank writes its own rows: nothing is gathered to one rank
         state_io.write_state(out / "final.h5", sim.domain.comm, sim.state, sim.t, sim.step,

@@ -30,6 +30,12 @@ def make_domain(case, comm=None, edges=None):
     return Domain(edges, boundaries_of(case), comm, case.parallel.rebalance_every)
 
 
+def peak_rss_mb():
+    """This process's peak resident memory so far [MB] (getrusage: kB on Linux)."""
+    import resource
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
 class Simulation:
     """One run of a case on a communicator. `run()` advances to t_end; `state` is the owned
     particles of this rank."""
@@ -384,19 +390,21 @@ class Simulation:
     def count(self):
         return self.domain.sum(self.state.n)
 
-    def memory(self):
+    def memory(self, rss_start_mb=0.0):
         """Collective: the peak resident memory of the process so far [MB], largest rank and
-        mean over ranks, and the ghost layer of the last evaluation: halo particles (copies from
-        the neighbour strips) per owned particle, largest rank and over all ranks (the
+        mean over ranks (and rss_start_mb, each rank's peak before the set-up: the interpreter
+        and the libraries), and the ghost layer of the last evaluation: halo particles (copies
+        from the neighbour strips) per owned particle, largest rank and over all ranks (the
         scaling study's peak_rss_mb_max and ghosts_per_owned)."""
-        import resource
-        rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0    # kB on Linux
+        rss = peak_rss_mb()
         halo = int(self.physics.stats.get("halo", 0))
-        mine = np.array([[rss, halo, self.state.n]], dtype=np.float64)
-        allr = np.concatenate(self.domain.comm.allgather(mine))                 # (ranks, 3)
+        mine = np.array([[rss, halo, self.state.n, rss_start_mb]], dtype=np.float64)
+        allr = np.concatenate(self.domain.comm.allgather(mine))                 # (ranks, 4)
         ratio = allr[:, 1] / np.maximum(allr[:, 2], 1)
         return dict(peak_rss_mb_max=float(allr[:, 0].max()),
                     peak_rss_mb_mean=float(allr[:, 0].mean()),
+                    start_rss_mb_max=float(allr[:, 3].max()),
+                    owned_max=int(allr[:, 2].max()),
                     ghosts_per_owned=float(allr[:, 1].sum() / max(allr[:, 2].sum(), 1)),
                     ghosts_per_owned_max=float(ratio.max()))
 

@@ -7,7 +7,11 @@ Each point is one `mpirun -n P python -m parsw run CASE --quiet` with the step l
 runs are real runs of the case (output files included unless switched off with --set). Weak runs
 shrink the particle spacing by P^(-1/dim), so particles per rank stay about the same. The run's
 own run.json gives the wall time of the time loop (setup and JIT compilation apart; a warm-up run
-fills Numba's cache first). Writes DIR/scaling.csv and DIR/scaling.png (speed-up and efficiency)."""
+fills Numba's cache first). Writes DIR/scaling.csv and DIR/scaling.png (speed-up and efficiency).
+Memory columns, from run.json: peak_rss_mb_max (the largest rank's peak resident memory over
+the whole run, set-up and output included), start_rss_mb_max (its peak before the set-up: the
+interpreter and libraries), data_mb_max (the difference: what the case costs that rank),
+owned_max (the largest rank's particles) and ghosts_per_owned (halo copies per owned particle)."""
 import argparse
 import csv
 import json
@@ -70,12 +74,17 @@ def main(argv=None):
             else:          # work grows with p: speed-up in throughput, efficiency t0 / t
                 speedup = (s["particles"] / t) / (n0 / t0)
                 eff = t0 / t * (s["particles"] / p) / (n0 / p0)
+            mem = {k: s.get(k, float("nan")) for k in
+                   ("peak_rss_mb_max", "start_rss_mb_max", "owned_max", "ghosts_per_owned")}
+            mem["data_mb_max"] = mem["peak_rss_mb_max"] - mem["start_rss_mb_max"]
             rows.append(dict(mode=mode, ranks=p, particles=s["particles"], steps=s["steps"],
                              wall_per_step_s=t, particle_steps_per_s=s["particle_steps_per_s"],
-                             speedup=speedup, efficiency=eff))
+                             speedup=speedup, efficiency=eff, **mem))
             print(f"{mode:6s} {p:4d} ranks {s['particles']:9d} particles  {t:9.4f} s/step  "
                   f"{s['particle_steps_per_s']:10.3g} particle-steps/s  speed-up {speedup:6.2f}  "
-                  f"efficiency {eff:6.1%}", flush=True)
+                  f"efficiency {eff:6.1%}  peak RSS {mem['peak_rss_mb_max']:7.1f} MB "
+                  f"(data {mem['data_mb_max']:7.1f} MB, {mem['owned_max']} owned)  ghosts/owned "
+                  f"{mem['ghosts_per_owned']:.3f}", flush=True)
     with open(out / "scaling.csv", "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(rows[0]))
         w.writeheader()

@@ -29,6 +29,10 @@ def test_scaling_driver_writes_csv_and_png(tmp_path):
     assert rows[0]["particles"] == rows[1]["particles"]
     assert int(rows[3]["particles"]) > 1.8 * int(rows[2]["particles"])   # weak: size grows with P
     assert float(rows[0]["speedup"]) == 1.0 and all(float(x["wall_per_step_s"]) > 0 for x in rows)
+    # the memory columns: the largest rank's peak and the ghost layer (none on one rank)
+    assert all(float(x["peak_rss_mb_max"]) > float(x["start_rss_mb_max"]) > 10 for x in rows)
+    assert float(rows[0]["ghosts_per_owned"]) == 0 < float(rows[1]["ghosts_per_owned"]) < 1
+    assert int(rows[1]["owned_max"]) < int(rows[0]["owned_max"])
     assert (tmp_path / "sc" / "scaling.png").stat().st_size > 10000
 
 
