@@ -5,6 +5,7 @@ types and impossible values raise CaseError naming the file, the key and what wa
 """
 import dataclasses
 import math
+import os
 import tomllib
 
 import numpy as np
@@ -716,18 +717,41 @@ def _available_memory():
     return None
 
 
-def _check_size(c, ranks_here=1):
-    """Refuse a lattice whose set-up cannot fit in this node's memory (before allocating it)."""
+def launch_ranks(env=None):
+    """(ranks in the job, ranks on this node) from the launcher's environment (Open MPI, MPICH /
+    Intel MPI, SLURM), without MPI itself; (1, 1) outside a launcher."""
+    env = os.environ if env is None else env
+
+    def first(*names):
+        for k in names:
+            try:
+                v = int(env[k])
+            except (KeyError, ValueError):
+                continue
+            if v > 0:
+                return v
+        return None
+    world = first("OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_SIZE", "SLURM_NTASKS") or 1
+    local = first("OMPI_COMM_WORLD_LOCAL_SIZE", "MPI_LOCALNRANKS", "SLURM_NTASKS_PER_NODE")
+    return world, min(local or world, world)
+
+
+def _check_size(c):
+    """Refuse a lattice whose set-up cannot fit in this node's memory (before allocating it).
+    Each rank sets up its own strip (parallel/initial.py), so this node needs its ranks' share
+    of the whole: (ranks on this node) / (ranks in the job)."""
     n = lattice_nodes(c)
-    need = n * (BYTES_PER_NODE + BYTES_PER_PARTICLE)
+    world, local = launch_ranks()
+    need = n * (BYTES_PER_NODE + BYTES_PER_PARTICLE) * local / world
     avail = _available_memory()
     if avail is not None and need > avail:
         dx = c.particles.spacing
         fit = dx * math.sqrt(need / avail) if c.case.dim == 2 else dx * need / avail
+        share = f" ({local} of the job's {world} ranks on this node)" if world > 1 else ""
         raise _err(c.path, f"[particles] spacing = {dx:g}", f"the initial lattice has {n:.3g} "
-                   f"nodes, about {need / 1e9:.3g} GB to set up, and {avail / 1e9:.3g} GB are "
-                   f"available here; expected a spacing of at least {fit:.3g} m (or a smaller "
-                   f"domain)")
+                   f"nodes, about {need / 1e9:.3g} GB to set up on this node{share}, and "
+                   f"{avail / 1e9:.3g} GB are available here; expected a spacing of at least "
+                   f"{fit:.3g} m (or a smaller domain, or more nodes)")
 
 
 def _toml_value(v):

@@ -132,3 +132,23 @@ def test_names_that_become_files_are_restricted(tmp_path, capsys):
     raw = tomllib.loads((CASES / "dambreak_1d.toml").read_text())
     raw["gauges"] = {"a,b": 100.0}
     _refused(tmp_path, capsys, _raw_from(raw), "[gauges] 'a,b'", "CSV column")
+
+
+def test_the_memory_check_counts_this_nodes_share_of_a_job(monkeypatch):
+    """Each rank sets up its own strip: a lattice far too large for one node is accepted in a
+    job that spreads it over enough ranks (Open MPI's and SLURM's variables), and refused when
+    this node would hold too much of it."""
+    from parsw import config
+    from tests.conftest import CASES
+    assert config.launch_ranks({}) == (1, 1)
+    assert config.launch_ranks({"OMPI_COMM_WORLD_SIZE": "64", "OMPI_COMM_WORLD_LOCAL_SIZE": "16"}) == (64, 16)
+    assert config.launch_ranks({"SLURM_NTASKS": "256", "SLURM_NTASKS_PER_NODE": "32"}) == (256, 32)
+    big = ["particles.spacing=0.01"]            # 1e9 nodes, about 550 GB in all
+    for k in ("OMPI_COMM_WORLD_SIZE", "OMPI_COMM_WORLD_LOCAL_SIZE", "PMI_SIZE", "PMIX_SIZE",
+              "SLURM_NTASKS", "SLURM_NTASKS_PER_NODE", "MPI_LOCALNRANKS"):
+        monkeypatch.delenv(k, raising=False)
+    with pytest.raises(config.CaseError, match="GB to set up on this node"):
+        config.with_overrides(config.load(CASES / "dambreak_2d.toml"), big)
+    monkeypatch.setenv("OMPI_COMM_WORLD_SIZE", "4096")
+    monkeypatch.setenv("OMPI_COMM_WORLD_LOCAL_SIZE", "2")
+    config.with_overrides(config.load(CASES / "dambreak_2d.toml"), big)       # 0.27 GB here
