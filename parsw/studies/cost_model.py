@@ -4,7 +4,7 @@ its prediction for cluster sizes.
     python -m parsw.studies.cost_model [CASE] [--steps 10] [--set section.key=value ...]
         [--latency 2e-6] [--bandwidth 10e9] [--mpirun mpirun]
 
-Runs CASE (default cases/dambreak_2d.toml at spacing 1 m) at 1 and 2 ranks (`mpirun -n P python
+Runs CASE (default cases/dambreak_2d.toml at spacing 0.5 m, 200,000 particles) at 1 and 2 ranks (`mpirun -n P python
 -m parsw.studies.cost_model --measure ...`), each counting, per step, the neighbour exchanges
 (rounds, messages, bytes) and the global reductions through a counting communicator, the ghosts
 per owned particle and the peak memory; at 2 ranks it also times a ping-pong (latency, bandwidth)
@@ -35,7 +35,7 @@ import time
 from collections import Counter
 from pathlib import Path
 
-DEFAULT_SETS = ["particles.spacing=1.0", "output.snapshot_every=0", "output.checkpoint_every=0",
+DEFAULT_SETS = ["particles.spacing=0.5", "output.snapshot_every=0", "output.checkpoint_every=0",
                 "redistribution.every=0"]
 P2P = ("Isend", "Irecv", "Send", "Recv")
 COLLECTIVE = ("allreduce", "Allreduce", "allgather", "Allgather", "bcast", "Bcast", "alltoall",
@@ -117,10 +117,11 @@ def measure(case_path, sets, steps, out):
     mem = sim.memory(rss0)
     halo = world.gather(int(sim.physics.stats["halo"]), root=0)
     net = _network(world) if world.Get_size() >= 2 else {}
+    n = sim.count()
     if world.Get_rank() == 0:
         per = {k: sum(c.get(k, 0) for c in counts) / len(counts) / steps
                for k in set().union(*counts)}
-        rec = dict(ranks=world.Get_size(), particles=sim.count(), steps=steps,
+        rec = dict(ranks=world.Get_size(), particles=n, steps=steps,
                    wall_per_step_s=wall / steps, rows=int(axes(case)[1].size),
                    halo_mean=sum(halo) / len(halo), per_step_per_rank=per, network=net,
                    peak_rss_mb=peak_rss_mb(), **mem, rss_start_mb=rss0)
