@@ -296,7 +296,8 @@ def _run(case, out, comm, restart_path, quiet):
                  if wb["state"] == "on" else f": {wb['reason']}")
         print(f"well-balancing {wb['state']} ({wb['form']} momentum){extra}", flush=True)
     output = Output(case, out, sim.domain.comm, case_text, bed=bed,
-                    bed_points=sim.bed_points if bed is not None else None)
+                    bed_points=sim.bed_points if bed is not None else None,
+                    edges=sim.domain.edges)
     if restart is None:
         output.begin(sim)
     else:

@@ -3,22 +3,27 @@ elevation, the speed and the depth x speed (the hazard product, m^2/s), the arri
 first time the depth there exceeded `output.arrival_depth`) and the wet duration (the simulated
 time during which it exceeded it).
 
-Every step each rank raises the cells under its own particles (kernels/raster.py); the ranks'
-maxima are combined only when the map is written (a maximum of maxima; the arrival is kept as the
-maximum of -t, so that it reduces the same way), so the maxima cost one pass over the particles
-per step and no communication. The wet duration cannot be a maximum of the ranks' own durations
-(a cell wet under one rank's particles in one step and another's in the next would count once):
-every step each rank marks the cells its particles make wet (a cell whose centre lies within
-one smoothing length of a particle deeper than arrival_depth; the maxima's footprint, half the
-diagonal of a particle's lattice cell, leaves holes that move from step to step where the flow stretches the
-particles apart along one direction, which a maximum fills over time but a duration would not;
-so the duration's front can lead the arrival's by about a smoothing length), the marks are combined over the ranks (one Allreduce MAX of nx x ny
-bytes per step, none on one rank), and every rank adds that step's dt to the cells wet anywhere.
-So the duration is the same array on every rank, whatever the rank count, and sums the same dt
-in the same order (a restart continues it bit for bit). A cell counts as wet over a step when it
-is wet at the step's end; a cell wet the whole run reads t_end (to rounding). Cells never wet
-read NODATA (-9999) in the ESRI ASCII grids and NaN in flood.h5 (the wet duration too: NaN where
-the depth never exceeded arrival_depth, like the arrival time).
+The raster is held in strips like the particles: each rank keeps the columns of cells whose
+centres lie in its strip (its own) and a margin either side that its particles' footprints can
+reach. Every step each rank raises the cells under its own particles (kernels/raster.py) in its
+window; the margins' partial maxima are folded onto the columns' owners (a maximum of maxima; the
+arrival is kept as the maximum of -t, so that it reduces the same way) before any output and
+whenever the strips move, so the maxima cost one pass over the particles per step and no
+communication. The wet duration cannot be a maximum of the ranks' own durations (a cell wet under
+one rank's particles in one step and another's in the next would count once): every step each
+rank marks the cells its particles make wet (a cell whose centre lies within one smoothing length
+of a particle deeper than arrival_depth; the maxima's footprint, half the diagonal of a
+particle's lattice cell, leaves holes that move from step to step where the flow stretches the
+particles apart along one direction, which a maximum fills over time but a duration would not; so
+the duration's front can lead the arrival's by about a smoothing length), sends the marks in
+its margins to the ranks owning those columns (a message to each overlapping rank, the size of a
+margin), and each owner adds that step's dt to its cells wet under anyone's particles. So the
+duration does not depend on the rank count and sums the same dt in the same order (a restart
+continues it bit for bit). A cell counts as wet over a step when it is wet at the step's end; a
+cell wet the whole run reads t_end (to rounding). Cells never wet read NODATA (-9999) in the ESRI
+ASCII grids and NaN in flood.h5 (the wet duration too: NaN where the depth never exceeded
+arrival_depth, like the arrival time). flood.h5 is written by all ranks (each its columns); the
+grids are written by rank 0 from flood.h5, a band of rows at a time.
 
 The raster is the DEM's own grid where the bed is a DEM (same cell and alignment, over the
 domain, the DEM's .prj beside every grid, or its CRS inside every GeoTIFF with
@@ -29,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from parsw.io.atomic import atomic_path
-from parsw.io.raster import write_esri_ascii, write_geotiff
+from parsw.io.raster import write_esri_ascii_rows, write_geotiff_rows
 from parsw.kernels.raster import raster_max
 
 # layer -> (meaning, unit): the maxima, reduced over ranks with MAX; arrival_time is kept as the
@@ -61,7 +66,16 @@ def _dem_grid(case):
 
 
 class FloodMap:
-    def __init__(self, case):
+    """The flood map of one run, held in strips: each rank keeps the raster columns whose
+    centres lie in its strip (its own columns, complete once folded) and a margin on either side
+    that its particles' footprints reach (partial maxima, folded to their owners before any
+    output and whenever the strips move). Nothing on a rank, and no message, is as large as the
+    whole raster; one rank holds it all."""
+
+    def __init__(self, case, comm=None, edges=None, margin=None):
+        """comm, edges: the ranks and their strips (None: one rank, the whole raster); margin:
+        how far [m] beyond its strip a rank's particles mark cells (default: twice the largest
+        smoothing length plus two cells: a step's travel plus a footprint)."""
         d = case.domain
         self.dim = case.case.dim
         self.prj = None            # the DEM's projection (.prj text), written beside each grid
@@ -83,13 +97,80 @@ class FloodMap:
             self.ny = 1
         self.arrival_depth = case.output.arrival_depth
         self.raster_format = case.output.raster_format
-        self.layers = np.full((len(MAXIMA), self.nx, self.ny), -np.inf)
-        self.wet_duration = np.zeros((self.nx, self.ny))   # the same on every rank
-        self._wet = np.empty((1, self.nx, self.ny))         # this step's wet cells (scratch)
+        if margin is None:
+            from parsw.lattice import hsml_cap
+            margin = 2.0 * hsml_cap(case) + 2.0 * self.cell
+        self.margin = int(np.ceil(margin / self.cell))
+        from parsw.parallel.mpi import MPI
+        self.comm = MPI.COMM_SELF if comm is None else comm
+        self.rank, self.size = self.comm.Get_rank(), self.comm.Get_size()
+        self.edges = None
+        self.layers = np.zeros((len(MAXIMA), 0, self.ny))
+        self.wet_duration = np.zeros((0, self.ny))
+        self.wa = self.wb = self.ca = self.cb = 0
+        self._place(np.array([-np.inf, np.inf] if edges is None else edges, dtype=float))
 
+    # -- the strips ---------------------------------------------------------------------------
+    def _owned(self, edges):
+        """[(ca, cb)] per rank: the columns whose centres lie in each strip."""
+        centres = self.x0 + (np.arange(self.nx) + 0.5) * self.cell
+        cut = np.searchsorted(centres, edges[1:-1], side="left")
+        bounds = np.concatenate([[0], cut, [self.nx]]).astype(int)
+        return [(int(bounds[r]), int(bounds[r + 1])) for r in range(len(edges) - 1)]
+
+    def _place(self, edges):
+        """Take the strips `edges` with empty layers (the first placement)."""
+        self.edges = edges
+        self.owned = self._owned(edges) if self.size > 1 else [(0, self.nx)]
+        self.ca, self.cb = self.owned[self.rank]
+        self.wa = max(self.ca - self.margin, 0) if self.size > 1 else 0
+        self.wb = min(self.cb + self.margin, self.nx) if self.size > 1 else self.nx
+        if self.cb == self.ca:          # a strip without columns: no window
+            self.wa = self.wb = self.ca
+        self.layers = np.full((len(MAXIMA), self.wb - self.wa, self.ny), -np.inf)
+        self.wet_duration = np.zeros((self.wb - self.wa, self.ny))
+        self._wet = np.empty((1, self.wb - self.wa, self.ny))
+        windows = self.comm.allgather((self.wa, self.wb)) if self.size > 1 else [(self.wa, self.wb)]
+        # the wet marks: my window's part in another's columns goes to that rank; the other
+        # windows' parts in my columns come here
+        self._send = [(s, max(self.wa, a), min(self.wb, b)) for s, (a, b) in enumerate(self.owned)
+                      if s != self.rank and min(self.wb, b) > max(self.wa, a)]
+        self._recv = [(s, max(self.ca, a), min(self.cb, b)) for s, (a, b) in enumerate(windows)
+                      if s != self.rank and min(self.cb, b) > max(self.ca, a)]
+
+    def follow(self, edges):
+        """Collective: the strips moved (a rebalance): fold every rank's window onto the new
+        owners of its columns and take the new windows."""
+        edges = np.array(edges, dtype=float)
+        if self.size == 1:
+            return
+        new = self._owned(edges)
+        stack = np.concatenate([self.layers, self.wet_duration[None]], axis=0)
+        send = []
+        for (a, b) in new:
+            s, e = max(self.wa, a), min(self.wb, b)
+            send.append((s, stack[:, s - self.wa:e - self.wa].copy()) if e > s else None)
+        got = self.comm.alltoall(send)
+        self._place(edges)
+        for item in got:
+            if item is None:
+                continue
+            s, part = item
+            sl = slice(s - self.wa, s - self.wa + part.shape[1])
+            np.maximum(self.layers[:, sl], part[:-1], out=self.layers[:, sl])
+            np.maximum(self.wet_duration[sl], part[-1], out=self.wet_duration[sl])
+
+    def fold(self):
+        """Collective: every rank's columns complete (the margins' maxima folded to their
+        owners), the strips kept."""
+        if self.size > 1:
+            self.follow(self.edges)
+
+    # -- every step ---------------------------------------------------------------------------
     def update(self, p, bed=None, t=0.0, dt=0.0, comm=None):
         """Raise the maxima under p's particles at time t; add dt to the wet duration of the
-        cells wet (on any rank of comm: collective when comm has several ranks) at t."""
+        cells wet (under any rank's particles: collective with several ranks, a message to each
+        rank whose columns this rank's window overlaps) at t."""
         eta = p.depth if bed is None else p.depth + bed
         speed = np.hypot(p.vx, p.vy)
         arrived = np.where(p.depth > self.arrival_depth, -t, -np.inf)
@@ -99,69 +180,117 @@ class FloodMap:
         # spacing left the cells between diagonal neighbours unmarked: stripes of late
         # "arrival" over water wet from the start, where the raster is finer than the particles)
         reach = (np.sqrt(0.5) if self.dim == 2 else 0.5) * spacing
-        raster_max(p.x, p.y, values, reach, p.n, self.x0, self.y0, self.cell,
-                   self.nx, self.ny, self.layers)
+        self._check_window(p, np.maximum(reach, p.hsml))
+        x0 = self.x0 + self.wa * self.cell
+        nw = self.wb - self.wa
+        if nw > 0:
+            raster_max(p.x, p.y, values, reach, p.n, x0, self.y0, self.cell, nw, self.ny,
+                       self.layers)
         if dt > 0.0:
             self._wet.fill(0.0)
             wet = (p.depth > self.arrival_depth).astype(float)[None, :]
-            raster_max(p.x, p.y, wet, p.hsml, p.n, self.x0, self.y0, self.cell,
-                       self.nx, self.ny, self._wet)
+            if nw > 0:
+                raster_max(p.x, p.y, wet, p.hsml, p.n, x0, self.y0, self.cell, nw, self.ny,
+                           self._wet)
             mask = self._wet[0] > 0.0
-            if comm is not None and comm.Get_size() > 1:
-                from parsw.parallel.mpi import MPI
-                mine = mask.view(np.uint8)
-                mask = np.empty_like(mine)
-                comm.Allreduce(mine, mask, op=MPI.MAX)
-                mask = mask.view(bool)
-            self.wet_duration[mask] += dt
+            own = slice(self.ca - self.wa, self.cb - self.wa)
+            mine = mask[own].copy()
+            if self.size > 1:
+                self._combine_marks(mask, mine)
+            self.wet_duration[own][mine] += dt
 
-    def reduced_layers(self, comm):
-        """Collective: {layer: (nx, ny) array} over all ranks, as kept (the maxima -inf where
-        never wet, the arrival as -t; the wet duration as it is, the same on every rank): what a
-        checkpoint stores, so that any rank count restarts."""
+    def _check_window(self, p, reach):
+        """A particle marking cells beyond this rank's window would be lost: refuse."""
+        if p.n == 0 or self.size == 1:
+            return
+        lo = self.x0 + self.wa * self.cell if self.wa > 0 else -np.inf
+        hi = self.x0 + self.wb * self.cell if self.wb < self.nx else np.inf
+        if float((p.x - reach).min()) < lo or float((p.x + reach).max()) > hi:
+            from parsw.parallel.domain import DecompositionError
+            raise DecompositionError(
+                f"flood map: particles of rank {self.rank} reach cells beyond its window "
+                f"({lo:.6g} .. {hi:.6g} m): use fewer ranks or a coarser output.flood_cell")
+
+    def _combine_marks(self, mask, mine):
+        """Or into `mine` (this rank's own columns) the wet marks the other ranks' windows made
+        there; send them the marks this window made in theirs."""
         from parsw.parallel.mpi import MPI
-        g = np.empty_like(self.layers)
-        comm.Allreduce(self.layers, g, op=MPI.MAX)
-        return dict(zip(MAXIMA, g), wet_duration=self.wet_duration.copy())
+        reqs, bufs = [], []
+        for s, a, b in self._recv:
+            buf = np.empty((b - a, self.ny), np.uint8)
+            bufs.append((a, buf))
+            reqs.append(self.comm.Irecv(buf, source=s, tag=31))
+        for s, a, b in self._send:
+            out = np.ascontiguousarray(mask[a - self.wa:b - self.wa]).view(np.uint8)
+            bufs.append((None, out))
+            reqs.append(self.comm.Isend(out, dest=s, tag=31))
+        if reqs:
+            MPI.Request.Waitall(reqs)
+        for a, buf in bufs:
+            if a is not None:
+                mine[a - self.ca:a - self.ca + buf.shape[0]] |= buf.view(bool)
 
-    def reduced(self, comm):
-        """Collective: the maps over all ranks, {name: (nx, ny) array}, NaN where never wet
-        (never arrived; the wet duration NaN where never arrived)."""
-        g = self.reduced_layers(comm)
+    # -- output -------------------------------------------------------------------------------
+    def own_layers(self):
+        """{layer: (columns, ny) array} of this rank's own columns as kept (the maxima -inf where
+        never wet, the arrival as -t; the wet duration as it is): call after fold()."""
+        own = slice(self.ca - self.wa, self.cb - self.wa)
+        return dict(zip(MAXIMA, self.layers[:, own].copy()),
+                    wet_duration=self.wet_duration[own].copy())
+
+    def own_maps(self):
+        """{name: (columns, ny) array} of this rank's own columns, NaN where never wet (never
+        arrived; the wet duration NaN where never arrived): call after fold()."""
+        g = self.own_layers()
         maps = {k: np.where(np.isfinite(v), v, np.nan) for k, v in g.items()}
         maps["arrival_time"] = -maps["arrival_time"]
         maps["wet_duration"][np.isnan(maps["arrival_time"])] = np.nan
         return maps
 
-    def write(self, out, maps):
-        """flood_<layer>.asc (with the DEM's .prj) or flood_<layer>.tif (output.raster_format;
-        the DEM's CRS inside) for every layer, flood.h5 and flood.xdmf (rank 0)."""
-        import h5py
+    def reduced(self, comm=None):
+        """Collective: the whole maps {name: (nx, ny) array} on every rank (for tests and small
+        runs; a run writes them with write(), which never assembles them)."""
+        self.fold()
+        parts = self.comm.allgather(self.own_maps()) if self.size > 1 else [self.own_maps()]
+        return {k: np.concatenate([q[k] for q in parts]) for k in LAYERS}
+
+    def write(self, out):
+        """Collective: flood.h5 written by every rank (its own columns), then on rank 0
+        flood_<layer>.asc (with the DEM's .prj) or flood_<layer>.tif (output.raster_format; the
+        DEM's CRS inside) read back from flood.h5 a band of rows at a time, and flood.xdmf.
+        Returns the paths written (rank 0)."""
+        from parsw.io.parallel_h5 import write_columns
         out = Path(out)
-        paths = []
-        for name, a in maps.items():
-            if self.raster_format == "tif":
-                p = out / f"flood_{name}.tif"
-                write_geotiff(p, a, self.x0, self.y0, self.cell, self.prj)
-                paths.append(p)
-                continue
-            p = out / f"flood_{name}.asc"
-            write_esri_ascii(p, a, self.x0, self.y0, self.cell)
-            paths.append(p)
-            if self.prj is not None:
-                with atomic_path(p.with_suffix(".prj")) as tmp:
-                    Path(tmp).write_text(self.prj)
+        self.fold()
+        maps = self.own_maps()
         h5 = out / "flood.h5"
-        with atomic_path(h5) as tmp:
-            with h5py.File(tmp, "w") as f:
-                for name, a in maps.items():
-                    d = f.create_dataset(name, data=a.T)      # rows along y, columns along x
-                    d.attrs["unit"] = LAYERS[name][1]
-                    d.attrs["meaning"] = LAYERS[name][0]
-                f.attrs["x0"] = self.x0
-                f.attrs["y0"] = self.y0
-                f.attrs["cell"] = self.cell
-                f.attrs["arrival_depth"] = self.arrival_depth
+        write_columns(h5, self.comm, {k: v.T for k, v in maps.items()}, self.ca, self.nx,
+                      attrs=dict(x0=self.x0, y0=self.y0, cell=self.cell,
+                                 arrival_depth=self.arrival_depth),
+                      dataset_attrs={k: dict(unit=LAYERS[k][1], meaning=LAYERS[k][0])
+                                     for k in maps})
+        if self.rank != 0:
+            return []
+        import h5py
+        paths = []
+        with h5py.File(h5, "r") as f:
+            for name in maps:
+                d = f[name]                     # (ny, nx): row 0 along the south edge
+
+                def rows(i0, i1, d=d):          # rows i0 .. i1 - 1 counted from the top
+                    return d[self.ny - i1:self.ny - i0][::-1]
+                if self.raster_format == "tif":
+                    p = out / f"flood_{name}.tif"
+                    write_geotiff_rows(p, self.nx, self.ny, rows, self.x0, self.y0, self.cell,
+                                       self.prj)
+                    paths.append(p)
+                    continue
+                p = out / f"flood_{name}.asc"
+                write_esri_ascii_rows(p, self.nx, self.ny, rows, self.x0, self.y0, self.cell)
+                paths.append(p)
+                if self.prj is not None:
+                    with atomic_path(p.with_suffix(".prj")) as tmp:
+                        Path(tmp).write_text(self.prj)
         paths.append(h5)
         xdmf = out / "flood.xdmf"
         self.write_xdmf(xdmf, h5.name, maps)
@@ -195,16 +324,22 @@ class FloodMap:
             Path(tmp).write_text("\n".join(lines))
 
     def state(self):
-        """The per-rank layers as flat arrays (a checkpoint's output/flood_<layer>)."""
-        return dict(zip(MAXIMA, self.layers.copy()), wet_duration=self.wet_duration.copy())
+        """This rank's own columns of every layer, as kept ({layer: (columns, ny)}): a
+        checkpoint's output/flood_<layer> blocks, in rank order the whole (nx, ny) raster.
+        Collective (folds first)."""
+        self.fold()
+        return self.own_layers()
 
-    def restore(self, st, maxima=True):
-        """Layers of a checkpoint; those it lacks (written before they existed) start empty
-        (a wet duration from 0 at the restart). maxima=False: only the wet duration (the ranks
-        other than 0, whose maxima start empty: a max of maxima)."""
-        if maxima:
-            for k, name in enumerate(MAXIMA):
-                if name in st:
-                    self.layers[k] = np.array(st[name], dtype=float)
-        if "wet_duration" in st:
-            self.wet_duration[...] = np.array(st["wet_duration"], dtype=float)
+    def restore(self, read):
+        """Layers of a checkpoint: read(name, a, b) gives columns a .. b - 1 of its
+        output/flood_<name> (None where the checkpoint lacks the layer: written before it
+        existed, it starts empty, a wet duration from 0 at the restart). Each rank reads its own
+        columns only."""
+        own = slice(self.ca - self.wa, self.cb - self.wa)
+        for k, name in enumerate(MAXIMA):
+            a = read(name, self.ca, self.cb)
+            if a is not None:
+                self.layers[k, own] = a
+        a = read("wet_duration", self.ca, self.cb)
+        if a is not None:
+            self.wet_duration[own] = a

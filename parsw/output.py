@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from parsw.floodmap import LAYERS, FloodMap
+from parsw.floodmap import FloodMap
 from parsw.gauges import Gauges
 from parsw.io.checkpoint import write_checkpoint
 from parsw.io.snapshots import Snapshots
@@ -15,10 +15,12 @@ TOL = 1e-9
 
 
 class Output:
-    def __init__(self, case, out, comm, case_text, parallel=None, bed=None, bed_points=None):
+    def __init__(self, case, out, comm, case_text, parallel=None, bed=None, bed_points=None,
+                 edges=None):
         """bed: callable b(x, y) at this rank's particles (None: flat, b = 0), for surface
         elevations; bed_points: the collective one at points given alike on every rank
-        (Simulation.bed_points, for the gauges)."""
+        (Simulation.bed_points, for the gauges); edges: the strips (the flood map follows
+        them)."""
         self.bed = bed
         self.case = case
         self.out = Path(out)
@@ -31,7 +33,7 @@ class Output:
         self.keep = o.checkpoint_keep
         self.snapshots = Snapshots(out, comm, case_text, parallel) if self.snap_every > 0 else None
         self.gauges = Gauges(case, bed, bed_points)
-        self.flood = FloodMap(case) if o.flood_map else None
+        self.flood = FloodMap(case, comm, edges) if o.flood_map else None
         self.next_snap = 0.0
         self.next_ckpt = self.ckpt_every
         self.checkpoints = []         # paths written, oldest first (rank 0)
@@ -58,6 +60,8 @@ class Output:
     def _observe(self, sim, dt=0.0):
         if self.flood is not None:
             p = sim.state
+            if not np.array_equal(self.flood.edges, sim.domain.edges):   # rebalanced
+                self.flood.follow(sim.domain.edges)
             self.flood.update(p, None if self.bed is None else self.bed(p.x, p.y), sim.t, dt,
                               self.comm)
         self.gauges.sample(sim)
@@ -75,16 +79,16 @@ class Output:
 
     # -- checkpoints --------------------------------------------------------------------------
     def state(self):
-        arrays = {}
-        if self.flood is not None:
-            arrays.update({f"flood_{k}": v for k, v in self.flood.state().items()})
+        arrays, blocks = {}, {}
+        if self.flood is not None:     # collective: every rank its own columns, complete
+            blocks.update({f"flood_{k}": v for k, v in self.flood.state().items()})
         g = self.gauges.state()
         arrays["gauge_times"] = g["times"]
         arrays["gauge_values"] = g["values"]
         sched = dict(next_snap=self.next_snap, next_ckpt=self.next_ckpt,
                      gauge_next=g["next_t"], checkpoints=[str(p) for p in self.checkpoints],
                      series=self.snapshots.state() if self.snapshots is not None else [])
-        return dict(arrays=arrays, schedule=sched)
+        return dict(arrays=arrays, blocks=blocks, schedule=sched)
 
     def checkpoint(self, sim):
         """Collective: write checkpoints/ckpt_<step>.h5 and drop the oldest beyond `keep`."""
@@ -94,9 +98,6 @@ class Output:
         self.comm.Barrier()
         path = folder / f"ckpt_{sim.step:09d}.h5"
         st = self.state()
-        if self.flood is not None:    # the maxima over all ranks, so any rank count can restart
-            st["arrays"].update({f"flood_{k}": v for k, v in
-                                 self.flood.reduced_layers(self.comm).items()})
         t0 = time.perf_counter()
         write_checkpoint(path, sim, self.case_text, st, self.parallel)
         self.checkpoint_s += time.perf_counter() - t0
@@ -124,11 +125,13 @@ class Output:
         a = ck["output"]
         self.gauges.restore(dict(times=a.get("gauge_times", []), values=a.get("gauge_values", []),
                                  next_t=s["gauge_next"]))
-        if self.flood is not None and "flood_max_depth" in a:
-            # the maxima so far live on rank 0; the others start empty (a max of maxima); the
-            # wet duration is the same on every rank
-            self.flood.restore({k: a[f"flood_{k}"] for k in LAYERS if f"flood_{k}" in a},
-                               maxima=self.comm.Get_rank() == 0)
+        if self.flood is not None and "flood_max_depth" in ck.get("output_layers", ()):
+            import h5py                 # each rank reads its own columns of each layer
+            with h5py.File(ck["path"], "r") as f:
+                def read(name, c0, c1):
+                    key = f"output/flood_{name}"
+                    return f[key][c0:c1] if key in f else None
+                self.flood.restore(read)
 
     # -- the end of the run -------------------------------------------------------------------
     def finish(self, sim):
@@ -140,9 +143,7 @@ class Output:
             self._snapshot(sim)
         if self.snapshots is not None and self.comm.Get_rank() == 0:
             paths.append(self.out / "snapshots.xdmf")
-        maps = self.flood.reduced(self.comm) if self.flood is not None else None
+        flood = self.flood.write(self.out) if self.flood is not None else []  # collective
         if self.comm.Get_rank() == 0:
-            paths += self.gauges.write(self.out)
-            if maps is not None:
-                paths += self.flood.write(self.out, maps)
+            paths += self.gauges.write(self.out) + flood
         return paths

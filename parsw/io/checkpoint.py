@@ -6,7 +6,8 @@ A checkpoint is one HDF5 file written by all ranks (io/parallel_h5.py), whole or
   /stage/grad      the velocity gradient (elliptic kernel only)
   /stage/dlnh      d ln h / dt (the next depth solve's first guess)
   /ranks/counts    particles per rank; /ranks/edges the strip edges
-  /output/...      the flood-map maxima and gauge records so far
+  /output/...      the flood-map layers (each rank its own raster columns, (nx, ny) in all) and the
+                   gauge records so far
   attrs: time, step, case (the case file's text), n_ranks, format, schedule (JSON), water (JSON:
          the buffer sides' state, the next global id, the volume ledger)
 Every dataset carries the CRC-32 of each rank's block (io/parallel_h5.py). A restart refuses a
@@ -36,7 +37,9 @@ class CheckpointError(ValueError):
 
 
 def write_checkpoint(path, sim, case_text, output_state, parallel=None):
-    """Collective. output_state: dict of rank-0 arrays ('name' -> array) and 'schedule' (JSON-able)."""
+    """Collective. output_state: dict of rank-0 arrays ('arrays': name -> array), of this
+    rank's blocks of arrays held in strips ('blocks': name -> rows, written in rank order) and
+    'schedule' (JSON-able)."""
     p = sim.state
     comm = sim.domain.comm
     blocks = {f"fields/{k}": getattr(p, k) for k in FIELDS}
@@ -45,6 +48,8 @@ def write_checkpoint(path, sim, case_text, output_state, parallel=None):
         blocks["stage/grad"] = sim.physics.grad
     if sim.physics.dlnh is not None:
         blocks["stage/dlnh"] = sim.physics.dlnh
+    # blocks of the output held in strips (the flood map's own columns, in rank order)
+    blocks.update({f"output/{k}": np.asarray(v) for k, v in output_state.get("blocks", {}).items()})
     counts = np.array(comm.allgather(p.n), dtype=np.int64)
     extra = {"ranks/counts": counts, "ranks/edges": np.asarray(sim.domain.edges, dtype=float)}
     extra.update({f"output/{k}": np.asarray(v) for k, v in output_state.get("arrays", {}).items()})
@@ -181,9 +186,13 @@ def read_checkpoint(path, comm):
         ax, ay = f["stage/ax"][sl], f["stage/ay"][sl]
         grad = f["stage/grad"][sl] if "stage/grad" in f else None
         dlnh = f["stage/dlnh"][sl] if "stage/dlnh" in f else None
-        out = {k: f[f"output/{k}"][...] for k in f["output"]} if "output" in f else {}
+        # the flood map's layers are read by their owners' columns (Output.restore), not here
+        out = {k: f[f"output/{k}"][...] for k in f["output"] if not k.startswith("flood_")} \
+            if "output" in f else {}
+        layers = [k for k in f["output"] if k.startswith("flood_")] if "output" in f else []
         return dict(fields=fields, ax=ax, ay=ay, grad=grad, dlnh=dlnh,
                     edges=f["ranks/edges"][...] if same else None,
                     time=float(f.attrs["time"]), step=int(f.attrs["step"]), output=out,
+                    path=str(path), output_layers=layers,
                     schedule=json.loads(str(f.attrs["schedule"])),
                     water=json.loads(str(f.attrs["water"])) if "water" in f.attrs else None)

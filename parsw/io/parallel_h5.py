@@ -6,7 +6,8 @@ notice per run). Either way the file is written under a temporary name and renam
 so a reader never sees half a file (io/atomic.py).
 
 Every dataset carries a `crc32` attribute: the CRC-32 of each rank's block of rows (in rank order),
-or of the whole array for datasets written by rank 0 alone; `verify` recomputes them, so a file
+or of the whole array for datasets written by rank 0 alone (a dataset whose ranks' blocks are not
+the particle counts, e.g. raster columns, also carries its per-rank row counts in `rows`); `verify` recomputes them, so a file
 damaged after it was written is found (checkpoint restarts refuse it)."""
 import os
 import sys
@@ -42,9 +43,15 @@ def write_blocks(path, comm, blocks, attrs=None, extra=None, parallel=None, data
     import h5py
     path = Path(path)
     rank, size = comm.Get_rank(), comm.Get_size()
-    counts = np.array(comm.allgather(int(next(iter(blocks.values())).shape[0])), dtype=np.int64)
-    offset = int(counts[:rank].sum())
-    total = int(counts.sum())
+    # rows of every block on every rank: blocks may differ in length (particles, raster columns)
+    rows = np.array(comm.allgather([int(np.asarray(a).shape[0]) for a in blocks.values()]),
+                    dtype=np.int64).reshape(size, len(blocks))
+    offsets = {name: int(rows[:rank, j].sum()) for j, name in enumerate(blocks)}
+    totals = {name: int(rows[:, j].sum()) for j, name in enumerate(blocks)}
+    split = {name: rows[:, j] for j, name in enumerate(blocks)}
+    first = next(iter(blocks))
+    offset = offsets[first]
+    uneven = {name for name in blocks if not np.array_equal(split[name], split[first])}
     tmp = path.with_name(f".{path.name}.tmp{os.getpid()}") if rank == 0 else None
     tmp = comm.bcast(str(tmp) if tmp is not None else None, root=0)
     TEMPORARY.add(tmp)
@@ -63,18 +70,21 @@ def write_blocks(path, comm, blocks, attrs=None, extra=None, parallel=None, data
                 dsets = {}
                 for name, a in blocks.items():   # creation is collective: same order everywhere
                     a = np.asarray(a)
-                    dsets[name] = f.create_dataset(name, shape=(total,) + a.shape[1:], dtype=a.dtype)
+                    dsets[name] = f.create_dataset(name, shape=(totals[name],) + a.shape[1:],
+                                                   dtype=a.dtype)
                 for name, a in (extra or {}).items():
                     a = np.asarray(a)
                     dsets[name] = f.create_dataset(name, shape=a.shape, dtype=a.dtype)
                 for name, a in blocks.items():
                     if a.shape[0]:
-                        dsets[name][offset:offset + a.shape[0]] = a
+                        dsets[name][offsets[name]:offsets[name] + a.shape[0]] = a
                 if rank == 0:
                     for name, a in (extra or {}).items():
                         dsets[name][...] = a
                 for name in dsets:
                     dsets[name].attrs["crc32"] = crcs[name]
+                    if name in uneven:
+                        dsets[name].attrs["rows"] = split[name]
                     for k, v in (dataset_attrs or {}).get(name, {}).items():
                         dsets[name].attrs[k] = v
         except Exception as e:          # noqa: BLE001 - reported on every rank below
@@ -90,6 +100,8 @@ def write_blocks(path, comm, blocks, attrs=None, extra=None, parallel=None, data
                     for name in blocks:
                         d = f.create_dataset(name, data=np.concatenate([g[name] for g in gathered]))
                         d.attrs["crc32"] = crcs[name]
+                        if name in uneven:
+                            d.attrs["rows"] = split[name]
                         for k, v in (dataset_attrs or {}).get(name, {}).items():
                             d.attrs[k] = v
                     for name, a in (extra or {}).items():
@@ -107,6 +119,62 @@ def write_blocks(path, comm, blocks, attrs=None, extra=None, parallel=None, data
     TEMPORARY.discard(tmp)
     comm.Barrier()
     return offset
+
+
+def write_columns(path, comm, blocks, first, total, attrs=None, dataset_attrs=None, parallel=None):
+    """Write `blocks` (name -> this rank's (rows, columns) array, its columns starting at
+    `first` of `total`; the ranks' columns together cover 0 .. total - 1 once) as (rows, total)
+    datasets, with file attributes `attrs` and `dataset_attrs` (name -> {attribute: value}).
+    With mpio each rank writes its own columns; without it rank 0 gathers and writes the file
+    (one notice). Collective; whole or not at all."""
+    import h5py
+    path = Path(path)
+    rank, size = comm.Get_rank(), comm.Get_size()
+    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}") if rank == 0 else None
+    tmp = comm.bcast(str(tmp) if tmp is not None else None, root=0)
+    TEMPORARY.add(tmp)
+    use_mpio = (has_mpio() if parallel is None else parallel) and size > 1
+    err = None
+
+    def create(f, name, a):
+        d = f.create_dataset(name, shape=(a.shape[0], total), dtype=a.dtype)
+        for k, v in (dataset_attrs or {}).get(name, {}).items():
+            d.attrs[k] = v
+        return d
+    if use_mpio:
+        try:
+            with h5py.File(tmp, "w", driver="mpio", comm=comm) as f:
+                _attrs(f, attrs)
+                dsets = {name: create(f, name, np.asarray(a)) for name, a in blocks.items()}
+                for name, a in blocks.items():
+                    if a.shape[1]:
+                        dsets[name][:, first:first + a.shape[1]] = a
+        except Exception as e:          # noqa: BLE001 - reported on every rank below
+            err = f"{type(e).__name__}: {e}"
+    else:
+        if size > 1:
+            _notice(comm)
+        gathered = comm.gather((first, blocks), root=0)
+        if rank == 0:
+            try:
+                with h5py.File(tmp, "w") as f:
+                    _attrs(f, attrs)
+                    for name, a in blocks.items():
+                        d = create(f, name, np.asarray(a))
+                        for c0, b in gathered:
+                            if b[name].shape[1]:
+                                d[:, c0:c0 + b[name].shape[1]] = b[name]
+            except Exception as e:      # noqa: BLE001
+                err = f"{type(e).__name__}: {e}"
+    errs = [e for e in comm.allgather(err) if e]
+    if errs:
+        if rank == 0 and os.path.exists(tmp):
+            os.unlink(tmp)
+        raise OSError(f"{path}: could not be written: {errs[0]}")
+    if rank == 0:
+        os.replace(tmp, path)
+    TEMPORARY.discard(tmp)
+    comm.Barrier()
 
 
 def block_offset(comm, n):
@@ -142,6 +210,13 @@ def verify(f, counts):
             return
         a = obj[...]
         want = np.asarray(want, dtype=np.int64).ravel()
+        split = obj.attrs.get("rows")
+        if split is not None and want.size == len(split) and a.ndim and a.shape[0] == sum(split):
+            edges = np.concatenate([[0], np.cumsum(split)])
+            got = [crc32(a[edges[r]:edges[r + 1]]) for r in range(len(split))]
+            if list(got) != list(want):
+                bad.append(name)
+            return
         if want.size == 1 and (a.ndim == 0 or want.size != len(counts) or a.shape[0] != counts.sum()):
             got = [crc32(a)]
         elif a.ndim and want.size == len(counts) and a.shape[0] == counts.sum():

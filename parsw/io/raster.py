@@ -94,18 +94,37 @@ def _read_esri_ascii(path):
     return z, x0, y0, cell
 
 
+BAND = 1 << 20          # values per band of rows written at once
+
+
+def _array_rows(a):
+    """rows(i0, i1) of an (nx, ny) array: rows i0 .. i1 - 1 from the top, as (i1 - i0, nx)."""
+    ny = a.shape[1]
+
+    def rows(i0, i1):
+        return a[:, ny - i1:ny - i0].T[::-1]
+    return rows
+
+
 def write_esri_ascii(path, a, x0, y0, cell):
     """ESRI ASCII grid of an (nx, ny) array whose cell [0, 0] has its lower-left corner at
     (x0, y0): header, then rows from the top (largest y) down; NaN written as NODATA. Written
     whole or not at all."""
-    nx, ny = a.shape
-    rows = np.where(np.isfinite(a), a, NODATA).T[::-1]
+    write_esri_ascii_rows(path, a.shape[0], a.shape[1], _array_rows(a), x0, y0, cell)
+
+
+def write_esri_ascii_rows(path, nx, ny, rows, x0, y0, cell):
+    """write_esri_ascii of a raster given by bands of rows: rows(i0, i1) returns rows i0 .. i1 - 1
+    counted from the top, as an (i1 - i0, nx) array (a large raster is never held whole)."""
     header = (f"ncols {nx}\nnrows {ny}\nxllcorner {x0!r}\nyllcorner {y0!r}\ncellsize {cell!r}\n"
               f"NODATA_value {NODATA:g}\n")
+    step = max(1, BAND // max(nx, 1))
     with atomic_path(path) as tmp:
         with open(tmp, "w") as f:
             f.write(header)
-            np.savetxt(f, rows, fmt="%.6g")
+            for i0 in range(0, ny, step):
+                band = np.asarray(rows(i0, min(i0 + step, ny)), dtype=float)
+                np.savetxt(f, np.where(np.isfinite(band), band, NODATA), fmt="%.6g")
 
 
 def write_geotiff(path, a, x0, y0, cell, crs_wkt=None):
@@ -113,17 +132,27 @@ def write_geotiff(path, a, x0, y0, cell, crs_wkt=None):
     corner at (x0, y0): north-up (rows from the top down), NaN written as NODATA (-9999, also
     set as the band's nodata), the CRS from crs_wkt (a .prj's WKT, ESRI or OGC) when given.
     Needs rasterio. Written whole or not at all."""
+    write_geotiff_rows(path, a.shape[0], a.shape[1], _array_rows(a), x0, y0, cell, crs_wkt)
+
+
+def write_geotiff_rows(path, nx, ny, rows, x0, y0, cell, crs_wkt=None):
+    """write_geotiff of a raster given by bands of rows (write_esri_ascii_rows), each band
+    written as a window."""
     import rasterio
     from rasterio.crs import CRS
     from rasterio.transform import Affine
-    nx, ny = a.shape
-    rows = np.where(np.isfinite(a), a, NODATA).T[::-1].astype(np.float32)
+    from rasterio.windows import Window
     crs = CRS.from_user_input(crs_wkt) if crs_wkt else None
+    step = max(1, BAND // max(nx, 1))
     with atomic_path(path) as tmp:
         with rasterio.open(tmp, "w", driver="GTiff", width=nx, height=ny, count=1,
                            dtype="float32", nodata=NODATA, crs=crs,
                            transform=Affine(cell, 0.0, x0, 0.0, -cell, y0 + ny * cell)) as dst:
-            dst.write(rows, 1)
+            for i0 in range(0, ny, step):
+                i1 = min(i0 + step, ny)
+                band = np.asarray(rows(i0, i1), dtype=float)
+                dst.write(np.where(np.isfinite(band), band, NODATA).astype(np.float32), 1,
+                          window=Window(0, i0, nx, i1 - i0))
 
 
 def read_esri_ascii(path):

@@ -131,3 +131,37 @@ def test_fallback_writes_the_same_file():
             assert a.attrs["time"] == b.attrs["time"] == 1.5
             assert np.array_equal(a["particles/vertex"][...], b["particles/vertex"][...])
         assert not list(d.glob(".*tmp*"))
+
+
+def test_flood_map_in_strips_follows_rebalancing_and_restarts_at_another_rank_count():
+    """The flood map held in strips (each rank its own columns and a margin): with the strips
+    rebalanced every 3 steps it equals the 1-rank map, no rank holds the whole raster, and a
+    checkpoint written at N ranks continues on 1 rank to the same map (each rank reads its own
+    columns of the checkpoint)."""
+    from parsw import config
+    from parsw.floodmap import FloodMap
+    d = shared_dir()
+    case = d / "case.toml"
+    if COMM.rank == 0:
+        write_case(d, t_end=12.0, ckpt=6.0)
+        text = case.read_text().replace("[run]", "[parallel]\nrebalance_every = 3\n[run]")
+        case.write_text(text.replace("spacing = 10.0", "spacing = 5.0"))
+    COMM.Barrier()
+    c = config.load(case)
+    fm = FloodMap(c, COMM, [-np.inf] + [2000.0 * (r + 1) / COMM.size for r in range(COMM.size - 1)] + [np.inf])
+    held = COMM.allgather(fm.layers.shape[1])
+    assert max(held) < fm.nx, (held, fm.nx)               # a window, not the whole raster
+    assert run_case(case, d / "par", comm=COMM, quiet=True) == 0
+    if COMM.rank == 0:
+        assert run_case(case, d / "ser", comm=MPI.COMM_SELF, quiet=True) == 0
+        ck = sorted((d / "par" / "checkpoints").glob("ckpt_*.h5"))[0]
+        assert run_case(case, d / "res", comm=MPI.COMM_SELF, quiet=True, restart_path=ck) == 0
+    COMM.Barrier()
+    if COMM.rank != 0:
+        return
+    for other in ("ser", "res"):
+        with h5py.File(d / "par" / "flood.h5") as fp, h5py.File(d / other / "flood.h5") as fs:
+            for name in fs:
+                a, b = fp[name][...], fs[name][...]
+                assert np.array_equal(np.isnan(a), np.isnan(b)), (other, name)
+                assert np.allclose(a[~np.isnan(a)], b[~np.isnan(b)], rtol=1e-9, atol=1e-9), (other, name)
