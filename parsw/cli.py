@@ -246,11 +246,13 @@ def run_case(case_path, out=None, comm=None, restart_path=None, quiet=False, ove
             check_writable(out)
         except OSError as e:
             problem = f"{out}: output folder cannot be written ({e.strerror or e})"
-        if problem is None and restart_path:
-            try:
-                check_checkpoint(restart_path, case)
-            except CheckpointError as e:
-                problem = str(e)
+    problem = comm.bcast(problem, root=0)
+    if problem is None and restart_path:
+        try:                       # every rank checks a share of it
+            check_checkpoint(restart_path, case, comm)
+        except CheckpointError as e:
+            problem = str(e)
+    if comm.Get_rank() == 0:
         if problem is None:
             try:
                 lock.acquire()

@@ -84,75 +84,113 @@ def _differences(case, text):
     return out
 
 
-def check_checkpoint(path, case):
-    """Open and validate a checkpoint for `case` (one process). Returns its attributes; raises
-    CheckpointError saying what is wrong."""
-    import h5py
+def check_checkpoint(path, case, comm=None):
+    """Open and validate a checkpoint for `case`, every rank of comm a share of it (None: one
+    process reads it all): the metadata, then each rank the digests of its share of the blocks
+    and the invariants of its share of the rows, then the global ids' uniqueness by one exchange
+    (each id checked on the rank id % P). Collective. Returns its attributes; raises
+    CheckpointError on every rank, saying what is wrong."""
+    from parsw.parallel.mpi import MPI
+    comm = MPI.COMM_SELF if comm is None else comm
+    rank, size = comm.Get_rank(), comm.Get_size()
     path = Path(path)
-    if not path.is_file():
-        raise CheckpointError(f"{path}: no such checkpoint file")
-    try:
-        with h5py.File(path, "r") as f:
-            attrs = {k: f.attrs[k] for k in f.attrs}
-            if attrs.get("format") != FORMAT and attrs.get("format") not in OLD_FORMATS:
-                raise CheckpointError(f"{path}: not a parsw checkpoint (format attribute "
-                                      f"{attrs.get('format')!r}, expected {FORMAT!r})")
-            missing = [k for k in FIELDS if _dataset(f, k) not in f]
-            missing += [k for k in ("stage/ax", "stage/ay", "ranks/counts", "ranks/edges") if k not in f]
-            if case.numerics.kernel_shape == "elliptic" and "stage/grad" not in f:
-                missing.append("stage/grad")
-            if missing:
-                raise CheckpointError(f"{path}: incompatible checkpoint: missing {', '.join(missing)}")
-            n = int(f["ranks/counts"][...].sum())
-            bad = [k for k in FIELDS if f[_dataset(f, k)].shape[0] != n]
-            if bad:
-                raise CheckpointError(f"{path}: corrupt checkpoint: fields {', '.join(bad)} do not "
-                                      f"hold the {n} particles of /ranks/counts")
-            counts = f["ranks/counts"][...]
-            if attrs.get("format") == FORMAT:      # everything read once, against its digests
-                bad, missing = verify(f, counts)
-                if missing:
-                    raise CheckpointError(f"{path}: damaged checkpoint: no digest on "
-                                          f"{', '.join(missing)}")
-                if bad:
-                    raise CheckpointError(f"{path}: damaged checkpoint: {', '.join(bad)} do not "
-                                          "match their digests (the file changed after it was written)")
-            _invariants(path, f, counts)
-    except CheckpointError:
-        raise
-    except Exception as e:              # noqa: BLE001 - h5py raises OSError, KeyError, ...
-        raise CheckpointError(f"{path}: not a readable checkpoint ({type(e).__name__}: {e})") from None
+
+    def agree(fn):
+        try:
+            out, err = fn(), None
+        except CheckpointError as e:
+            out, err = None, str(e)
+        except Exception as e:          # noqa: BLE001 - h5py raises OSError, KeyError, ...
+            out, err = None, (f"{path}: not a readable checkpoint ({type(e).__name__}: {e})")
+        errs = [e for e in comm.allgather(err) if e] if size > 1 else [err] if err else []
+        if errs:
+            raise CheckpointError(errs[0])
+        return out
+    attrs = agree(lambda: _check_layout(path, case))
+    gids = agree(lambda: _check_share(path, attrs, rank, size))
+    agree(lambda: _check_unique(path, gids, comm, size))
+    attrs.pop("_counts", None)
     diff = _differences(case, str(attrs.get("case", "")))
     if diff:
         raise CheckpointError(f"{path}: made for another case: " + "; ".join(diff))
     return attrs
 
 
-def _invariants(path, f, counts):
-    """Raise CheckpointError unless the particle data can be a parsw state."""
-    if np.any(counts < 0) or int(f.attrs.get("n_ranks", len(counts))) != len(counts):
-        raise CheckpointError(f"{path}: damaged checkpoint: /ranks/counts {counts.tolist()} does "
-                              f"not match n_ranks = {f.attrs.get('n_ranks')}")
-    edges = f["ranks/edges"][...]
-    if edges.shape != (len(counts) + 1,) or np.any(np.diff(edges) < 0):
-        raise CheckpointError(f"{path}: damaged checkpoint: /ranks/edges is not {len(counts) + 1} "
-                              "increasing strip edges")
-    for k in FIELDS:
-        name = _dataset(f, k)
-        a = f[name][...]
-        if a.dtype.kind == "f" and not np.all(np.isfinite(a)):
-            i = int(np.flatnonzero(~np.isfinite(a))[0])
-            raise CheckpointError(f"{path}: damaged checkpoint: {name} is not finite at row {i}")
-        if k in POSITIVE and np.any(a <= 0):
-            i = int(np.flatnonzero(a <= 0)[0])
-            raise CheckpointError(f"{path}: damaged checkpoint: {name} = {a[i]!r} at row {i}, "
-                                  "expected > 0")
-    gid = f[_dataset(f, "gid")][...]
-    if np.unique(gid).size != gid.size:
+def _check_layout(path, case):
+    """The checkpoint's attributes, after checking its format, datasets and their lengths (no
+    data read)."""
+    import h5py
+    if not path.is_file():
+        raise CheckpointError(f"{path}: no such checkpoint file")
+    with h5py.File(path, "r") as f:
+        attrs = {k: f.attrs[k] for k in f.attrs}
+        if attrs.get("format") != FORMAT and attrs.get("format") not in OLD_FORMATS:
+            raise CheckpointError(f"{path}: not a parsw checkpoint (format attribute "
+                                  f"{attrs.get('format')!r}, expected {FORMAT!r})")
+        missing = [k for k in FIELDS if _dataset(f, k) not in f]
+        missing += [k for k in ("stage/ax", "stage/ay", "ranks/counts", "ranks/edges") if k not in f]
+        if case.numerics.kernel_shape == "elliptic" and "stage/grad" not in f:
+            missing.append("stage/grad")
+        if missing:
+            raise CheckpointError(f"{path}: incompatible checkpoint: missing {', '.join(missing)}")
+        counts = f["ranks/counts"][...]
+        n = int(counts.sum())
+        bad = [k for k in FIELDS if f[_dataset(f, k)].shape[0] != n]
+        if bad:
+            raise CheckpointError(f"{path}: corrupt checkpoint: fields {', '.join(bad)} do not "
+                                  f"hold the {n} particles of /ranks/counts")
+        if np.any(counts < 0) or int(attrs.get("n_ranks", len(counts))) != len(counts):
+            raise CheckpointError(f"{path}: damaged checkpoint: /ranks/counts {counts.tolist()} "
+                                  f"does not match n_ranks = {attrs.get('n_ranks')}")
+        edges = f["ranks/edges"][...]
+        if edges.shape != (len(counts) + 1,) or np.any(np.diff(edges) < 0):
+            raise CheckpointError(f"{path}: damaged checkpoint: /ranks/edges is not "
+                                  f"{len(counts) + 1} increasing strip edges")
+    attrs["_counts"] = counts
+    return attrs
+
+
+def _check_share(path, attrs, rank, size):
+    """This rank's share: the digests of the blocks b with b % size == rank (format 2), and the
+    invariants of the rows n rank / size .. n (rank + 1) / size; returns those rows' ids."""
+    import h5py
+    counts = attrs["_counts"]
+    n = int(counts.sum())
+    lo, hi = n * rank // size, n * (rank + 1) // size
+    with h5py.File(path, "r") as f:
+        if attrs.get("format") == FORMAT:
+            bad, missing = verify(f, counts, (rank, size))
+            if missing:
+                raise CheckpointError(f"{path}: damaged checkpoint: no digest on "
+                                      f"{', '.join(missing)}")
+            if bad:
+                raise CheckpointError(f"{path}: damaged checkpoint: {', '.join(bad)} do not "
+                                      "match their digests (the file changed after it was written)")
+        for k in FIELDS:
+            name = _dataset(f, k)
+            a = f[name][lo:hi]
+            if a.dtype.kind == "f" and not np.all(np.isfinite(a)):
+                i = lo + int(np.flatnonzero(~np.isfinite(a))[0])
+                raise CheckpointError(f"{path}: damaged checkpoint: {name} is not finite at row {i}")
+            if k in POSITIVE and np.any(a <= 0):
+                j = int(np.flatnonzero(a <= 0)[0])
+                raise CheckpointError(f"{path}: damaged checkpoint: {name} = {a[j]!r} at row "
+                                      f"{lo + j}, expected > 0")
+        for name in ("stage/ax", "stage/ay", "stage/grad", "stage/dlnh"):
+            if name in f and not np.all(np.isfinite(f[name][lo:hi])):
+                raise CheckpointError(f"{path}: damaged checkpoint: {name} is not finite")
+        return f[_dataset(f, "gid")][lo:hi]
+
+
+def _check_unique(path, gids, comm, size):
+    """Duplicate global ids over all ranks' shares: each id sent to rank id % size."""
+    gids = np.asarray(gids, dtype=np.int64)
+    if size > 1:
+        dest = gids % size
+        got = comm.alltoall([gids[dest == r] for r in range(size)])
+        gids = np.concatenate(got)
+    if np.unique(gids).size != gids.size:
         raise CheckpointError(f"{path}: damaged checkpoint: fields/gid has duplicate global ids")
-    for name in ("stage/ax", "stage/ay", "stage/grad", "stage/dlnh"):
-        if name in f and not np.all(np.isfinite(f[name][...])):
-            raise CheckpointError(f"{path}: damaged checkpoint: {name} is not finite")
 
 
 # fields renamed since older checkpoints were written: new name -> old name

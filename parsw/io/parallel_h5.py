@@ -194,38 +194,41 @@ def crc32(a):
     return zlib.crc32(memoryview(a).cast("B")) if a.size else 0
 
 
-def verify(f, counts):
+def verify(f, counts, share=(0, 1)):
     """Names of the datasets of open file f whose data does not match their crc32 attribute
-    (blocks of `counts` rows per rank, or one digest of the whole array); datasets without
-    one are listed as missing in the second list. Reads everything."""
+    (blocks of `counts` rows per rank, of the `rows` attribute's counts where present, or one
+    digest of the whole array); datasets without one are listed as missing in the second list.
+    share = (k, n): check only blocks b with b % n == k, and whole-array digests only for k = 0
+    (n ranks verify a file together, each reading 1 / n of it); default: everything."""
+    import h5py
+    k, n = share
     bad, missing = [], []
 
+    def blocks_of(obj, split):
+        edges = np.concatenate([[0], np.cumsum(split)]).astype(int)
+        for r in range(k, len(split), n):
+            yield r, obj[edges[r]:edges[r + 1]]
+
     def visit(name, obj):
-        import h5py
         if not isinstance(obj, h5py.Dataset):
             return
         want = obj.attrs.get("crc32")
         if want is None:
-            missing.append(name)
+            if k == 0:
+                missing.append(name)
             return
-        a = obj[...]
         want = np.asarray(want, dtype=np.int64).ravel()
-        split = obj.attrs.get("rows")
-        if split is not None and want.size == len(split) and a.ndim and a.shape[0] == sum(split):
-            edges = np.concatenate([[0], np.cumsum(split)])
-            got = [crc32(a[edges[r]:edges[r + 1]]) for r in range(len(split))]
-            if list(got) != list(want):
+        rows = obj.attrs.get("rows")
+        split = rows if rows is not None else counts
+        shape = obj.shape
+        if len(shape) and want.size == len(split) and shape[0] == int(np.sum(split)) and \
+                (rows is not None or want.size != 1 or shape[0] == int(np.sum(counts))):
+            if any(crc32(a) != want[r] for r, a in blocks_of(obj, split)):
                 bad.append(name)
-            return
-        if want.size == 1 and (a.ndim == 0 or want.size != len(counts) or a.shape[0] != counts.sum()):
-            got = [crc32(a)]
-        elif a.ndim and want.size == len(counts) and a.shape[0] == counts.sum():
-            edges = np.concatenate([[0], np.cumsum(counts)])
-            got = [crc32(a[edges[r]:edges[r + 1]]) for r in range(len(counts))]
-        else:
-            bad.append(name)
-            return
-        if list(got) != list(want):
+        elif want.size == 1:
+            if k == 0 and crc32(obj[...]) != want[0]:
+                bad.append(name)
+        elif k == 0:
             bad.append(name)
 
     f.visititems(visit)

@@ -112,6 +112,27 @@ def test_restart_at_n_ranks_bit_for_bit(runs):
                 assert np.array_equal(fa[name][...], fb[name][...], equal_nan=True), name
 
 
+def test_a_damaged_checkpoint_is_refused_by_the_rank_checking_that_share(runs):
+    """Every rank checks a share of a checkpoint (digests of its blocks, invariants of its rows,
+    ids by their owner): a flipped byte in the last rank's block, or in the flood map's last
+    columns, is found at N ranks, every rank exits 2 naming the dataset."""
+    import shutil
+    case, d = runs
+    good = sorted((d / "par" / "checkpoints").glob("ckpt_*.h5"))[0]
+    for name in ("fields/depth", "output/flood_max_depth"):
+        bad = d / f"bad_{name.replace('/', '_')}.h5"
+        if COMM.rank == 0:
+            shutil.copy(good, bad)
+            with h5py.File(bad, "r") as f:
+                ds = f[name]
+                at = ds.id.get_offset() + ds.dtype.itemsize * (int(np.prod(ds.shape)) - 2) + 3
+            raw = bytearray(bad.read_bytes())
+            raw[at] ^= 0x10
+            bad.write_bytes(bytes(raw))
+        COMM.Barrier()
+        assert run_case(case, d / f"res_{bad.stem}", comm=COMM, restart_path=bad, quiet=True) == 2
+
+
 @pytest.mark.skipif(not has_mpio(), reason="h5py without MPI: only the fallback exists")
 def test_fallback_writes_the_same_file():
     d = shared_dir()
