@@ -216,6 +216,160 @@ def _read_dem(path):
     return Raster(z, x0, y0, cell, str(path))
 
 
+class DemRaster:
+    """A DEM read in tiles, never whole: a rank holds the columns of its strip (hold_columns,
+    all rows) and the small tiles that other reads ask for (a buffer side's band, set-up
+    chunks), each read from the file when first needed (io/raster.read_raster_window). A tile
+    serves the points whose bilinear stencil and central slopes lie inside it, so values and
+    slopes equal the whole DEM's there. The same interface as Raster (value, values)."""
+
+    PAD = 4              # cells added around the points a tile is read for
+    KEEP = 8             # tiles kept besides the held columns (the oldest dropped first)
+
+    def __init__(self, path):
+        from parsw.io.raster import RasterError, raster_header
+        self.path = Path(path)
+        try:
+            self.nx, self.ny, self.x0, self.y0, self.cell = raster_header(self.path, "DEM")
+        except RasterError as e:
+            raise BedError(str(e)) from None
+        self.cy = self.cell
+        self.source = str(path)
+        self.held = None           # the tile of hold_columns
+        self.tiles = []            # other tiles, oldest first
+        self.cells_read = 0
+
+    @property
+    def shape(self):
+        return (self.nx, self.ny)
+
+    def hold_columns(self, x_lo, x_hi):
+        """Hold the DEM's columns over [x_lo, x_hi] (all rows) instead of the last ones held
+        (a rank's strip, anew when the strips move)."""
+        a = 0 if not np.isfinite(x_lo) else int(np.floor((x_lo - self.x0) / self.cell)) - self.PAD
+        b = self.nx if not np.isfinite(x_hi) else int(np.floor((x_hi - self.x0) / self.cell)) + 2 + self.PAD
+        a, b = max(a, 0), min(max(b, a + 1), self.nx)
+        if self.held is not None and self.held[0][:2] == (a, b):
+            return
+        self.held = self._read(a, b, 0, self.ny)
+
+    def _read(self, ix0, ix1, iy0, iy1):
+        from parsw.io.raster import read_raster_window
+        z = read_raster_window(self.path, ix0, ix1, iy0, iy1)
+        if not np.all(np.isfinite(z)):
+            raise BedError(f"{self.path}: the DEM has NODATA (or non-finite) cells; fill them first")
+        self.cells_read += z.size
+        r = Raster(z, self.x0 + ix0 * self.cell, self.y0 + iy0 * self.cy, self.cell, self.source,
+                   self.cy)
+        xc = lambda i: self.x0 + i * self.cell                  # noqa: E731 - cell centres
+        yc = lambda j: self.y0 + j * self.cy                    # noqa: E731
+        box = (-np.inf if ix0 == 0 else xc(ix0 + 1), np.inf if ix1 == self.nx else xc(ix1 - 2),
+               -np.inf if iy0 == 0 else yc(iy0 + 1), np.inf if iy1 == self.ny else yc(iy1 - 2))
+        return (ix0, ix1, iy0, iy1), r, box
+
+    def _assign(self, x, y):
+        """(tiles, index of the tile serving each point), reading a tile for the points no tile
+        serves (their box, PAD cells around) first."""
+        for attempt in range(2):
+            tiles = ([self.held] if self.held is not None else []) + self.tiles
+            idx = np.full(x.shape, -1)
+            for k, (_, _, (x0, x1, y0, y1)) in enumerate(tiles):
+                m = (idx < 0) & (x >= x0) & (x <= x1) & (y >= y0) & (y <= y1)
+                idx[m] = k
+            miss = idx < 0
+            if not miss.any():
+                return tiles, idx
+            fx = (x[miss] - self.x0) / self.cell
+            fy = (y[miss] - self.y0) / self.cy
+            a = min(max(int(np.floor(fx.min())) - self.PAD, 0), self.nx - 1)
+            b = max(min(int(np.floor(fx.max())) + 2 + self.PAD, self.nx), a + 1)
+            c = min(max(int(np.floor(fy.min())) - self.PAD, 0), self.ny - 1)
+            d = max(min(int(np.floor(fy.max())) + 2 + self.PAD, self.ny), c + 1)
+            self.tiles.append(self._read(a, b, c, d))
+            if len(self.tiles) > self.KEEP:
+                self.tiles.pop(0)
+        raise BedError(f"{self.path}: points at x = {x[miss].min():.6g} .. {x[miss].max():.6g} m "
+                       "are served by no tile of the DEM")
+
+    def value(self, x, y):
+        x = np.asarray(x, dtype=float)
+        y = np.asarray(y, dtype=float)
+        out = np.empty(x.shape)
+        if x.size:
+            tiles, idx = self._assign(x.ravel(), y.ravel())
+            flat = out.reshape(-1)
+            for k, (_, r, _) in enumerate(tiles):
+                m = idx == k
+                if m.any():
+                    flat[m] = r.value(x.ravel()[m], y.ravel()[m])
+        return out
+
+    def values(self, x, y, out):
+        x = np.ascontiguousarray(x, dtype=float).ravel()
+        y = np.ascontiguousarray(y, dtype=float).ravel()
+        if not x.size:
+            return
+        flat = out.reshape(6, -1)
+        tiles, idx = self._assign(x, y)
+        for k, (_, r, _) in enumerate(tiles):
+            m = idx == k
+            if m.all():
+                r.values(x, y, flat)
+            elif m.any():
+                part = np.zeros((6, int(m.sum())))
+                r.values(x[m], y[m], part)
+                flat[:, m] += part
+
+    @property
+    def cells_held(self):
+        """Cells this process holds now (the held columns and the tiles)."""
+        tiles = ([self.held] if self.held is not None else []) + self.tiles
+        return sum(r.z.size for _, r, _ in tiles)
+
+
+def check_dem(path):
+    """The DemRaster of a DEM file after one pass through it a band of rows at a time (never
+    whole): a readable header, as many numbers as it says, every cell finite. Raises BedError
+    naming the file."""
+    from parsw.io.raster import RasterError, check_finite
+    src = DemRaster(path)
+    try:
+        finite = check_finite(Path(path), "DEM")
+    except RasterError as e:
+        raise BedError(str(e)) from None
+    if not finite:
+        raise BedError(f"{path}: the DEM has NODATA (or non-finite) cells; fill them first")
+    return src
+
+
+_SOURCES = {}        # (path, mtime, size) -> DemRaster: one per DEM file and process
+
+
+def dem_source(path):
+    """The process's DemRaster of a DEM file (shared by every Bed of the run, so that a hold
+    made by the set-up or the strips serves them all)."""
+    path = Path(path)
+    try:
+        st = path.stat()
+        key = (str(path.resolve()), st.st_mtime_ns, st.st_size)
+    except OSError:
+        key = None
+    if key is not None and key in _SOURCES:
+        return _SOURCES[key]
+    src = DemRaster(path)
+    if key is not None:
+        _SOURCES.clear()
+        _SOURCES[key] = src
+    return src
+
+
+def hold_dem(case, x_lo, x_hi):
+    """Hold the case's DEM (if any) over [x_lo, x_hi]: this rank's strip (or set-up block)."""
+    if case.bed.dem:
+        from parsw.checks import beside_case
+        dem_source(beside_case(case.path, case.bed.dem)).hold_columns(x_lo, x_hi)
+
+
 class Bed:
     def __init__(self, dim, shapes=(), raster=None):
         self.dim = dim
@@ -257,5 +411,5 @@ def bed_of(case):
     raster = None
     if b.dem:
         from parsw.checks import beside_case
-        raster = read_dem(beside_case(case.path, b.dem))
+        raster = dem_source(beside_case(case.path, b.dem))
     return Bed(dim, shapes, raster)

@@ -516,7 +516,7 @@ def _check_consistency(c):
         raise _err(p, "[domain] y", "a 1D case has no y extent; remove the key or set dim = 2")
     _check_sides(c)
     SCENES[c.case.scene].check(c, lambda where, msg: _err(p, where, msg))
-    from parsw.bathymetry import BedError, check_shape, read_dem
+    from parsw.bathymetry import BedError, check_dem, check_shape
     for k, shape in enumerate(c.bed.shapes or []):
         try:
             check_shape(k, shape, c.case.dim)
@@ -525,7 +525,7 @@ def _check_consistency(c):
     if c.bed.dem:
         dem = beside_case(p, c.bed.dem)
         try:
-            raster = read_dem(dem)
+            raster = check_dem(dem)      # read through once, a band at a time
         except BedError as e:
             raise _err(p, f"[bed] dem = {c.bed.dem!r}", str(e)) from None
         _check_dem_covers(c, raster)
@@ -556,7 +556,7 @@ def _check_dem_covers(c, raster):
     """The DEM covers the domain (its cells' outer edges), unless [bed] outside = "clamp"."""
     if c.bed.outside == "clamp":
         return
-    nx, ny = raster.z.shape
+    nx, ny = raster.shape
     extent = _short_of(c, raster.x0 - 0.5 * raster.cell, raster.x0 + (nx - 0.5) * raster.cell,
                        raster.y0 - 0.5 * raster.cy, raster.y0 + (ny - 0.5) * raster.cy)
     if extent is not None:

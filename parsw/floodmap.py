@@ -56,10 +56,10 @@ def _dem_grid(case):
     """(x_llcorner, y_llcorner, cell, .prj text or None) of the case's DEM, or None without one."""
     if not case.bed.dem:
         return None
-    from parsw.bathymetry import read_dem
+    from parsw.bathymetry import dem_source
     from parsw.checks import beside_case
     path = beside_case(case.path, case.bed.dem)
-    r = read_dem(path)
+    r = dem_source(path)                      # its header only
     prj = path.with_suffix(".prj")
     return (r.x0 - 0.5 * r.cell, r.y0 - 0.5 * r.cy, r.cell,
             prj.read_text() if prj.is_file() else None)

@@ -70,6 +70,7 @@ class Simulation:
                            edges=self.domain.edges)
             mine = Particles.from_dict(d)
         self.physics = ShallowWater(case, self.domain)
+        self._hold_dem()
         self.redistribution = Redistribution(case, self.physics, self.domain)
         self.beta_max = self.residual_max = None
         self._strip_rasters = []          # the well-balancing rasters, held in strips
@@ -204,7 +205,9 @@ class Simulation:
         return sr.window(dom.edges[dom.rank], dom.edges[dom.rank + 1], margin)
 
     def _refresh_windows(self):
-        """After the strips moved: every strip raster's window anew (collective)."""
+        """After the strips moved: the DEM's columns and every strip raster's window anew
+        (collective)."""
+        self._hold_dem()
         for sr in self._strip_rasters:
             rasters = self._window(sr)
             if sr.source == "well-balancing bed":
@@ -215,18 +218,31 @@ class Simulation:
     def bed_points(self, x, y):
         """Collective: the bed (its well-balancing correction included) at points given alike on
         every rank (gauges, the buffer sides' probe lines), each answered by the rank whose strip
-        holds it."""
+        holds it (no rank reads the DEM or the correction elsewhere)."""
         ph, dom = self.physics, self.domain
-        if not ph.has_bed:
-            return np.zeros(np.shape(x))
         x = np.asarray(x, dtype=float)
         y = np.asarray(y, dtype=float)
-        b = ph.bed.at(x, y, corrected=False)[0]
-        for sr in self._strip_rasters:
-            if sr.source == "well-balancing bed":
-                b = b + sr.at_points(0, x, y if ph.dim == 2 else np.full_like(x, sr.ys[0]),
-                                     dom.edges, dom.rank)
-        return b
+        if not ph.has_bed:
+            return np.zeros(x.shape)
+        mine = owner_of(x, dom.edges) == dom.rank
+        out = np.zeros(x.shape)
+        if mine.any():
+            out[mine] = ph.bed(x[mine], y[mine])
+        if dom.size > 1:
+            from parsw.parallel.mpi import MPI
+            total = np.empty_like(out)
+            dom.comm.Allreduce(out, total, op=MPI.SUM)
+            return total
+        return out
+
+    def _hold_dem(self):
+        """The DEM's columns under this rank's strip and a few smoothing lengths beyond (set-up
+        and after every rebalance); a read beyond them (a particle that travelled further, a
+        buffer side's band) reads a tile of its own (bathymetry.DemRaster)."""
+        from parsw.bathymetry import hold_dem
+        dom = self.domain
+        margin = 2.0 * self.physics.l0 + 4.0 * self.case.particles.spacing
+        hold_dem(self.case, dom.edges[dom.rank] - margin, dom.edges[dom.rank + 1] + margin)
 
     def balance_forces(self, level):
         """Well-balancing for the conservative forms (physics.md 5): the plain scheme's

@@ -25,6 +25,142 @@ def read_raster(path, what=None):
     return _read_esri_ascii(path)
 
 
+def raster_header(path, what=None):
+    """(nx, ny, x0, y0, cell) of a raster file without its values (x0, y0: the centre of cell
+    [0, 0]). Raises RasterError naming the file."""
+    path = Path(path)
+    if not path.is_file():
+        raise RasterError(f"{path}: no such {what + ' ' if what else ''}file")
+    if path.suffix.lower() in (".tif", ".tiff"):
+        try:
+            import rasterio
+        except ImportError:
+            raise RasterError(f"{path}: a GeoTIFF needs rasterio (pip install rasterio), "
+                              "or convert it to an ESRI ASCII grid") from None
+        try:
+            with rasterio.open(path) as src:
+                tr, w, h = src.transform, src.width, src.height
+        except rasterio.errors.RasterioError as e:
+            raise RasterError(f"{path}: not a readable GeoTIFF ({e})") from None
+        if tr.b != 0.0 or tr.d != 0.0:
+            raise RasterError(f"{path}: expected a north-up raster (no rotation in its transform)")
+        if not (np.isfinite(tr.a) and tr.a != 0.0):
+            raise RasterError(f"{path}: expected a positive cell size in its transform")
+        if abs(abs(tr.a) - abs(tr.e)) > 1e-9 * abs(tr.a):
+            raise RasterError(f"{path}: expected square cells")
+        cell = abs(tr.a)
+        y0 = (tr.f + tr.e * h if tr.e < 0 else tr.f) + 0.5 * cell
+        return w, h, tr.c + 0.5 * cell, y0, cell
+    head, _ = _ascii_header(path)
+    nc, nr, cell = int(head["ncols"]), int(head["nrows"]), head["cellsize"]
+    if not (np.isfinite(cell) and cell > 0):
+        raise RasterError(f"{path}: cellsize = {cell:g}; expected a positive cell size")
+    x0, y0 = _ascii_origin(path, head, cell)
+    return nc, nr, x0, y0, cell
+
+
+def read_raster_window(path, ix0, ix1, iy0, iy1):
+    """z[ix0:ix1, iy0:iy1] of a raster file (the z[ix, iy] convention, iy from the south), NaN
+    for NODATA, reading only those rows and columns (GeoTIFF: a window; ESRI ASCII: the rows in
+    the band, the columns kept)."""
+    path = Path(path)
+    nx, ny, *_ = raster_header(path)
+    r0, r1 = ny - iy1, ny - iy0                   # file rows run from the north
+    if path.suffix.lower() in (".tif", ".tiff"):
+        import rasterio
+        from rasterio.windows import Window
+        with rasterio.open(path) as src:
+            flip = src.transform.e < 0
+            row_off = r0 if flip else iy0
+            band = src.read(1, window=Window(ix0, row_off, ix1 - ix0, iy1 - iy0)).astype(float)
+            nodata = src.nodata
+        if nodata is not None:
+            band[band == nodata] = np.nan
+        return (band[::-1] if flip else band).T.copy()
+    head, skip = _ascii_header(path)
+    try:
+        with open(path) as f:
+            for _ in range(skip + r0):
+                f.readline()
+            rows = np.loadtxt(f, ndmin=2, max_rows=r1 - r0, usecols=range(ix0, ix1))
+    except (OSError, ValueError):
+        raise RasterError(f"{path}: rows {r0}..{r1} cannot be read as numbers") from None
+    z = rows[::-1].T.copy()
+    if "nodata_value" in head:
+        z[z == head["nodata_value"]] = np.nan
+    return z
+
+
+def _ascii_header(path):
+    """({key: value} of an ESRI ASCII header, the number of header lines)."""
+    head, n = {}, 0
+    try:
+        with open(path) as f:
+            for _ in range(6):
+                line = f.readline().split()
+                if len(line) != 2 or line[0][0].isdigit() or line[0][0] == "-":
+                    break
+                head[line[0].lower()] = float(line[1])
+                n += 1
+    except (OSError, ValueError):
+        raise RasterError(f"{path}: not an ESRI ASCII grid (expected a header of ncols, nrows, "
+                          "xllcorner, yllcorner, cellsize, then rows of numbers)") from None
+    if not head:
+        raise RasterError(f"{path}: not an ESRI ASCII grid (expected a header of ncols, nrows, "
+                          "xllcorner, yllcorner, cellsize, then rows of numbers)")
+    need = ("ncols", "nrows", "cellsize")
+    if any(k not in head for k in need):
+        raise RasterError(f"{path}: ESRI ASCII header needs {', '.join(need)} and "
+                          "xllcorner/yllcorner")
+    return head, n
+
+
+def _ascii_origin(path, head, cell):
+    if "xllcenter" in head:
+        return head["xllcenter"], head["yllcenter"]
+    if "xllcorner" in head:
+        return head["xllcorner"] + 0.5 * cell, head["yllcorner"] + 0.5 * cell
+    raise RasterError(f"{path}: ESRI ASCII header needs xllcorner/yllcorner (or "
+                      "xllcenter/yllcenter)")
+
+
+def check_finite(path, what="DEM"):
+    """Whether every cell of a raster file is finite (not NODATA), read a band of rows at a time
+    (never the whole raster)."""
+    path = Path(path)
+    nx, ny, *_ = raster_header(path, what)
+    if path.suffix.lower() in (".tif", ".tiff"):
+        step = max(1, BAND // max(nx, 1))
+        return all(np.all(np.isfinite(read_raster_window(path, 0, nx, iy0, min(iy0 + step, ny))))
+                   for iy0 in range(0, ny, step))
+    head, skip = _ascii_header(path)
+    nodata = head.get("nodata_value")
+    finite, rows, bad_len = True, 0, None
+    try:
+        with open(path) as f:
+            for _ in range(skip):
+                f.readline()
+            for line in f:
+                if not line.strip():
+                    continue
+                row = np.array(line.split(), dtype=float)
+                rows += 1
+                if row.size != nx and bad_len is None:
+                    bad_len = row.size
+                if finite and (not np.all(np.isfinite(row))
+                               or (nodata is not None and np.any(row == nodata))):
+                    finite = False
+    except OSError as e:
+        raise RasterError(f"{path}: cannot be read ({e.strerror or type(e).__name__})") from None
+    except ValueError:                  # (its message would quote the file: not shown)
+        raise RasterError(f"{path}: not an ESRI ASCII grid (expected a header of ncols, nrows, "
+                          "xllcorner, yllcorner, cellsize, then rows of numbers)") from None
+    if rows != ny or bad_len is not None:
+        raise RasterError(f"{path}: expected {ny} rows of {nx} values, found "
+                          f"{(rows, bad_len if bad_len is not None else nx)}")
+    return finite
+
+
 def _read_geotiff(path):
     try:
         import rasterio

@@ -26,12 +26,15 @@ def column_index(case, x):
 def column_counts(case, comm):
     """Collective: (counts, x) per lattice column over all ranks: the scene's wet nodes in each
     column at t = 0 and the column's x (-inf where the column is dry)."""
+    from parsw.bathymetry import hold_dem
     from parsw.parallel.mpi import MPI
     from parsw.scenes import scene_of
-    xs, ys, _, _ = axes(case)
+    xs, ys, dx, _ = axes(case)
     ncol = xs.size
     rank, size = comm.Get_rank(), comm.Get_size()
     lo, hi = ncol * rank // size, ncol * (rank + 1) // size
+    if hi > lo:                   # the DEM's columns under this block only
+        hold_dem(case, xs[lo] - dx, xs[hi - 1] + dx)
     per = max(1, CHUNK // max(ys.size, 1))
     counts = np.zeros(ncol, np.int64)
     colx = np.full(ncol, -np.inf)
@@ -87,6 +90,10 @@ def strip_particles(case, comm, edges=None):
     wet = np.flatnonzero(counts > 0)
     own = wet[owner_of(colx[wet], edges) == rank]     # contiguous: colx increases with the index
     window = (int(own[0]), int(own[-1]) + 1) if own.size else (0, 0)
+    if own.size:
+        from parsw.bathymetry import hold_dem
+        xs, _, dx, _ = axes(case)
+        hold_dem(case, xs[window[0]] - dx, xs[window[1] - 1] + dx)
     p = initial_particles(case, window)
     i = column_index(case, p.x)
     made = np.bincount(i - window[0], minlength=window[1] - window[0]) if p.n else \

@@ -7,11 +7,10 @@ lattice columns, kept for the run) and holds a window: the columns that its part
 now (its strip plus a margin), fetched from the blocks' holders (one alltoall of O(window)).
 When the strips move (Domain.rebalance) the window is fetched anew. Points that every rank
 asks about alike (gauges, the probe lines of the buffer sides) are answered by the rank whose
-strip holds each point, combined by one Allreduce."""
+strip holds each point (Simulation.bed_points)."""
 import numpy as np
 
 from parsw.bathymetry import Raster
-from parsw.parallel.strips import owner_of
 
 
 class OutsideWindow(RuntimeError):
@@ -89,23 +88,6 @@ class StripRaster:
         self.rasters = [WindowRaster(zk, xs[a], self.ys[0], self.dx, self.source, self.dy,
                                      x_lo, x_hi) for zk in z]
         return self.rasters
-
-    def at_points(self, k, x, y, edges, rank):
-        """Collective: raster k at points given alike on every rank, each answered by the rank
-        whose strip (edges) holds it."""
-        x = np.asarray(x, dtype=float)
-        mine = owner_of(x, edges) == rank
-        out = np.zeros(x.shape)
-        if mine.any():
-            out[mine] = self.rasters[k].value(x[mine], np.asarray(y, dtype=float)[mine])
-        total = np.empty_like(out)
-        self.comm.Allreduce(out, total, op=_sum())
-        return total
-
-
-def _sum():
-    from parsw.parallel.mpi import MPI
-    return MPI.SUM
 
 
 def _max():

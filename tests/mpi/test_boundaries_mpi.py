@@ -6,6 +6,7 @@ from parsw.parallel.mpi import MPI
 
 from parsw import config
 from parsw.simulation import Simulation
+from tests.conftest import CASES
 from tests.mpi.test_parallel import on_root
 
 pytestmark = pytest.mark.mpi(min_size=2)
@@ -79,3 +80,29 @@ def test_steady_bump_and_absorbing_side_hold_on_strips():
         assert np.max(np.abs(g["depth"][inside] - ref) / ref) < 0.01
         assert np.max(np.abs(short - ref_long)) / 0.1 < 0.03
     on_root(comm, check)
+
+
+def test_a_dem_case_holds_only_its_strip_of_the_dem_and_equals_one_rank():
+    """Monai valley (a DEM, a wave side, gauges) at N ranks: each rank reads only the DEM's
+    columns under its strip and the band along the wave side (bathymetry.DemRaster), the
+    gauges' bed comes from their strips' ranks, and the run equals the 1-rank run."""
+    comm = MPI.COMM_WORLD
+    case = config.with_overrides(config.load(CASES / "monai.toml"),
+                                 ["particles.spacing=0.07", "redistribution.every=0",
+                                  'numerics.kernel_shape="circular"'])
+    par = Simulation(case, comm=comm.Dup()).run(max_steps=25)
+    dem = par.physics.bed.raster
+    held = comm.allgather(dem.cells_held)
+    whole = dem.nx * dem.ny
+    assert max(held) < 0.85 * whole, (held, whole)
+    gauges_par = par.bed_points(np.array([4.521, 4.521, 4.521]), np.array([1.196, 1.696, 2.196]))
+    g = par.gather()
+    ser = Simulation(case, comm=MPI.COMM_SELF.Dup()).run(max_steps=25)
+    gs = ser.gather()
+    np.testing.assert_allclose(gauges_par, ser.bed_points(np.array([4.521, 4.521, 4.521]),
+                                                          np.array([1.196, 1.696, 2.196])),
+                               rtol=0, atol=1e-14)
+    if comm.rank == 0:
+        assert np.array_equal(g["gid"], gs["gid"])
+        for k in ("x", "y", "vx", "vy", "depth"):
+            assert np.max(np.abs(g[k] - gs[k])) < 1e-10 * max(1.0, np.max(np.abs(gs[k]))), k
