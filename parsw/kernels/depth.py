@@ -79,13 +79,19 @@ def _collect(i, x, y, vol, radius, minv, aniso, grid, rbuf, mbuf):
     return n
 
 
-@njit
 def solve_depth(x, y, vol, hsml_coef, depth_guess, n_owned, kind, dim, tol, maxiter, hsml_max,
-                hsml_reach, minv, amax, aniso, grid, out_depth, out_hsml, out_alpha, hsml_min=0.0):
+                hsml_reach, minv, amax, aniso, grid, out_depth, out_hsml, out_alpha, hsml_min=0.0,
+                out_held=None):
     """Newton-Raphson depth solve for the owned particles 0..n_owned-1.
 
-    hsml_coef C_i = l_i0 h_i0^(1/d). The smoothing length is capped at min(hsml_max, hsml_reach),
-    hsml_reach being half the range the ghosts cover; at the cap the depth is the plain summation
+    hsml_reach: one value for all, or one per owned particle (an array of n_owned); a scalar is
+    broadcast here, and the compiled solve (_solve_depth) always gets an array. out_held: None,
+    or a bool array of n_owned set where that particle was held by its reach (see below).
+
+    hsml_coef C_i = l_i0 h_i0^(1/d). The smoothing length of particle i is capped at
+    min(hsml_max, hsml_reach_i), hsml_reach_i being how far its kernel support may reach (half
+    the range, from it, that the owned and ghost particles are known to cover; physics.solve and
+    Domain.halo_limits); at the cap the depth is the plain summation
     value (a fixed point of the capped equation). A particle without neighbours (alpha = 0) is
     isolated: l = cap, h = its self term. The smoothing length is floored at hsml_min (0: none)
     the same way (the depth there the plain summation at hsml_min): a small particle pressed on a
@@ -97,15 +103,32 @@ def solve_depth(x, y, vol, hsml_coef, depth_guess, n_owned, kind, dim, tol, maxi
     its rest-state raster).
 
     Returns (iterations of the slowest particle, number not converged within maxiter, number whose
-    smoothing length was held by hsml_reach below hsml_max: the caller must widen the ghost layer
-    and solve again, total iterations: kernel sums over the candidates, all particles).
+    smoothing length was held by hsml_reach_i below hsml_max: the caller must widen the ghost
+    layer and solve again, total iterations: kernel sums over the candidates, all particles).
 
     Elliptic kernel (aniso): the shape M_i (inverse minv, longest axis factor amax) is held, the
     size l_i is solved as above with stretched distances; the caps apply to the longest semi-axis
-    l_i amax_i (the paper's section 3.5: Newton-Raphson at fixed shape).
+    l_i amax_i (the paper's section 3.5: Newton-Raphson at fixed shape), so the support stays
+    within 2 hsml_reach_i of the particle in every direction.
     """
-    lim_all = min(hsml_max, hsml_reach)
-    held_by_reach = hsml_reach < hsml_max
+    if np.ndim(hsml_reach) == 0:
+        reach = np.full(n_owned, float(hsml_reach))
+    else:
+        reach = np.ascontiguousarray(hsml_reach, dtype=np.float64)
+        if reach.shape[0] < n_owned:
+            raise ValueError(f"hsml_reach has {reach.shape[0]} values for {n_owned} owned particles")
+    held = np.zeros(n_owned, np.bool_) if out_held is None else out_held
+    return _solve_depth(x, y, vol, hsml_coef, depth_guess, n_owned, kind, dim, tol, maxiter,
+                        float(hsml_max), reach, minv, amax, aniso, grid, out_depth, out_hsml,
+                        out_alpha, float(hsml_min), held)
+
+
+@njit
+def _solve_depth(x, y, vol, hsml_coef, depth_guess, n_owned, kind, dim, tol, maxiter, hsml_max,
+                 hsml_reach, minv, amax, aniso, grid, out_depth, out_hsml, out_alpha, hsml_min,
+                 out_held):
+    """solve_depth's compiled loop: hsml_reach is one value per owned particle, out_held is
+    set (True) for the particles held by their reach below hsml_max."""
     rbuf = np.empty(x.shape[0])      # a particle's candidates: at most all local particles
     mbuf = np.empty(x.shape[0])
     worst = 0
@@ -114,7 +137,9 @@ def solve_depth(x, y, vol, hsml_coef, depth_guess, n_owned, kind, dim, tol, maxi
     total = 0
     grow = 1.02          # candidate radius 2 grow l: within the 3x3 cells of 2 (1 + SKIN) l_q
     for i in range(n_owned):
-        lim = lim_all / amax[i]
+        lim = min(hsml_max, hsml_reach[i]) / amax[i]
+        held_by_reach = hsml_reach[i] < hsml_max
+        out_held[i] = False
         h = depth_guess[i]
         if not h > 0.0:
             ncand = _collect(i, x, y, vol, 2.0 * lim, minv, aniso, grid, rbuf, mbuf)
@@ -145,6 +170,7 @@ def solve_depth(x, y, vol, hsml_coef, depth_guess, n_owned, kind, dim, tol, maxi
                     done = True
                     if held_by_reach:
                         n_held += 1
+                        out_held[i] = True
                     break
                 h = s
                 continue
