@@ -21,7 +21,9 @@ from parsw.kernels.records import Sph, make_support
 from parsw.kernels.smoothing import KERNEL_IDS
 from parsw.lattice import hsml_cap, hsml_floor, initial_hsml
 
-SKIN = 0.1          # ghosts reach 2 l_max (1 + SKIN): l may grow 10 % in a solve without a rebuild
+SKIN = 0.1          # ghosts reach 2 (1 + SKIN) l (l_max, or the largest l near a strip edge):
+                    # l may grow 10 % in a solve without a rebuild
+MAX_NARROW_ROUNDS = 20   # rebuilds with narrowed halos before a solve falls back to the full width
 CELL_QUANTILE = 0.9  # cells are 2 (1 + SKIN) l_q wide, l_q this quantile of the owned l: most
                      # particles search 2-3 cells a side, the few large ones at fronts search wider boxes
 
@@ -56,9 +58,10 @@ class ShallowWater:
         self.num = Sph(self.kind, self.dim, float(self.g), float(v.alpha), float(v.beta),
                        float(v.eps), float(v.switch_pair) if v.switch != "off" else 0.0)
         self.lmax = None
+        self.narrow_halo = True   # halos at the strip edges from the particles near them (solve)
         self.dlnh = None          # d ln h / dt of the owned particles at the last evaluation
         self.stats = dict(evaluations=0, depth_s=0.0, force_s=0.0, ghost_s=0.0, renorm_s=0.0, pairs=0,
-                          ghosts=0, rebuilds=0, nr_iter_max=0, nr_iterations=0, solves=0)
+                          ghosts=0, rebuilds=0, edge_holds=0, nr_iter_max=0, nr_iterations=0, solves=0)
 
     def bed_at(self, x, y):
         """Bed elevation at points (zeros on a flat bed)."""
@@ -82,9 +85,8 @@ class ShallowWater:
         """How far owned particles are outside this strip (and the y range): ghost width margin."""
         if p.n == 0:
             return 0.0
-        e = self.domain.edges
-        r = self.domain.rank
-        d = max(0.0, float(e[r] - p.x.min()), float(p.x.max() - e[r + 1]))
+        lo, hi = self.domain.bounds()      # (on a ring the end strips end at the period)
+        d = max(0.0, float(lo - p.x.min()), float(p.x.max() - hi))
         if self.domain.boundaries.y_lo is not None:
             y0, y1 = self.domain.y_range
             d = max(d, float(y0 - p.y.min()), float(p.y.max() - y1))
@@ -112,7 +114,20 @@ class ShallowWater:
     def solve(self, p, dt=0.0):
         """Ghosts for the current positions and the Newton-Raphson depth solve of the owned
         particles (updates p.depth, p.hsml, p.alpha), from the guess after dt since the last
-        evaluation. Returns what the force sweep needs."""
+        evaluation. Returns what the force sweep needs.
+
+        Every support may grow by the skin in the solve without a rebuild: the smoothing length
+        is capped (solve_depth's hsml_reach, on l a_max) at reach = (1 + SKIN) l_max of this rank
+        (the boundary images and the y direction are that deep), and with narrow_halo at the
+        strip edges by Domain.halo_limits: the halo at an edge is 2 (1 + SKIN) times the largest
+        l a_max of the particles of both strips whose supports (with the skin) cross it
+        (Domain.near_widths) + drift, not the strips' whole l_max, and each particle's support
+        may reach the end of the ghosts beyond the edge if it is sent, else not across the edge.
+        A particle held at its cap below hsml_max widens what held it and the solve is done
+        again: l_max of this rank (x 1.4), or the halo wanted at that edge (x 1.4, from at least
+        the held support; at most the full width of l_max, where the edge's limits are no
+        tighter than reach and only l_max can hold). Obstacles take the full width (an image
+        across an edge's line may lie closer to a particle than its source)."""
         dom = self.domain
         guess = self.guess(p, dt)
         st = self.stats
@@ -125,18 +140,32 @@ class ShallowWater:
             lq = self.l0
         cell = 2.0 * (1.0 + SKIN) * lq
         drift = dom.max(self.drift(p))
+        narrow = self.narrow_halo and not dom.obstacles and dom.size > 1
+        near = list(dom.near_widths(p.x, np.minimum(p.hsml * amax * (1.0 + SKIN), self.cap),
+                                    drift)) if narrow else None
+        held = np.zeros(p.n, np.bool_)
+        rounds = 0
         while True:
             t0 = time.perf_counter()
             reach = min(self.lmax * (1.0 + SKIN), self.cap)
             plan, xl, yl, ml, cl = dom.ghost_plan(p.x, p.y, 2.0 * reach, drift,
                                                   (p.volume, "s", "volume"),
-                                                  (p.hsml_coef, "s", "hsml_coef"))
+                                                  (p.hsml_coef, "s", "hsml_coef"), near=near)
+            if near is not None:
+                left, right = dom.halo_limits(plan, p.x, drift)
+                edge = np.minimum(left, right)
+                # bound by an edge where tighter than reach (beyond round-off: at the full width
+                # the limits equal reach up to it, and a hold there is l_max's)
+                bound = edge < reach * (1.0 - 1e-9)
+                cap_i = np.where(bound, edge, reach)
+            else:
+                cap_i = reach
             grid = make_grid(xl, yl, cell)
             t1 = time.perf_counter()
             worst, nfail, nheld, iters = solve_depth(xl, yl, ml, cl, guess, p.n, self.kind, self.dim,
-                                              self.tol, self.maxiter, self.cap, reach, minv, amax,
+                                              self.tol, self.maxiter, self.cap, cap_i, minv, amax,
                                               self.aniso, grid, p.depth, p.hsml, p.alpha,
-                                              self.floor)
+                                              self.floor, held)
             t2 = time.perf_counter()
             st["ghost_s"] += t1 - t0
             st["depth_s"] += t2 - t1
@@ -145,8 +174,19 @@ class ShallowWater:
             if not dom.any(nheld > 0):
                 break
             st["rebuilds"] += 1
+            rounds += 1
             if nheld > 0:
-                self.lmax = min(self.lmax * (1.0 + 4 * SKIN), self.cap)
+                by_edge = held & bound if near is not None else np.zeros(p.n, np.bool_)
+                if (held & ~by_edge).any():
+                    self.lmax = min(self.lmax * (1.0 + 4 * SKIN), self.cap)
+                if by_edge.any():
+                    for k, side in ((0, by_edge & (left <= right)), (1, by_edge & (left > right))):
+                        if side.any():
+                            want = max(near[k], 2.0 * float(cap_i[side].max()))
+                            near[k] = min(want * (1.0 + 4 * SKIN), 2.0 * self.cap)
+                            st["edge_holds"] += 1
+            if near is not None and rounds >= MAX_NARROW_ROUNDS:
+                near = None            # (never seen) the full widths: the loop of l_max alone
         self.cell = cell
         if dom.any(nfail > 0):
             raise DepthSolveError(f"depth solve did not converge to {self.tol:g} in "

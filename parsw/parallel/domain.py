@@ -61,50 +61,122 @@ class Domain:
         return bool(self.comm.allreduce(bool(flag), op=MPI.LOR))
 
     # ----------------------------------------------------------------- ghosts
-    def edge_widths(self, reach, drift):
-        """Ghost widths at the strip edges: edge e (between strips e-1 and e) gets
-        max(reach of both strips) + drift, reach being each rank's 2 (1 + skin) l_max; with a
-        periodic x, entry 0 is the seam between the last strip and strip 0. Raises on every rank
-        if a ghost layer would reach past the strip beside it."""
-        reaches = np.array(self.comm.allgather(float(reach)))
-        widths = np.maximum(reaches[:-1], reaches[1:]) + drift      # edges 1..size-1
+    def bounds(self):
+        """(lo, hi) of this rank's strip: its edges; on a ring (periodic x) the period's ends for
+        the end strips; -inf / inf at the open outer ends otherwise."""
+        if self.ring:
+            x0, x1 = self.x_period
+            lo = x0 if self.rank == 0 else self.edges[self.rank]
+            hi = x1 if self.rank == self.size - 1 else self.edges[self.rank + 1]
+            return float(lo), float(hi)
+        return float(self.edges[self.rank]), float(self.edges[self.rank + 1])
+
+    def edge_widths(self, reach, drift, near=None):
+        """Ghost widths at the strip edges, (halo, full): entry e-1 is edge e (between strips
+        e-1 and e, e = 1..size-1); with a periodic x (a ring) entry 0 is the seam between the
+        last strip and strip 0 and entry e the edge e.
+          full: max(reach of both strips) + drift, reach being each rank's 2 (1 + skin) l_max:
+            the range of any pair that particles of the two strips can form across the edge
+            (boundary images and buffer rows are taken that deep: ghost_plan).
+          halo: the layer exchanged across the edge, min(max(near of both strips) + drift, full),
+            near being what each rank wants at that edge (near_widths; None: its reach, so
+            halo = full).
+        Raises on every rank if a halo layer would reach past the strip beside it."""
+        near_left, near_right = (reach, reach) if near is None else near
+        rows = np.array(self.comm.allgather((float(reach), float(near_left), float(near_right))),
+                        dtype=np.float64).reshape(self.size, 3)
+        reaches, lefts, rights = rows[:, 0], rows[:, 1], rows[:, 2]
+        full = np.maximum(reaches[:-1], reaches[1:]) + drift          # edges 1..size-1
+        halo = np.minimum(np.maximum(rights[:-1], lefts[1:]) + drift, full)
         strip = np.diff(self.edges)                                  # inf for the end strips
         if self.ring:
             x0, x1 = self.x_period
             strip[0] = self.edges[1] - x0
             strip[-1] = x1 - self.edges[-2]
-            seam = max(reaches[0], reaches[-1]) + drift
+            seam_full = max(reaches[0], reaches[-1]) + drift
+            seam = min(max(lefts[0], rights[-1]) + drift, seam_full)
             if seam > strip[0] or seam > strip[-1]:
                 raise DecompositionError(
                     f"ghost layer of {seam:.4g} m at the periodic seam is wider than an end strip "
                     f"({min(strip[0], strip[-1]):.4g} m): use fewer ranks or a finer resolution")
-        for e, w in enumerate(widths, start=1):
+        for e, w in enumerate(halo, start=1):
             if w > strip[e - 1] or w > strip[e]:
                 raise DecompositionError(
                     f"ghost layer of {w:.4g} m at the strip edge x = {self.edges[e]:.6g} m is wider "
                     f"than a strip beside it ({min(strip[e - 1], strip[e]):.4g} m): use fewer ranks, "
                     f"a finer resolution or a smaller hsml_max_factor")
         if self.ring:
-            return np.concatenate([[seam], widths])
-        return widths
+            return np.concatenate([[seam], halo]), np.concatenate([[seam_full], full])
+        return halo, full
 
-    def ghost_plan(self, x, y, reach, drift, *extra):
+    def near_widths(self, x, reach, drift):
+        """The halo widths this rank wants at its left and right edge (ghost_plan's `near`):
+        2 max r_i over its particles i whose support can cross that edge, those within
+        2 r_i + drift of it (0 where none, or no neighbour strip). x: the owned positions; reach:
+        r_i, how far each support may reach here, (1 + skin) l_i a_max,i (capped). With these
+        widths every owned particle keeps a halo_limits of at least its r_i: one that counted
+        here is within the halo or beyond it by at least the halo, one that did not is at least
+        2 r_i + drift from the edge."""
+        lo, hi = self.bounds()
+        left = right = 0.0
+        if x.size:
+            span = 2.0 * reach + drift
+            if self.left is not None and (m := x - lo < span).any():
+                left = 2.0 * float(reach[m].max())
+            if self.right is not None and (m := hi - x < span).any():
+                right = 2.0 * float(reach[m].max())
+        return left, right
+
+    def halo_limits(self, plan, x, drift):
+        """How far the kernel support of each owned particle at x may reach towards the left and
+        the right strip edge of `plan` (as half that distance: the bound on l a_max), so that
+        every particle it can pair with is local and it is local wherever such a particle is
+        owned: (left, right) arrays, inf where there is no neighbour strip. Towards an edge whose
+        halo is w deep (ghosts: the neighbour's particles up to w beyond the edge; the own ones
+        within w inside it go to the neighbour), with d the particle's distance inside its strip
+        from the edge:
+          sent (d < w): (d + w) / 2, its support ends w beyond the edge, where the ghosts end;
+          not sent: (d - drift) / 2, its support ends drift inside this strip, where the
+            neighbour's particles can begin: it pairs with none of them.
+        A pair across the edge with 2 max(l_i a_i, l_j a_j) > |x_i - x_j| (the interaction
+        range of the depth sum and the force sweep) has the larger particle sent, by the
+        second rule, and the other within that support, so within w beyond the edge (first
+        rule): both are ghosts of each other's rank."""
+        lo, hi = self.bounds()
+        n = x.shape[0]
+        left = np.full(n, np.inf)
+        right = np.full(n, np.inf)
+        if plan.left is not None:
+            d = x - lo
+            w = plan.w_left
+            left = 0.5 * np.where(x < lo + w, d + w, d - drift)     # x < lo + w: as ghost_plan sends
+        if plan.right is not None:
+            d = hi - x
+            w = plan.w_right
+            right = 0.5 * np.where(x >= hi - w, d + w, d - drift)
+        return left, right
+
+    def ghost_plan(self, x, y, reach, drift, *extra, near=None):
         """Plan the ghosts of the owned particles at (x, y): every particle of another strip or
         boundary image within the interaction range of an owned one. reach: this rank's
-        2 (1 + skin) l_max; drift: how far any owned particle may be outside its strip.
+        2 (1 + skin) l_max; drift: how far any owned particle may be outside its strip; near:
+        None (the halo at an edge is `full`, max(reach of both strips) + drift), or the widths
+        this rank wants at its (left, right) edge (near_widths; edge_widths: the halo is
+        max(near of both strips) + drift, at most full) - then the owned supports must stay
+        within halo_limits. Boundary images and buffer rows are taken max(full at the rank's
+        edges, reach + drift) deep either way (plan.width): what any local particle can need.
         Returns (plan, x_local, y_local, *extra_local) where extra are (array, kind) pairs or
         (array, kind, name) triples (halo.GhostPlan.gather)."""
-        widths = self.edge_widths(reach, drift)
-        if self.ring:               # widths[k] is the edge left of strip k (0: the seam)
-            w_left, w_right = widths[self.rank], widths[(self.rank + 1) % self.size]
-            x0, x1 = self.x_period
-            lo = x0 if self.rank == 0 else self.edges[self.rank]
-            hi = x1 if self.rank == self.size - 1 else self.edges[self.rank + 1]
+        halo, full = self.edge_widths(reach, drift, near)
+        lo, hi = self.bounds()
+        if self.ring:               # entry k is the edge left of strip k (0: the seam)
+            k_left, k_right = self.rank, (self.rank + 1) % self.size
         else:
-            w_left = widths[self.rank - 1] if self.left is not None else 0.0
-            w_right = widths[self.rank] if self.right is not None else 0.0
-            lo, hi = self.edges[self.rank], self.edges[self.rank + 1]
-        width = max(w_left, w_right, reach + drift)
+            k_left, k_right = self.rank - 1, self.rank
+        w_left = halo[k_left] if self.left is not None else 0.0
+        w_right = halo[k_right] if self.right is not None else 0.0
+        width = max(full[k_left] if self.left is not None else 0.0,
+                    full[k_right] if self.right is not None else 0.0, reach + drift)
         n = x.shape[0]
         send_left = np.flatnonzero(x < lo + w_left) if self.left is not None \
             else np.empty(0, np.int64)
@@ -113,6 +185,7 @@ class Domain:
         n_from_left, n_from_right = self._swap_counts(send_left.size, send_right.size)
         plan = GhostPlan(self.comm, send_left, send_right, n, n_from_left, n_from_right,
                          self.left, self.right)
+        plan.w_left, plan.w_right, plan.width = float(w_left), float(w_right), float(width)
         if self.ring:
             period = self.x_period[1] - self.x_period[0]
             if self.rank == 0:

@@ -413,3 +413,206 @@ def test_each_rank_makes_only_its_strip_and_the_strips_are_the_whole_set(name, m
     xs, ys, _, _ = lattice.axes(case)
     strip_nodes = np.sum((xs >= edges[comm.rank]) & (xs < edges[comm.rank + 1])) * ys.size
     assert made and max(made) <= max(strip_nodes, 4096 + ys.size), (max(made), strip_nodes)
+
+
+def _local_support_check(physics, solve):
+    """physics.solve wrapped: after each solve, every owned particle's support (all particles of
+    all ranks at metric distance < 2 l_i, periodic y copies included) and every force pair
+    (r'_i < 2 l_i or r'_j < 2 l_j) is among its rank's local particles (owned, ghosts,
+    images), checked by brute force over the gathered positions. Counts the checks."""
+    from parsw.kernels.anisotropic import inverse_metric
+    comm = physics.domain.comm
+    y0, y1 = physics.case.domain.y
+    shifts = [0.0, y1 - y0, y0 - y1] if physics.case.domain.y_sides == "periodic" else [0.0]
+    done = {"solves": 0, "pairs": 0}
+
+    def metric_inv(p):
+        minv = np.empty((p.n, 3))
+        inverse_metric(p.metric(), minv, np.empty(p.n))
+        return minv if physics.aniso else np.tile([1.0, 0.0, 1.0], (p.n, 1))
+
+    def checked(p, dt=0.0):
+        out = solve(p, dt)
+        plan = out[0]
+        xl, yl = out[1], out[2]
+        (gl,) = plan.gather((p.gid.astype(float), "s", "gid"))
+        parts = comm.allgather((p.x, p.y, p.hsml, metric_inv(p), p.gid))
+        ax, ay, al, am, ag = (np.concatenate([q[k] for q in parts]) for k in range(5))
+        # ghosts and periodic images are exact copies (a shift by the period: the same sum here)
+        have = set(zip(gl.astype(np.int64).tolist(), xl.tolist(), yl.tolist()))
+        mi = metric_inv(p)
+        missing = []
+        for s in shifts:
+            dx = p.x[:, None] - ax[None, :]
+            dy = p.y[:, None] - (ay[None, :] + s)
+            ri = dx * dx * mi[:, 0:1] + 2 * dx * dy * mi[:, 1:2] + dy * dy * mi[:, 2:3]
+            rj = dx * dx * am[None, :, 0] + 2 * dx * dy * am[None, :, 1] + dy * dy * am[None, :, 2]
+            pair = (ri < (2.0 * p.hsml[:, None]) ** 2) | (rj < (2.0 * al[None, :]) ** 2)
+            ii, jj = np.nonzero(pair)
+            done["pairs"] += ii.size
+            for i, j in zip(ii.tolist(), jj.tolist()):
+                if (int(ag[j]), float(ax[j]), float(ay[j] + s)) not in have:
+                    missing.append((int(p.gid[i]), int(ag[j]), s))
+        assert comm.allreduce(len(missing)) == 0, missing[:5]
+        done["solves"] += 1
+        return out
+    return checked, done
+
+
+@pytest.mark.parametrize("shape", ["circular", "elliptic"])
+def test_every_support_is_local_after_the_depth_solve(shape):
+    # the front of a dam break crosses the strip edges (large and growing l there), deep water
+    # beside them: after every depth solve each owned particle's support and every pair of the
+    # force sweep is among its rank's owned + ghost particles, and the run equals 1 rank
+    comm = MPI.COMM_WORLD
+    case = small("dambreak_2d.toml", particles=dict(spacing=10.0),
+                 numerics=dict(kernel_shape=shape), redistribution=dict(every=0))
+    par = Simulation(case, comm=comm.Dup(), edges=_edges(comm.Get_size(), 700.0, 1300.0))
+    ph = par.physics
+    ph.solve, done = _local_support_check(ph, ph.solve)
+    par.run(t_end=10.0)
+    assert done["solves"] >= par.step and par.domain.sum(done["pairs"]) > 0
+    assert par.domain.sum(ph.stats["halo"]) > 0
+    ser = Simulation(case, comm=MPI.COMM_SELF.Dup()).run(t_end=10.0)
+    gp, gs = par.gather(), ser.gather()
+
+    def check():
+        assert par.step == ser.step and np.array_equal(gp["gid"], gs["gid"])
+        for k in ("x", "y", "vx", "vy", "depth", "hsml"):
+            err = np.max(np.abs(gp[k] - gs[k])) / max(1.0, np.max(np.abs(gs[k])))
+            # as _compare: round-off grown over the run (circular: vx 3e-10, the same bits
+            # with the full-width halos)
+            assert err < 1e-9, (k, err)
+    on_root(comm, check)
+
+
+@pytest.mark.parametrize("ring", [False, True])
+def test_halo_limits_keep_every_pair_local(ring):
+    """Domain.near_widths / ghost_plan(near=...) / halo_limits, geometry alone: random points
+    with random reaches r_i (some owned points outside their strip by up to drift) and every
+    support then as large as its limit allows, l_i a_i = min(halo_limits, the rank's largest
+    r): every pair within 2 max(l_i a_i, l_j a_j) of each other (across the periodic seam on a
+    ring) is local on both ranks, and the halos are narrower than the strips' full widths."""
+    from parsw.boundaries import Boundaries, Open, Periodic
+    from parsw.parallel.domain import Domain
+    comm = MPI.COMM_WORLD
+    size, rank = comm.Get_size(), comm.Get_rank()
+    x0, x1, drift = 0.0, 30.0 * size, 0.3
+    sides = (Periodic(0, 0, x0, x1), Periodic(0, 1, x0, x1)) if ring else \
+        (Open(0, 0, -np.inf), Open(0, 1, np.inf))
+    edges = np.concatenate([[-np.inf], np.linspace(x0, x1, size + 1)[1:-1], [np.inf]])
+    dom = Domain(edges, Boundaries(*sides), comm=comm.Dup())
+    rng = np.random.default_rng(11 + rank)
+    lo, hi = max(edges[rank], x0), min(edges[rank + 1], x1)
+    n = 400
+    x = rng.uniform(lo - drift, hi + drift, n)
+    if ring:
+        x = np.clip(x, x0 - drift, x1 + drift)
+    y = rng.uniform(0.0, 5.0, n)
+    r = 0.5 * np.exp(rng.normal(0.0, 0.4, n))
+    r[0] = 3.0 if rank == size - 1 else 1.5        # one large support (a front) mid-strip
+    x[0] = 0.5 * (lo + hi)
+    gid = rank * n + np.arange(n)
+    near = dom.near_widths(x, r, drift)
+    plan, xl, yl, gl = dom.ghost_plan(x, y, 2.0 * r.max(), drift, (gid.astype(float), "s"),
+                                      near=near)
+    halo, full = dom.edge_widths(2.0 * r.max(), drift, near)
+    assert np.all(halo <= full) and halo.sum() < 0.8 * full.sum()
+    left, right = dom.halo_limits(plan, x, drift)
+    lim = np.minimum(np.minimum(left, right), r.max())
+    assert np.all(lim >= r * (1.0 - 1e-12))             # every support keeps its own reach
+    have = set(zip(gl.astype(np.int64).tolist(), xl.tolist(), yl.tolist()))
+    ax, ay, al, ag = (np.concatenate(comm.allgather(a)) for a in (x, y, lim, gid))
+    period = x1 - x0
+    missing = 0
+    for s in ([0.0, period, -period] if ring else [0.0]):
+        dx = x[:, None] - (ax[None, :] + s)
+        dy = y[:, None] - ay[None, :]
+        pair = dx * dx + dy * dy < (2.0 * np.maximum(lim[:, None], al[None, :])) ** 2
+        for j in np.unique(np.nonzero(pair)[1]).tolist():
+            missing += (int(ag[j]), float(ax[j] + s), float(ay[j])) not in have
+    assert comm.allreduce(missing) == 0
+
+
+@pytest.mark.parametrize("stretch,where", [(1.0, "all"), (1.0, "edges"), (2.0, "all"),
+                                           (2.0, "edges")])
+def test_holds_widen_the_halo_until_every_support_is_local(stretch, where):
+    # the initial dam break with l halved, everywhere or within 3 l0 of the strip edges (the
+    # solve's l_max and the halos at the edges come from the last l: then half what the solve
+    # needs; near the edges only: particles just beyond a narrowed halo grow across its edge
+    # while l_max is not short): particles are held by their edge's limit (and by l_max), the
+    # halos (and l_max) widen until none is, every support and force pair is then local (brute
+    # force), and the depths equal a 1-rank solve. stretch: the elliptic kernel with shapes
+    # stretched along x (semi-axes stretch l along x, l / stretch along y)
+    comm = MPI.COMM_WORLD
+    case = small("dambreak_2d.toml", particles=dict(spacing=10.0),
+                 numerics=dict(kernel_shape="elliptic" if stretch > 1.0 else "circular"))
+    edges = _edges(comm.Get_size(), 300.0, 800.0)
+    sims = [Simulation(case, comm=comm.Dup(), edges=edges),
+            Simulation(case, comm=MPI.COMM_SELF.Dup())]
+    for sim in sims:
+        p = sim.state
+        l0 = float(p.hsml.max())
+        near = np.min(np.abs(p.x[:, None] - edges[None, 1:-1]), axis=1) < 3.0 * l0 * stretch
+        p.hsml = np.where(near if where == "edges" else True, 0.5, 1.0) * p.hsml
+        p.set_metric(np.column_stack([np.full(p.n, stretch ** 2), np.zeros(p.n),
+                                      np.full(p.n, stretch ** -2)]))
+    par, ser = sims
+    ph = par.physics
+    before = dict(ph.stats)
+    ph.solve, done = _local_support_check(ph, ph.solve)
+    ph.solve(par.state)
+    ser.physics.solve(ser.state)
+    assert done["solves"] == 1 and par.domain.sum(done["pairs"]) > 0
+    assert par.domain.sum(ph.stats["edge_holds"] - before["edge_holds"]) > 0
+    assert ph.stats["rebuilds"] > before["rebuilds"]
+    gp, gs = par.gather(), ser.gather()
+
+    def check():
+        assert np.array_equal(gp["gid"], gs["gid"])
+        for k in ("depth", "hsml", "alpha"):
+            err = np.max(np.abs(gp[k] - gs[k])) / np.max(np.abs(gs[k]))
+            assert err < 1e-12, (k, err)
+    on_root(comm, check)
+
+
+def test_halo_from_the_particles_near_each_edge():
+    # a dam break with the strip edges in the deep reservoir and the front (l up to ~3 l0) in
+    # the last strip: the halo at an edge is set by the deep particles beside it, not by the
+    # front, so far fewer ghosts per owned particle than with the strips' whole l_max
+    # (narrow_halo off, as before); both runs equal the 1-rank run
+    comm = MPI.COMM_WORLD
+    case = small("dambreak_2d.toml", particles=dict(spacing=10.0),
+                 numerics=dict(kernel_shape="elliptic"), redistribution=dict(every=0))
+    edges = _edges(comm.Get_size(), 300.0, 800.0)
+    runs = {}
+    for narrow in (True, False):
+        par = Simulation(case, comm=comm.Dup(), edges=edges)
+        par.physics.narrow_halo = narrow
+        halo = owned = 0
+        while par.t < 10.0 - 1e-12:
+            par.advance(min(par.time_step(), 10.0 - par.t))
+            halo += par.domain.sum(par.physics.stats["halo"])
+            owned += par.count()
+        runs[narrow] = (halo / owned, par)
+    ratio = runs[True][0] / runs[False][0]
+    par = runs[True][1]
+    # the front is in the last strip and much larger than the deep water at the edges
+    l_last = par.domain.max(float(par.state.hsml.max()) if comm.rank == comm.size - 1 else 0.0)
+    l_edge = par.domain.max(float(par.state.hsml[par.state.x < edges[-2] + 50.0].max())
+                            if comm.rank == comm.size - 1 else 0.0)
+    assert l_last > 2.0 * l_edge
+    # measured 0.30 at 2 ranks, 0.47 at 3 (the first edge has deep water on both sides: its
+    # full width was small already)
+    assert ratio < (0.40 if comm.size == 2 else 0.55), ratio
+    ser = Simulation(case, comm=MPI.COMM_SELF.Dup()).run(t_end=10.0)
+    gs = ser.gather()
+    got = {narrow: (run.step, run.gather()) for narrow, (_, run) in runs.items()}
+
+    def check():
+        for narrow, (step, gp) in got.items():
+            assert step == ser.step and np.array_equal(gp["gid"], gs["gid"])
+            for k in ("x", "y", "vx", "vy", "depth", "hsml"):
+                err = np.max(np.abs(gp[k] - gs[k])) / max(1.0, np.max(np.abs(gs[k])))
+                assert err < 1e-10, (narrow, k, err)
+    on_root(comm, check)
