@@ -126,8 +126,10 @@ class ShallowWater:
         A particle held at its cap below hsml_max widens what held it and the solve is done
         again: l_max of this rank (x 1.4), or the halo wanted at that edge (x 1.4, from at least
         the held support; at most the full width of l_max, where the edge's limits are no
-        tighter than reach and only l_max can hold). Obstacles take the full width (an image
-        across an edge's line may lie closer to a particle than its source)."""
+        tighter than reach and only l_max can hold; after MAX_NARROW_ROUNDS the full widths).
+        With obstacles the halos keep the full width, as before: a mirror image across an
+        obstacle edge can be nearer to a particle than its source is, and the halo rule bounds
+        the sources' distances in x only."""
         dom = self.domain
         guess = self.guess(p, dt)
         st = self.stats

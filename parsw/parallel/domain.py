@@ -114,9 +114,10 @@ class Domain:
         2 max r_i over its particles i whose support can cross that edge, those within
         2 r_i + drift of it (0 where none, or no neighbour strip). x: the owned positions; reach:
         r_i, how far each support may reach here, (1 + skin) l_i a_max,i (capped). With these
-        widths every owned particle keeps a halo_limits of at least its r_i: one that counted
-        here is within the halo or beyond it by at least the halo, one that did not is at least
-        2 r_i + drift from the edge."""
+        widths every owned particle keeps halo_limits of at least its r_i, so a solve that
+        grows no l by more than the skin holds none at an edge: a counted one has
+        2 r_i + drift <= w (the halo) and d >= -drift, so (d + w) / 2 and, beyond the halo,
+        (d - drift) / 2 are >= r_i; an uncounted one has d >= 2 r_i + drift."""
         lo, hi = self.bounds()
         left = right = 0.0
         if x.size:
@@ -138,10 +139,13 @@ class Domain:
           sent (d < w): (d + w) / 2, its support ends w beyond the edge, where the ghosts end;
           not sent: (d - drift) / 2, its support ends drift inside this strip, where the
             neighbour's particles can begin: it pairs with none of them.
-        A pair across the edge with 2 max(l_i a_i, l_j a_j) > |x_i - x_j| (the interaction
-        range of the depth sum and the force sweep) has the larger particle sent, by the
-        second rule, and the other within that support, so within w beyond the edge (first
-        rule): both are ghosts of each other's rank."""
+        drift must bound how far any particle is outside its strip (so inside this one). A pair
+        across the edge with |x_i - x_j| < 2 max(l_i a_i, l_j a_j) (the depth sum of i needs j
+        within 2 l_i a_i; the force sweep pairs within either support): the larger of the two
+        is sent (were it not, its support would end before the neighbour's particles), and the
+        other lies within its support, so within w of the edge on the other side (first rule):
+        each is a ghost on the other's rank. Strips at least w wide (edge_widths) keep the
+        supports off the strips beyond, as with the full widths."""
         lo, hi = self.bounds()
         n = x.shape[0]
         left = np.full(n, np.inf)
