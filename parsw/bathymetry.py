@@ -183,26 +183,32 @@ class Raster:
                      np.ascontiguousarray(y, dtype=float).ravel(), flat)
 
 
-_DEMS = {}           # (path, mtime, size) -> Raster: a DEM is read once per process
-
-
-def read_dem(path):
-    """Raster of an ESRI ASCII grid, or a GeoTIFF (rasterio) (io/raster.py), read once per
-    process while the file is unchanged (the set-up makes the scene chunk by chunk). Raises
-    BedError naming the file."""
+def _once(cache, path, make):
+    """make(path), kept in `cache` (one entry) while the file is unchanged (same resolved path,
+    modification time and size): a DEM is read once per process."""
     path = Path(path)
     try:
         st = path.stat()
         key = (str(path.resolve()), st.st_mtime_ns, st.st_size)
     except OSError:
         key = None
-    if key is not None and key in _DEMS:
-        return _DEMS[key]
-    r = _read_dem(path)
+    if key is not None and key in cache:
+        return cache[key]
+    value = make(path)
     if key is not None:
-        _DEMS.clear()                 # one DEM at a time
-        _DEMS[key] = r
-    return r
+        cache.clear()
+        cache[key] = value
+    return value
+
+
+_DEMS = {}           # (path, mtime, size) -> Raster
+
+
+def read_dem(path):
+    """Raster of an ESRI ASCII grid, or a GeoTIFF (rasterio) (io/raster.py), the whole file
+    (plots, studies; a run holds tiles: DemRaster), read once per process while the file is
+    unchanged. Raises BedError naming the file."""
+    return _once(_DEMS, path, _read_dem)
 
 
 def _read_dem(path):
@@ -342,25 +348,13 @@ def check_dem(path):
     return src
 
 
-_SOURCES = {}        # (path, mtime, size) -> DemRaster: one per DEM file and process
+_SOURCES = {}        # (path, mtime, size) -> DemRaster
 
 
 def dem_source(path):
     """The process's DemRaster of a DEM file (shared by every Bed of the run, so that a hold
     made by the set-up or the strips serves them all)."""
-    path = Path(path)
-    try:
-        st = path.stat()
-        key = (str(path.resolve()), st.st_mtime_ns, st.st_size)
-    except OSError:
-        key = None
-    if key is not None and key in _SOURCES:
-        return _SOURCES[key]
-    src = DemRaster(path)
-    if key is not None:
-        _SOURCES.clear()
-        _SOURCES[key] = src
-    return src
+    return _once(_SOURCES, path, DemRaster)
 
 
 def hold_dem(case, x_lo, x_hi):

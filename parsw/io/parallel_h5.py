@@ -109,15 +109,7 @@ def write_blocks(path, comm, blocks, attrs=None, extra=None, parallel=None, data
                         d.attrs["crc32"] = crcs[name]
             except Exception as e:      # noqa: BLE001
                 err = f"{type(e).__name__}: {e}"
-    errs = [e for e in comm.allgather(err) if e]
-    if errs:
-        if rank == 0 and os.path.exists(tmp):
-            os.unlink(tmp)
-        raise OSError(f"{path}: could not be written: {errs[0]}")
-    if rank == 0:
-        os.replace(tmp, path)
-    TEMPORARY.discard(tmp)
-    comm.Barrier()
+    _settle(comm, err, tmp, path)
     return offset
 
 
@@ -166,12 +158,18 @@ def write_columns(path, comm, blocks, first, total, attrs=None, dataset_attrs=No
                                 d[:, c0:c0 + b[name].shape[1]] = b[name]
             except Exception as e:      # noqa: BLE001
                 err = f"{type(e).__name__}: {e}"
+    _settle(comm, err, tmp, path)
+
+
+def _settle(comm, err, tmp, path):
+    """Collective end of a write: every rank's error (or none) known to all; on an error the
+    temporary file removed and OSError raised on every rank, else it takes the final name."""
     errs = [e for e in comm.allgather(err) if e]
     if errs:
-        if rank == 0 and os.path.exists(tmp):
+        if comm.Get_rank() == 0 and os.path.exists(tmp):
             os.unlink(tmp)
         raise OSError(f"{path}: could not be written: {errs[0]}")
-    if rank == 0:
+    if comm.Get_rank() == 0:
         os.replace(tmp, path)
     TEMPORARY.discard(tmp)
     comm.Barrier()

@@ -162,33 +162,8 @@ def check_finite(path, what="DEM"):
 
 
 def _read_geotiff(path):
-    try:
-        import rasterio
-    except ImportError:
-        raise RasterError(f"{path}: a GeoTIFF needs rasterio (pip install rasterio), "
-                          "or convert it to an ESRI ASCII grid") from None
-    try:
-        with rasterio.open(path) as src:
-            band = src.read(1).astype(float)
-            tr = src.transform
-            nodata = src.nodata
-            height = src.height
-    except rasterio.errors.RasterioError as e:
-        raise RasterError(f"{path}: not a readable GeoTIFF ({e})") from None
-    if tr.b != 0.0 or tr.d != 0.0:
-        raise RasterError(f"{path}: expected a north-up raster (no rotation in its transform)")
-    if not (np.isfinite(tr.a) and tr.a != 0.0):
-        raise RasterError(f"{path}: expected a positive cell size in its transform")
-    if abs(abs(tr.a) - abs(tr.e)) > 1e-9 * abs(tr.a):
-        raise RasterError(f"{path}: expected square cells")
-    if nodata is not None:
-        band[band == nodata] = np.nan
-    cell = abs(tr.a)
-    # rows run north to south when e < 0 (the usual GeoTIFF): flip them to south-north
-    z = (band[::-1] if tr.e < 0 else band).T.copy()
-    x0 = tr.c + 0.5 * cell
-    y0 = (tr.f + tr.e * height if tr.e < 0 else tr.f) + 0.5 * cell
-    return z, x0, y0, cell
+    nx, ny, x0, y0, cell = raster_header(path)      # (rasterio and the transform checked there)
+    return read_raster_window(path, 0, nx, 0, ny), x0, y0, cell
 
 
 def _read_esri_ascii(path):
