@@ -346,6 +346,20 @@ def _run(case, out, comm, restart_path, quiet):
         return _fail(comm, _unwritten(e, out), 2)
 
 
+def _bed_of(parts):
+    """The bed at the particles of a state read back (read_state's `bed`, as the run saw it),
+    as the callable b(x, y) the scenes' errors take: rank 0 holds no whole DEM or raster to
+    evaluate it anew (parallel/strip_raster.py, bathymetry.DemRaster)."""
+    import numpy as np
+    b = parts["bed"]
+
+    def bed(x, y):
+        if np.shape(x) != b.shape or not np.array_equal(x, parts["x"]):
+            raise ValueError("the state's bed is known at its particles only")
+        return b
+    return bed
+
+
 def _unwritten(e, out):
     return (f"{e.filename or out}: the final output could not be written "
             f"({e.strerror or e}); the files already written are whole")
@@ -364,7 +378,7 @@ def _finish(case, out, comm, sim, output, n, ledger, volume0, volume1, written, 
     errors, prof = {}, None
     if scene.has_errors:
         parts, _ = read_state(state)
-        errors, prof = scene.errors(case, parts, sim.t, bed)
+        errors, prof = scene.errors(case, parts, sim.t, None if bed is None else _bed_of(parts))
     png = out / "depth.png"
     if prof is not None:
         write_profile_csv(out / "profile.csv", prof)

@@ -52,10 +52,16 @@ def write_state_xdmf(path, h5name, n):
 
 
 def read_state(path):
-    """(fields dict, attrs dict) of a file written by write_state, rows sorted by global id."""
+    """(fields dict, attrs dict) of a file written by write_state, rows sorted by global id;
+    the fields include `bed`, the bed under each particle (its surface elevation minus its
+    depth)."""
     import h5py
     with h5py.File(path, "r") as f:
-        fields = {k: f["particles"][k][...] for k in f["particles"] if k not in ("vertex", "xyz")}
+        g = f["particles"]
+        fields = {k: g[k][...] for k in g if k not in ("vertex", "xyz")}
+        if "xyz" in g and "depth" in fields:
+            # the bed under each particle as the run saw it (well-balancing included)
+            fields["bed"] = g["xyz"][:, 2] - fields["depth"]
         attrs = {k: v for k, v in f.attrs.items() if k != "crc32"}
     if "gid" in fields:
         order = np.argsort(fields["gid"], kind="stable")

@@ -186,3 +186,18 @@ def test_flood_map_in_strips_follows_rebalancing_and_restarts_at_another_rank_co
                 a, b = fp[name][...], fs[name][...]
                 assert np.array_equal(np.isnan(a), np.isnan(b)), (other, name)
                 assert np.allclose(a[~np.isnan(a)], b[~np.isnan(b)], rtol=1e-9, atol=1e-9), (other, name)
+
+
+def test_a_lake_over_a_bed_finishes_with_its_errors_at_n_ranks():
+    """The scene's errors on rank 0 use the bed the state file carries (rank 0 holds only its
+    strip of the well-balancing raster: evaluating it at every particle failed, Monai at 2 ranks)."""
+    import json
+    from tests.conftest import CASES
+    d = shared_dir()
+    code = run_case(CASES / "island_lake.toml", d / "lake", comm=COMM, quiet=True,
+                    overrides=["particles.spacing=0.1", "particles.hsml_max_factor=2.0",
+                               "run.t_end=0.05", "output.snapshot_every=0"])
+    assert code == 0
+    if COMM.rank == 0:
+        s = json.loads((d / "lake" / "run.json").read_text())
+        assert s["max_speed"] < 1e-10 and s["max_surface_deviation"] < 1e-10, s
