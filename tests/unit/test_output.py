@@ -212,7 +212,7 @@ def test_xdmf_indexes_open_in_vtk(full_run):
     case, out = full_run
     final, _ = read_state(out / "final.h5")
     n = final["gid"].size
-    for name, fields in (("final.xdmf", set(final)),
+    for name, fields in (("final.xdmf", set(final) - {"bed"}),     # (bed: read_state derives it)
                          ("snapshots.xdmf", {"depth", "eta", "bed", "speed", "velocity", "gid"})):
         o = vtk_read(out / name)
         pd = o.GetPointData()
