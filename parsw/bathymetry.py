@@ -278,6 +278,10 @@ class DemRaster:
         serves (their box, PAD cells around) first."""
         for attempt in range(2):
             tiles = ([self.held] if self.held is not None else []) + self.tiles
+            lo_x, hi_x, lo_y, hi_y = x.min(), x.max(), y.min(), y.max()
+            for k, (_, _, (x0, x1, y0, y1)) in enumerate(tiles):
+                if x0 <= lo_x and hi_x <= x1 and y0 <= lo_y and hi_y <= y1:
+                    return tiles, np.full(x.shape, k)      # one tile serves them all
             idx = np.full(x.shape, -1)
             for k, (_, _, (x0, x1, y0, y1)) in enumerate(tiles):
                 m = (idx < 0) & (x >= x0) & (x <= x1) & (y >= y0) & (y <= y1)

@@ -247,13 +247,6 @@ class FloodMap:
         maps["wet_duration"][np.isnan(maps["arrival_time"])] = np.nan
         return maps
 
-    def reduced(self, comm=None):
-        """Collective: the whole maps {name: (nx, ny) array} on every rank (for tests and small
-        runs; a run writes them with write(), which never assembles them)."""
-        self.fold()
-        parts = self.comm.allgather(self.own_maps()) if self.size > 1 else [self.own_maps()]
-        return {k: np.concatenate([q[k] for q in parts]) for k in LAYERS}
-
     def write(self, out):
         """Collective: flood.h5 written by every rank (its own columns), then on rank 0
         flood_<layer>.asc (with the DEM's .prj) or flood_<layer>.tif (output.raster_format; the

@@ -29,6 +29,12 @@ def columns(lo, hi, dx):
     return lo + (np.arange(n) + 0.5) * dx
 
 
+def column_index(case, x):
+    """The lattice column of positions x on the initial lattice: the index into axes' x centres
+    (x = x_lo + (i + 1/2) dx)."""
+    return np.rint((np.asarray(x) - case.domain.x[0]) / spacing(case)[0] - 0.5).astype(np.int64)
+
+
 def axes(case):
     """(x centres, y centres, dx, dy) of the full initial lattice (y: [0] in 1D)."""
     x0, x1 = case.domain.x

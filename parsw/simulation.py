@@ -7,7 +7,7 @@ from parsw import health
 from parsw.boundaries import boundaries_of
 from parsw.integrator import INTEGRATORS
 from parsw.kernels.cfl import min_cfl_time
-from parsw.lattice import axes
+from parsw.lattice import axes, column_index
 from parsw.parallel.domain import Domain
 from parsw.parallel.initial import strip_particles
 from parsw.parallel.strips import owner_of
@@ -174,17 +174,18 @@ class Simulation:
                     largest_bed_correction_m=self.beta_max,
                     largest_residual_m_s2=self.residual_max)
 
-    def _rest_raster(self, level, values_of, source):
+    def _rest_raster(self, level, values_of, source, install):
         """The StripRaster (parallel/strip_raster.py) of values_of(the rest particles of this
         rank's strip) at the initial lattice's nodes (0 at nodes dry at rest): each rank makes
-        and holds only its strip's columns, and a window of the columns its particles reach."""
+        and holds only its strip's columns, and a window of the columns its particles reach,
+        given to install(rasters) now and after every rebalance."""
         from parsw.parallel.strip_raster import StripRaster
         dom = self.domain
         xs, ys, dx, dy = axes(self.case)
         c0, c1 = StripRaster.columns_of(xs, dom.edges[dom.rank], dom.edges[dom.rank + 1])
         p = rest_particles(self.case, level, (c0, c1))
         vals = values_of(p)
-        ix = np.rint((p.x - xs[0]) / dx).astype(int) - c0
+        ix = column_index(self.case, p.x) - c0
         iy = np.rint((p.y - ys[0]) / dy).astype(int) if ys.size > 1 else np.zeros(p.n, int)
         blocks = []
         for v in vals:
@@ -192,8 +193,9 @@ class Simulation:
             grid[ix, iy] = v
             blocks.append(grid)
         sr = StripRaster(dom.comm, xs, ys, dx, dy, c0, c1, blocks, source)
-        self._strip_rasters.append(sr)
-        return sr, self._window(sr)
+        self._strip_rasters.append((sr, install))
+        install(self._window(sr))
+        return sr
 
     def _window(self, sr):
         """Collective: the window of a strip raster for this rank's strip now."""
@@ -208,12 +210,8 @@ class Simulation:
         """After the strips moved: the DEM's columns and every strip raster's window anew
         (collective)."""
         self._hold_dem()
-        for sr in self._strip_rasters:
-            rasters = self._window(sr)
-            if sr.source == "well-balancing bed":
-                (self.physics.bed.correction,) = rasters
-            else:
-                self.physics.residual = rasters
+        for sr, install in self._strip_rasters:
+            install(self._window(sr))
 
     def bed_points(self, x, y):
         """Collective: the bed (its well-balancing correction included) at points given alike on
@@ -252,9 +250,10 @@ class Simulation:
         bilinear between nodes. Still water then has zero acceleration exactly (its particles
         sit on the nodes) and stays still; moving water keeps the conservative pair forces.
         Returns the largest |residual| [m/s^2]."""
-        sr, self.physics.residual = self._rest_raster(level, self.physics.evaluate,
-                                                      "well-balancing residual")
-        return sr.largest
+        def install(rasters):
+            self.physics.residual = rasters
+        return self._rest_raster(level, self.physics.evaluate, "well-balancing residual",
+                                 install).largest
 
     def balance_bed(self, level):
         """Well-balancing of still water at surface `level` (physics.md 5): the summation depth
@@ -268,8 +267,9 @@ class Simulation:
         def beta(p):
             self.physics.solve(p)
             return (level - p.depth - self.physics.bed(p.x, p.y),)
-        sr, (self.physics.bed.correction,) = self._rest_raster(level, beta, "well-balancing bed")
-        return sr.largest
+        def install(rasters):
+            (self.physics.bed.correction,) = rasters
+        return self._rest_raster(level, beta, "well-balancing bed", install).largest
 
     def _cfl_lengths(self):
         """The lengths the CFL step uses: l, or the smallest semi-axis l / a_max (det A = 1) of

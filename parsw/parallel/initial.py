@@ -12,15 +12,10 @@ set at set-up (a cluster run of 1e8 particles starts on ranks that each hold 1 /
    the column. The same ids, positions and volumes as the whole set cut into strips."""
 import numpy as np
 
-from parsw.lattice import axes, spacing
+from parsw.lattice import axes, column_index
 from parsw.parallel.strips import owner_of
 
 CHUNK = 1 << 18        # lattice nodes made at once while counting
-
-
-def column_index(case, x):
-    """The lattice column (index into lattice.axes' x centres) of positions x on the lattice."""
-    return np.rint((np.asarray(x) - case.domain.x[0]) / spacing(case)[0] - 0.5).astype(np.int64)
 
 
 def column_counts(case, comm):

@@ -87,8 +87,8 @@ def _cut_to_window(make):
         arrays = make(case)
         if window is None:
             return arrays
-        from parsw.lattice import spacing
-        i = np.rint((arrays[0] - case.domain.x[0]) / spacing(case)[0] - 0.5)
+        from parsw.lattice import column_index
+        i = column_index(case, arrays[0])
         keep = (i >= window[0]) & (i < window[1])
         return tuple(a[keep] for a in arrays)
     return particles

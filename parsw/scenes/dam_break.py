@@ -10,7 +10,7 @@ mean the same. The upstream side needs one of its pair; the downstream side may 
 import numpy as np
 
 from parsw.checks import REQUIRED, finite, nonneg, positive
-from parsw.lattice import columns, spacing, wet
+from parsw.lattice import column_index, columns, spacing, wet
 
 SECTION = {
     "dam_x": (finite, REQUIRED, "position of the dam [m]"),
@@ -62,7 +62,7 @@ def lattice(case, window=None):
     hc = np.concatenate([np.full(cols.size, h) for cols, h, _ in parts])
     lc = np.concatenate([np.full(cols.size, lv) for cols, _, lv in parts])
     if window is not None:             # the columns' indices on the full lattice
-        i = np.rint((xc - x0) / dx - 0.5).astype(np.int64)
+        i = column_index(case, xc)
         keep = (i >= window[0]) & (i < window[1])
         xc, hc, lc = xc[keep], hc[keep], lc[keep]
     if case.case.dim == 1:

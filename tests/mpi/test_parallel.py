@@ -167,7 +167,7 @@ def test_island_lake_balance_raster_equals_one_rank():
     case = small("island_lake.toml", particles=dict(spacing=0.5))
     par = Simulation(case, comm=comm.Dup(), edges=_edges(comm.Get_size(), 9.5, 16.5))
     ser = Simulation(case, comm=MPI.COMM_SELF.Dup())
-    a, b = par._strip_rasters[0].span               # this rank's window of the raster
+    a, b = par._strip_rasters[0][0].span               # this rank's window of the raster
     assert np.allclose(par.physics.bed.correction.z, ser.physics.bed.correction.z[a:b], rtol=0,
                        atol=1e-13)
     par.run(max_steps=50)
@@ -191,7 +191,7 @@ def test_well_balancing_rasters_held_in_strips_equal_the_whole_raster():
     px, py = rng.uniform(7.9, 18.0, 40), rng.uniform(8.8, 18.8, 40)
 
     def check():
-        a, b = par._strip_rasters[0].span
+        a, b = par._strip_rasters[0][0].span
         assert b - a < ncol                         # a window, not the whole raster
         np.testing.assert_allclose(par.physics.bed.correction.z,
                                    ser.physics.bed.correction.z[a:b], rtol=0, atol=1e-13)
