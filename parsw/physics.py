@@ -16,7 +16,7 @@ from parsw.kernels.depth import solve_depth
 from parsw.friction import friction_of
 from parsw.kernels.friction import apply_manning, apply_manning_field
 from parsw.kernels.momentum import renormalise, renormalise_dh
-from parsw.kernels.neighbours import make_grid
+from parsw.kernels.neighbours import fit_cell, make_grid
 from parsw.kernels.records import Sph, make_support
 from parsw.kernels.smoothing import KERNEL_IDS
 from parsw.lattice import hsml_cap, hsml_floor, initial_hsml
@@ -24,8 +24,13 @@ from parsw.lattice import hsml_cap, hsml_floor, initial_hsml
 SKIN = 0.1          # ghosts reach 2 (1 + SKIN) l (l_max, or the largest l near a strip edge):
                     # l may grow 10 % in a solve without a rebuild
 MAX_NARROW_ROUNDS = 20   # rebuilds with narrowed halos before a solve falls back to the full width
-CELL_QUANTILE = 0.9  # cells are 2 (1 + SKIN) l_q wide, l_q this quantile of the owned l: most
-                     # particles search 2-3 cells a side, the few large ones at fronts search wider boxes
+CELL_QUANTILE = 0.9  # cells are CELL_SCALE (1 + SKIN) l_q wide, l_q this quantile of this rank's
+CELL_SCALE = 0.7     # own l: a support box (half-width 2 l) spans 5-7 cells a side, so it overlaps
+                     # little more than itself (2.2 l cells: 30 % fewer candidates than 0.77 l
+                     # cells cost, and the sweeps ran 10 % slower on the bench and the island);
+                     # a quantile of each rank's own particles, so that a strip of deep still
+                     # water is not binned for the large particles of a front on another strip
+                     # (the global largest quantile cost that strip 20 % more candidates)
 
 
 class DepthSolveError(RuntimeError):
@@ -137,10 +142,10 @@ class ShallowWater:
         minv, amax = self.shape(p.metric()) if self.aniso else self.circle(p.n)
         # the largest semi-axis here, from the last solve (or carried by migrated particles)
         self.lmax = float((p.hsml * amax).max()) if p.n else 0.0
-        lq = dom.max(np.quantile(p.hsml * amax, CELL_QUANTILE) if p.n else 0.0)
-        if not lq > 0.0:               # no water anywhere yet (a dry start, water to come in)
+        lq = float(np.quantile(p.hsml * amax, CELL_QUANTILE)) if p.n else 0.0
+        if not lq > 0.0:               # no water here yet (a dry start, water to come in)
             lq = self.l0
-        cell = 2.0 * (1.0 + SKIN) * lq
+        cell = CELL_SCALE * (1.0 + SKIN) * lq
         drift = dom.max(self.drift(p))
         narrow = self.narrow_halo and not dom.obstacles and dom.size > 1
         near = list(dom.near_widths(p.x, np.minimum(p.hsml * amax * (1.0 + SKIN), self.cap),
@@ -162,7 +167,7 @@ class ShallowWater:
                 cap_i = np.where(bound, edge, reach)
             else:
                 cap_i = reach
-            grid = make_grid(xl, yl, cell)
+            grid = make_grid(xl, yl, fit_cell(cell, xl, yl))
             t1 = time.perf_counter()
             worst, nfail, nheld, iters = solve_depth(xl, yl, ml, cl, guess, p.n, self.kind, self.dim,
                                               self.tol, self.maxiter, self.cap, cap_i, minv, amax,
@@ -189,7 +194,7 @@ class ShallowWater:
                             st["edge_holds"] += 1
             if near is not None and rounds >= MAX_NARROW_ROUNDS:
                 near = None            # (never seen) the full widths: the loop of l_max alone
-        self.cell = cell
+        self.cell = grid.cell
         if dom.any(nfail > 0):
             raise DepthSolveError(f"depth solve did not converge to {self.tol:g} in "
                                   f"{self.maxiter} iterations for some particles")

@@ -56,6 +56,28 @@ def support_boxes(hsml, minv, aniso, scale, out_bx, out_by):
             out_by[i] = r
 
 
+MAX_CELLS_PER_POINT = 8
+
+
+def fit_cell(cell, x, y, per_point=MAX_CELLS_PER_POINT):
+    """`cell`, widened where the grid over the points' bounding box would hold more than
+    `per_point` cells per point (+ 1024): water in a thin band across a wide box (a diagonal
+    river, a ring round an island) must not cost a grid that grows with the dry area. The
+    widening changes only which candidates are looked at, never the pairs found."""
+    n = x.shape[0]
+    if n == 0 or not cell > 0.0:
+        return cell
+    wx = float(x.max() - x.min())
+    wy = float(y.max() - y.min())
+    limit = per_point * n + 1024
+    if (wx / cell + 1.0) * (wy / cell + 1.0) <= limit:
+        return cell
+    # the side s with (wx / s + 1)(wy / s + 1) = limit: the positive root of
+    # (limit - 1) s^2 - (wx + wy) s - wx wy = 0
+    a, b, c = limit - 1.0, wx + wy, wx * wy
+    return max(cell, (b + np.sqrt(b * b + 4.0 * a * c)) / (2.0 * a))
+
+
 def cell_grid(x, y, cell):
     """Grid geometry (x0, y0, nx, ny) covering all points with cells of side `cell`."""
     x0 = float(x.min()) if x.size else 0.0

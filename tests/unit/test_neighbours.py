@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from parsw.kernels.neighbours import (box_cells, count_pairs_brute, count_pairs_cells,
-                                      make_grid, support_boxes)
+                                      fit_cell, make_grid, support_boxes)
 
 
 def cloud(dim, n=600, seed=3):
@@ -75,3 +75,19 @@ def test_support_box_bounds_the_ellipse():
     assert np.allclose(q, 1.0)
     assert np.abs(pts[0]).max() == pytest.approx(bx[0], rel=1e-6)
     assert np.abs(pts[1]).max() == pytest.approx(by[0], rel=1e-6)
+
+
+def test_a_sparse_band_in_a_wide_box_gets_a_bounded_grid_and_the_same_pairs():
+    # water along the diagonal of a 1 km box at 1 m spacing: 0.3 m cells would be 1e7 cells
+    t = np.arange(0.0, 1000.0, 1.0)
+    x = np.concatenate([t, t + 0.5])
+    y = np.concatenate([t, t])
+    radius = 1.6
+    cell = fit_cell(0.3, x, y)
+    grid = make_grid(x, y, cell)
+    assert grid.nx * grid.ny <= 8 * x.size + 1024
+    assert cell > 0.3
+    assert count_pairs_cells(x, y, x.size, radius, grid) == count_pairs_brute(x, y, x.size, radius)
+    # a filled box keeps the cell asked for
+    xx, yy = np.meshgrid(np.arange(0.0, 30.0), np.arange(0.0, 30.0))
+    assert fit_cell(0.8, xx.ravel(), yy.ravel()) == 0.8
