@@ -45,6 +45,8 @@ def _parser():
     bench.add_argument("--integrator", default="leapfrog", choices=["rk4", "leapfrog"],
                        help="the solver's default (leapfrog), or rk4")
     bench.add_argument("--cfl", type=float, default=0.5)
+    bench.add_argument("--balance", default="work", choices=["work", "count"],
+                       help="[parallel] balance of the strips (default work)")
     bench.add_argument("--develop", type=float, default=10.0,
                        help="simulated seconds of dam break before the timed steps (checkpointed)")
     wp = sub.add_parser("workprecision", add_help=False,

@@ -137,8 +137,12 @@ SCHEMA = {
                    "(exit 3, naming the particle); default 1e-4 of the first step"),
     },
     "parallel": {
-        "rebalance_every": (int_in(0, 10**9), 0, "steps between strip rebalancing: the strip edges "
-                            "move so that every rank owns the same number of particles; 0: never"),
+        "rebalance_every": (int_in(0, 10**9), 0, "steps between strip rebalancings besides those "
+                            "after every redistribution; 0: none"),
+        "balance": (choice("count", "work"), "work", "what the strips share equally: \"work\", the "
+                    "kernel terms of each particle's last depth solve and force sweep (the strips "
+                    "move one step after every set-up, restart or redistribution, once the new "
+                    "particles' work is known), or \"count\", the particles"),
     },
     "redistribution": {
         "every": (int_in(0, 10**9), None, "steps between redistributions of the particles on the "

@@ -33,6 +33,10 @@ CELL_SCALE = 0.7     # own l: a support box (half-width 2 l) spans 5-7 cells a s
                      # (the global largest quantile cost that strip 20 % more candidates)
 
 
+FORCE_TERMS = 1.6    # a force sweep's cost per neighbour of a particle in depth-solve kernel terms
+                     # (the bench's ns per term and per neighbour: `parsw bench` prints both)
+
+
 class DepthSolveError(RuntimeError):
     """Newton-Raphson did not converge for some particles."""
 
@@ -63,10 +67,12 @@ class ShallowWater:
         self.num = Sph(self.kind, self.dim, float(self.g), float(v.alpha), float(v.beta),
                        float(v.eps), float(v.switch_pair) if v.switch != "off" else 0.0)
         self.lmax = None
+        self.work = None          # per owned particle, kernel terms of the last solve (solve)
         self.narrow_halo = True   # halos at the strip edges from the particles near them (solve)
         self.dlnh = None          # d ln h / dt of the owned particles at the last evaluation
         self.stats = dict(evaluations=0, depth_s=0.0, force_s=0.0, ghost_s=0.0, renorm_s=0.0, pairs=0,
-                          ghosts=0, rebuilds=0, edge_holds=0, nr_iter_max=0, nr_iterations=0, solves=0)
+                          ghosts=0, rebuilds=0, edge_holds=0, nr_iter_max=0, nr_iterations=0, solves=0,
+                          depth_terms=0, force_neighbours=0)
 
     def bed_at(self, x, y):
         """Bed elevation at points (zeros on a flat bed)."""
@@ -151,6 +157,7 @@ class ShallowWater:
         near = list(dom.near_widths(p.x, np.minimum(p.hsml * amax * (1.0 + SKIN), self.cap),
                                     drift)) if narrow else None
         held = np.zeros(p.n, np.bool_)
+        cost = np.empty((p.n, 2), np.int64)
         rounds = 0
         while True:
             t0 = time.perf_counter()
@@ -172,7 +179,7 @@ class ShallowWater:
             worst, nfail, nheld, iters = solve_depth(xl, yl, ml, cl, guess, p.n, self.kind, self.dim,
                                               self.tol, self.maxiter, self.cap, cap_i, minv, amax,
                                               self.aniso, grid, p.depth, p.hsml, p.alpha,
-                                              self.floor, held)
+                                              self.floor, held, cost)
             t2 = time.perf_counter()
             st["ghost_s"] += t1 - t0
             st["depth_s"] += t2 - t1
@@ -195,6 +202,11 @@ class ShallowWater:
             if near is not None and rounds >= MAX_NARROW_ROUNDS:
                 near = None            # (never seen) the full widths: the loop of l_max alone
         self.cell = grid.cell
+        # each particle's work in kernel terms: its depth terms and its force pairs (the
+        # neighbours of the final l, FORCE_TERMS terms each): what work-balanced strips weigh
+        self.work = cost[:, 0] + FORCE_TERMS * cost[:, 1]
+        st["depth_terms"] += int(cost[:, 0].sum())
+        st["force_neighbours"] += int(cost[:, 1].sum())
         if dom.any(nfail > 0):
             raise DepthSolveError(f"depth solve did not converge to {self.tol:g} in "
                                   f"{self.maxiter} iterations for some particles")

@@ -12,7 +12,7 @@ from parsw.parallel.domain import Domain
 from parsw.parallel.initial import strip_particles
 from parsw.parallel.strips import owner_of
 from parsw.particles import FIELDS, Particles
-from parsw.physics import DepthSolveError, ShallowWater
+from parsw.physics import SKIN, DepthSolveError, ShallowWater
 from parsw.redistribution import Redistribution
 from parsw.scenes import rest_level, rest_particles
 
@@ -49,6 +49,7 @@ class Simulation:
         self.dt_first = self.dt_min = None      # the first CFL step of this process, run.dt_min
         from parsw.parallel.mpi import MPI
         comm = MPI.COMM_WORLD.Dup() if comm is None else comm
+        given = edges is not None
         if restart is None:        # each rank makes its own strip (parallel/initial.py)
             mine, edges, _ = strip_particles(case, comm, edges)
             self.t, self.step = 0.0, 0
@@ -59,6 +60,15 @@ class Simulation:
                 edges = restart["edges"]
         self.integrator = INTEGRATORS[case.numerics.integrator]
         self.domain = make_domain(case, comm, edges)
+        # strips shared by work move one step after a set-up by count or a restart at another
+        # rank count, once every particle's work is known; strips given (edges) or a
+        # checkpoint's stay until their schedule moves them
+        self.balance_work = case.parallel.balance == "work" and self.domain.size > 1
+        if restart is None:
+            self.work_pending = self.balance_work and not given
+        else:
+            self.work_pending = self.balance_work and (restart["edges"] is None
+                                                       or restart.get("work_pending", True))
         if restart is not None and restart["edges"] is None:
             # another rank count: this rank read a share of the rows; strips balanced on the
             # count (reductions), every particle sent to its owner
@@ -336,13 +346,19 @@ class Simulation:
             if dom.rank == 0:
                 self.ledger["remapped"] += self.redistribution.last["volume_change"]
             acc = None                          # new particles: evaluate them
-            ph.dlnh = None
+            ph.dlnh = ph.work = None            # (on every rank: the carried keys must agree)
             carried = self._carry(p, None)
-        if dom.rebalance_due(self.step, redist):
-            carried = dom.rebalance(carried, p.x)
+        by_work = self.work_pending and not redist
+        if dom.rebalance_due(self.step, redist) or by_work:
+            # shared by work: the kernel terms of each particle's last solve, when it has one
+            # (not the new particles of a redistribution: those go by count, and by work the
+            # step after, once solved)
+            work = carried.get("_work") if self.balance_work and not redist else None
+            carried = dom.rebalance(carried, p.x, weights=work, min_width=self._ghost_width())
             p = Particles.from_dict(carried)
             ph.dlnh = carried.get("_dlnh")
             self.rebalances += 1
+            self.work_pending = self.balance_work and work is None
             self._refresh_windows()
         self.state = p
         self.update_buffers()
@@ -361,6 +377,8 @@ class Simulation:
         ph = self.physics
         if ph.dlnh is not None and ph.dlnh.shape[0] == p.n:
             d["_dlnh"] = ph.dlnh
+        if self.balance_work and ph.work is not None and ph.work.shape[0] == p.n:
+            d["_work"] = ph.work.astype(np.float64)
         if acc is not None:
             d["_ax"], d["_ay"] = acc
             if ph.grad is not None:
@@ -402,6 +420,21 @@ class Simulation:
         """Largest rank's particle count over the mean (1 = perfectly balanced)."""
         counts = self.domain.comm.allgather(self.state.n)
         return max(counts) / max(sum(counts) / len(counts), 1e-300)
+
+    def _ghost_width(self):
+        """The narrowest strip a rebalancing may make (collective): the full ghost layer of the
+        largest support anywhere, 2 (1 + SKIN) l_max a_max (capped), with 25 % to spare for
+        the supports' growth before the next rebalancing."""
+        ph = self.physics
+        lmax = self.domain.max(ph.lmax if ph.lmax is not None else 0.0)
+        return 1.25 * 2.0 * min(lmax * (1.0 + SKIN), ph.cap)
+
+    def work_imbalance(self):
+        """Largest rank's work (the kernel terms of its particles' last solve: what balance =
+        "work" shares) over the mean (1 = perfectly balanced). Collective."""
+        w = self.physics.work
+        work = self.domain.comm.allgather(float(w.sum()) if w is not None else 0.0)
+        return max(work) / max(sum(work) / len(work), 1e-300)
 
     def count(self):
         return self.domain.sum(self.state.n)

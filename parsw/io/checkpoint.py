@@ -9,7 +9,8 @@ A checkpoint is one HDF5 file written by all ranks (io/parallel_h5.py), whole or
   /output/...      the flood-map layers (each rank its own raster columns, (nx, ny) in all) and the
                    gauge records so far
   attrs: time, step, case (the case file's text), n_ranks, format, schedule (JSON), water (JSON:
-         the buffer sides' state, the next global id, the volume ledger)
+         the buffer sides' state, the next global id, the volume ledger), work_pending (1: the
+         strips move by work after the next step)
 Every dataset carries the CRC-32 of each rank's block (io/parallel_h5.py). A restart refuses a
 file whose data does not match them, or that breaks an invariant (a non-finite or non-positive
 field where it must be positive, duplicate global ids, counts that do not add up), naming the
@@ -55,7 +56,8 @@ def write_checkpoint(path, sim, case_text, output_state, parallel=None):
     extra.update({f"output/{k}": np.asarray(v) for k, v in output_state.get("arrays", {}).items()})
     attrs = dict(time=sim.t, step=sim.step, case=case_text, n_ranks=comm.Get_size(), format=FORMAT,
                  schedule=json.dumps(output_state.get("schedule", {})),
-                 water=json.dumps(sim.water_state()))
+                 water=json.dumps(sim.water_state()),
+                 work_pending=int(bool(getattr(sim, "work_pending", False))))
     write_blocks(path, comm, blocks, attrs=attrs, extra=extra, parallel=parallel)
 
 
@@ -233,4 +235,5 @@ def read_checkpoint(path, comm):
                     time=float(f.attrs["time"]), step=int(f.attrs["step"]), output=out,
                     path=str(path), output_layers=layers,
                     schedule=json.loads(str(f.attrs["schedule"])),
-                    water=json.loads(str(f.attrs["water"])) if "water" in f.attrs else None)
+                    water=json.loads(str(f.attrs["water"])) if "water" in f.attrs else None,
+                    work_pending=bool(f.attrs.get("work_pending", 1)))

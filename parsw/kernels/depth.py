@@ -81,12 +81,16 @@ def _collect(i, x, y, vol, radius, minv, aniso, grid, rbuf, mbuf):
 
 def solve_depth(x, y, vol, hsml_coef, depth_guess, n_owned, kind, dim, tol, maxiter, hsml_max,
                 hsml_reach, minv, amax, aniso, grid, out_depth, out_hsml, out_alpha, hsml_min=0.0,
-                out_held=None):
+                out_held=None, out_cost=None):
     """Newton-Raphson depth solve for the owned particles 0..n_owned-1.
 
     hsml_reach: one value for all, or one per owned particle (an array of n_owned); a scalar is
     broadcast here, and the compiled solve (_solve_depth) always gets an array. out_held: None,
     or a bool array of n_owned set where that particle was held by its reach (see below).
+    out_cost: None, or an int64 array (n_owned, 2) set to each particle's work: [i, 0] the kernel
+    terms summed for it (candidates times sums, every iteration, bisection included), [i, 1] its
+    neighbour candidates at the final l (within 2 x 1.02 l: what a force sweep visits for it), the
+    per-particle cost that work-balanced strips weigh (physics.ShallowWater.work).
 
     hsml_coef C_i = l_i0 h_i0^(1/d). The smoothing length of particle i is capped at
     min(hsml_max, hsml_reach_i), 2 hsml_reach_i being the distance from particle i within which
@@ -118,32 +122,36 @@ def solve_depth(x, y, vol, hsml_coef, depth_guess, n_owned, kind, dim, tol, maxi
         if reach.shape[0] < n_owned:
             raise ValueError(f"hsml_reach has {reach.shape[0]} values for {n_owned} owned particles")
     held = np.zeros(n_owned, np.bool_) if out_held is None else out_held
+    cost = np.empty((n_owned, 2), np.int64) if out_cost is None else out_cost
     return _solve_depth(x, y, vol, hsml_coef, depth_guess, n_owned, kind, dim, tol, maxiter,
                         float(hsml_max), reach, minv, amax, aniso, grid, out_depth, out_hsml,
-                        out_alpha, float(hsml_min), held)
+                        out_alpha, float(hsml_min), held, cost)
 
 
 @njit
 def _solve_depth(x, y, vol, hsml_coef, depth_guess, n_owned, kind, dim, tol, maxiter, hsml_max,
                  hsml_reach, minv, amax, aniso, grid, out_depth, out_hsml, out_alpha, hsml_min,
-                 out_held):
+                 out_held, out_cost):
     """solve_depth's compiled loop: hsml_reach is one value per owned particle, out_held is
-    set (True) for the particles held by their reach below hsml_max."""
+    set (True) for the particles held by their reach below hsml_max, out_cost[i] to particle
+    i's (kernel terms summed, final neighbour candidates)."""
     rbuf = np.empty(x.shape[0])      # a particle's candidates: at most all local particles
     mbuf = np.empty(x.shape[0])
     worst = 0
     n_fail = 0
     n_held = 0
     total = 0
-    grow = 1.02          # candidate radius 2 grow l: within the 3x3 cells of 2 (1 + SKIN) l_q
+    grow = 1.02          # candidate radius 2 grow l: a rebuild only when l grows 2 %
     for i in range(n_owned):
         lim = min(hsml_max, hsml_reach[i]) / amax[i]
         held_by_reach = hsml_reach[i] < hsml_max
         out_held[i] = False
+        terms = 0
         h = depth_guess[i]
         if not h > 0.0:
             ncand = _collect(i, x, y, vol, 2.0 * lim, minv, aniso, grid, rbuf, mbuf)
             s, a = _sums(kind, dim, rbuf, mbuf, ncand, lim)
+            terms += ncand
             h = s
         l = min(hsml_coef[i] * inv_pow_dim(h, dim), lim)
         reach = min(2.0 * grow * l, 2.0 * lim)
@@ -164,6 +172,7 @@ def _solve_depth(x, y, vol, hsml_coef, depth_guess, n_owned, kind, dim, tol, max
                 reach = min(2.0 * grow * l, 2.0 * lim)
                 ncand = _collect(i, x, y, vol, reach, minv, aniso, grid, rbuf, mbuf)
             s, a = _sums(kind, dim, rbuf, mbuf, ncand, l)
+            terms += ncand
             if capped:
                 if hsml_coef[i] * inv_pow_dim(s, dim) >= lim:   # still at the cap: fixed point h = S(cap)
                     h = s
@@ -188,6 +197,7 @@ def _solve_depth(x, y, vol, hsml_coef, depth_guess, n_owned, kind, dim, tol, max
             if a <= TINY:          # isolated particle: only its self term
                 l = lim
                 s, a = _sums(kind, dim, rbuf, mbuf, ncand, l)
+                terms += ncand
                 h = s
                 done = True
                 break
@@ -202,11 +212,13 @@ def _solve_depth(x, y, vol, hsml_coef, depth_guess, n_owned, kind, dim, tol, max
             # for large h (self term ~ h m sigma / C^d < h)
             ncand = _collect(i, x, y, vol, 2.0 * lim, minv, aniso, grid, rbuf, mbuf)
             s_cap, a = _sums(kind, dim, rbuf, mbuf, ncand, lim)
+            terms += ncand
             lo = 0.5 * min(s_cap, (hsml_coef[i] / lim) ** dim)
             hi = max(h, s_cap)
             for _ in range(200):
                 l = max(min(hsml_coef[i] * inv_pow_dim(hi, dim), lim), hsml_min)
                 s, a = _sums(kind, dim, rbuf, mbuf, ncand, l)
+                terms += ncand
                 if hi - s > 0.0:
                     break
                 hi *= 2.0
@@ -214,6 +226,7 @@ def _solve_depth(x, y, vol, hsml_coef, depth_guess, n_owned, kind, dim, tol, max
                 h = 0.5 * (lo + hi)
                 l = max(min(hsml_coef[i] * inv_pow_dim(h, dim), lim), hsml_min)
                 s, a = _sums(kind, dim, rbuf, mbuf, ncand, l)
+                terms += ncand
                 res = h - s
                 if abs(res) <= tol * h or hi - lo <= 4e-16 * h:
                     done = True
@@ -227,6 +240,8 @@ def _solve_depth(x, y, vol, hsml_coef, depth_guess, n_owned, kind, dim, tol, max
             l = max(min(hsml_coef[i] * inv_pow_dim(h, dim), lim), hsml_min)
         worst = max(worst, it)
         total += it
+        out_cost[i, 0] = terms
+        out_cost[i, 1] = ncand
         out_depth[i] = h
         out_hsml[i] = l
         # isolated particle (only its self term): alpha = 0; use the lattice value d h so that

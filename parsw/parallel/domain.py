@@ -333,13 +333,30 @@ class Domain:
             edges[r] = self.weighted_quantile(xs, ws, r * total / self.size) if total > 0 else 0.0
         return edges
 
-    def rebalance(self, fields, x, weights=None):
+    def strip_widths(self, edges):
+        """Width of each strip between `edges` (inf for an open end strip; on a ring the end
+        strips end at the period's ends)."""
+        w = np.diff(np.asarray(edges, dtype=np.float64))
+        if self.ring:
+            x0, x1 = self.x_period
+            w[0] = edges[1] - x0
+            w[-1] = x1 - edges[-2]
+        return w
+
+    def rebalance(self, fields, x, weights=None, min_width=0.0):
         """Move the strip edges so that every rank owns the same number of particles (the
         quantiles of all x, found by reductions: balanced_edges), or with `weights` (a cost per
         particle) the same work (weighted_edges), and send every particle to its new owner,
-        however far. Collective; returns this rank's new fields dict (received blocks in
+        however far. Strips narrower than min_width (the ghost layer the next solve needs) are
+        never made: the first of the work edges, the count edges and the edges as they are whose
+        strips are all at least that wide is taken (the edges as they are when none is). Collective; returns this rank's new fields dict (received blocks in
         source-rank order)."""
-        self.edges = self.balanced_edges(x) if weights is None else self.weighted_edges(x, weights)
+        if weights is not None and not self.sum(float(np.sum(weights))) > 0.0:
+            weights = None                     # no work known anywhere: by count
+        choices = ([self.weighted_edges(x, weights)] if weights is not None else []) + \
+            [self.balanced_edges(x), self.edges.copy()]
+        ok = [c for c in choices if np.all(self.strip_widths(c) >= min_width)]
+        self.edges = ok[0] if ok else choices[-1]
         owner = owner_of(x, self.edges)
         send = [{k: v[owner == r] for k, v in fields.items()} for r in range(self.size)]
         recv = self.comm.alltoall(send)

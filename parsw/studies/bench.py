@@ -26,6 +26,7 @@ from parsw.io.parallel_h5 import has_mpio
 from parsw.kernels.depth import sum_depth
 from parsw.kernels.neighbours import count_candidates, make_grid
 from parsw.kernels.records import make_support
+from parsw.physics import FORCE_TERMS
 
 CASE = """
 [case]
@@ -47,18 +48,21 @@ cfl = {cfl}
 kernel_shape = "circular"
 [redistribution]
 every = 0
+[parallel]
+balance = "{balance}"
 [run]
 t_end = 1e9
 """
 
 
-def bench_case(n_particles, momentum, integrator="leapfrog", cfl=0.5):
+def bench_case(n_particles, momentum, integrator="leapfrog", cfl=0.5, balance="work"):
     """A 2D dam break (1000 m reservoir) with about n_particles on a lattice of spacing 1 m
     widened or narrowed across y (periodic), so every size has the same per-particle work."""
     spacing = 1.0
     width = max(round(n_particles / 1000.0), 4) * spacing
     return config.from_dict(_toml(CASE.format(width=width, spacing=spacing, momentum=momentum,
-                                              integrator=integrator, cfl=cfl)), "<bench>")
+                                              integrator=integrator, cfl=cfl,
+                                              balance=balance)), "<bench>")
 
 
 def developed(case, comm, t_dev, folder="out/bench"):
@@ -179,7 +183,8 @@ def bench(args, comm):
     warm.advance(warm.time_step())
     warm_s = comm.allreduce(time.perf_counter() - t0, op=mpi.MAX)
     rss0 = _rss_mb()
-    case = bench_case(args.particles, args.momentum, args.integrator, args.cfl)
+    case = bench_case(args.particles, args.momentum, args.integrator, args.cfl,
+                      getattr(args, "balance", "work"))
     sim, made_s = developed(case, comm, args.develop)
     n = sim.count()
     sim.advance(sim.time_step())                     # one untimed step
@@ -192,7 +197,8 @@ def bench(args, comm):
     comm.Barrier()
     wall = time.perf_counter() - t0
     d = {k: st[k] - base[k] for k in ("depth_s", "force_s", "ghost_s", "renorm_s", "pairs",
-                                     "evaluations", "nr_iterations", "solves")}
+                                     "evaluations", "nr_iterations", "solves", "depth_terms",
+                                     "force_neighbours")}
     cand_force = force_candidates(sim) * d["evaluations"]
     ref = reference_sweep(sim)
     rss = _rss_mb()
@@ -225,6 +231,15 @@ def bench(args, comm):
         say(f"  {name:45s} {v * per:8.0f} ns/particle/evaluation  {v / wall:6.1%}")
     say(f"  force sweep: interacting pairs/s       {pairs / mx(d['force_s']) / size:10.4g} per rank "
         f"(each pair once), candidates/s {cand_force / mx(d['force_s']) / size:10.4g}")
+    # balance: each rank's kernel time (depth + renormalisation + force) and work (kernel terms)
+    kern = np.array(comm.allgather(d["depth_s"] + d["renorm_s"] + d["force_s"]))
+    work = np.array(comm.allgather(d["depth_terms"] + FORCE_TERMS * d["force_neighbours"]))
+    say(f"  balance ({sim.case.parallel.balance}): kernel time per rank max/mean "
+        f"{kern.max() / kern.mean():.3f}, work max/mean {work.max() / work.mean():.3f}, "
+        f"rebalances {sim.rebalances}")
+    say(f"  ns per depth-solve term {1e9 * tot(d['depth_s']) / max(tot(d['depth_terms']), 1):.2f}, "
+        f"per force neighbour {1e9 * tot(d['force_s']) / max(tot(d['force_neighbours']), 1):.2f} "
+        f"(their ratio: physics.FORCE_TERMS, {FORCE_TERMS:g})")
     say(f"  reference depth sweep (box of 2 l_max): {tot(ref) / size:10.4g} candidate pairs/s per rank")
     say(f"  peak memory per particle               {mem:8.0f} B")
     step = wall / args.steps

@@ -235,18 +235,27 @@ def test_no_particle_crosses_a_wall_also_across_strip_edges():
         assert np.max(np.abs(g["x"] - gs["x"])) < 1e-10 and np.max(np.abs(g["vy"] - gs["vy"])) < 1e-10
 
 
-def test_rebalancing_a_lopsided_dam_break():
+@pytest.mark.parametrize("balance", ["count", "work"])
+def test_rebalancing_a_lopsided_dam_break(balance):
     # all the water starts on rank 0 (every edge beyond the dam): rebalancing every 5 steps moves
-    # the edges so each rank owns its share, particles travel however far, result = 1 rank
+    # the edges so each rank owns its share of the particles or of the work, particles travel
+    # however far, result = 1 rank
     comm = MPI.COMM_WORLD
     size = comm.Get_size()
-    case = small("dambreak_1d.toml", particles=dict(spacing=5.0), parallel=dict(rebalance_every=5))
+    case = small("dambreak_1d.toml", particles=dict(spacing=5.0),
+                 parallel=dict(rebalance_every=5, balance=balance))
     edges = np.concatenate([[-np.inf], np.linspace(1900.0, 1990.0, size - 1), [np.inf]])
     par = Simulation(case, comm=comm.Dup(), edges=edges)
     assert par.imbalance() == pytest.approx(size)          # lopsided: one rank has everything
     par.run(t_end=10.0)
     assert par.rebalances >= 1
-    assert par.imbalance() <= 1.10
+    if balance == "count":
+        assert par.imbalance() <= 1.10
+    else:
+        # the work of the step before the last rebalancing is shared to one particle's share;
+        # one step on it has hardly moved
+        assert par.work_imbalance() <= 1.05
+        assert par.imbalance() > 1.0 + 1e-9 or size == 1
     ser = Simulation(case, comm=MPI.COMM_SELF.Dup()).run(t_end=10.0)
     gp, gs = par.gather(), ser.gather()
     if comm.rank == 0:
@@ -262,8 +271,9 @@ def test_redistribution_rebalances_a_lopsided_dam_break(name, spacing):
     comm = MPI.COMM_WORLD
     size = comm.Get_size()
     # (circular kernel: the lopsided strips of 90 m are narrower than an elliptic ghost layer)
+    # (by count: one rebalancing per redistribution; by work each has one more, the step after)
     case = small(name, particles=dict(spacing=spacing), redistribution=dict(every=10),
-                 numerics=dict(kernel_shape="circular"))
+                 numerics=dict(kernel_shape="circular"), parallel=dict(balance="count"))
     edges = np.concatenate([[-np.inf], np.linspace(1900.0, 1990.0, size - 1), [np.inf]])
     par = Simulation(case, comm=comm.Dup(), edges=edges)
     assert par.imbalance() == pytest.approx(size)
@@ -285,7 +295,11 @@ def test_building_across_a_strip_edge_equals_one_rank():
     comm = MPI.COMM_WORLD
     if comm.size > 3:
         pytest.skip("the building case's strips at 4 ranks are narrower than the ghost layer")
-    case = small("building_2d.toml", particles=dict(spacing=0.2))
+    # by count: strips moved by work one step after a redistribution change the summation order
+    # there, and a particle then reaching the building's wall gap within round-off is reflected
+    # in one run and not in the other (8 mm a step later: the reflection is a switch, as at a
+    # wall); the strips that count gives keep the 1-rank order bit for bit here
+    case = small("building_2d.toml", particles=dict(spacing=0.2), parallel=dict(balance="count"))
     ob = Obstacles(dict(case.obstacles))
     size = comm.Get_size()
     edges = np.concatenate([[-np.inf], [10.5] if size == 2 else np.linspace(8.0, 12.5, size - 1),

@@ -137,3 +137,27 @@ def test_the_floor_cuts_off_the_diverging_root_of_a_small_particle_on_a_large_on
     plain = sum(m * kernel_w(CUBIC_SPLINE, 2, rr, 0.13) for m, rr in zip(vol, r))
     assert h_floor == pytest.approx(plain, rel=1e-12)
     assert h_floor < 1e-3 * h_free                       # bounded: 33.6 against 5e5 (measured)
+
+
+def test_cost_counts_the_kernel_terms_and_the_neighbours():
+    # out_cost: [i, 1] the candidates collected for the final sums (every particle within 2 l;
+    # from a warm start, none beyond 2 x 1.02 l); [i, 0] the terms summed, at least two sums
+    # over them from a cold guess, exactly one checking sum from the converged depth
+    x, y, vol, h0 = jittered(2, seed=7)
+    coef = 1.3 * h0 ** 0.5
+    n = x.size
+    depth, hsml, alpha = np.empty(n), np.empty(n), np.empty(n)
+    cost = np.zeros((n, 2), np.int64)
+    solve_depth(x, y, vol, coef, 0.5 * h0, n, CUBIC_SPLINE, 2, 1e-14, 50, 100.0, 100.0, *circle(n),
+                cells(x, y, 1.0), depth, hsml, alpha, out_cost=cost)
+    r = np.hypot(x[:, None] - x[None, :], y[:, None] - y[None, :])
+    inside = (r < 2.0 * hsml[:, None]).sum(axis=1)
+    assert np.all(cost[:, 1] >= inside)
+    assert np.all(cost[:, 0] >= 2 * cost[:, 1])
+    warm = np.zeros((n, 2), np.int64)
+    solve_depth(x, y, vol, coef, depth.copy(), n, CUBIC_SPLINE, 2, 1e-14, 50, 100.0, 100.0,
+                *circle(n), cells(x, y, 1.0), depth, hsml, alpha, out_cost=warm)
+    outer = (r <= 2.0 * 1.02 * hsml[:, None]).sum(axis=1)
+    assert np.all(warm[:, 1] >= inside) and np.all(warm[:, 1] <= outer)
+    assert np.array_equal(warm[:, 0], warm[:, 1])        # one checking sum each
+    assert warm[:, 0].sum() < cost[:, 0].sum()
