@@ -585,15 +585,16 @@ def _short_of(c, lo_x, hi_x, lo_y, hi_y):
 def _check_friction(c):
     """The Manning map readable, with n >= 0, over the whole domain (its cells' outer edges);
     every friction zone reaching into the domain."""
-    from parsw.friction import FrictionMap, FrictionMapError, map_path, read_manning_map
+    from parsw.friction import FrictionMapError, check_manning_map, map_path
     fr = c.friction
     if fr.manning_map:
         where = f"[friction] manning_map = {fr.manning_map!r}"
         try:
-            grid = read_manning_map(map_path(c))
+            nx, ny, x0, y0, cell = check_manning_map(map_path(c))      # read a band at a time
         except FrictionMapError as e:
             raise _err(c.path, where, str(e)) from None
-        extent = _short_of(c, *FrictionMap(fr.manning, c.case.dim, grid).extent())
+        h = 0.5 * cell
+        extent = _short_of(c, x0 - h, x0 + (nx - 1) * cell + h, y0 - h, y0 + (ny - 1) * cell + h)
         if extent is not None:
             raise _err(c.path, where, f"the map covers {extent}, not the whole domain; expected a "
                        "map over the domain (NODATA cells where it has no data: [friction] "

@@ -38,24 +38,73 @@ def map_path(case):
     return beside_case(case.path, name)
 
 
-def read_manning_map(path):
-    """(z, x0, y0, cell) of a raster of Manning n (io/raster.read_raster: z[ix, iy], NaN where
-    the file says NODATA). Raises FrictionMapError naming the file where it is missing or
-    unreadable, or has non-finite (other than NODATA) or negative cells."""
-    from parsw.io.raster import RasterError, read_raster
+def check_manning_map(path):
+    """The map's header (nx, ny, x0, y0, cell) after one pass through the file a band of rows at
+    a time (io/raster.scan; never whole). Raises FrictionMapError naming the file where it is
+    missing or unreadable, or has non-finite (other than NODATA) or negative cells."""
+    from parsw.io.raster import RasterError, raster_header, scan
     path = Path(path)
     try:
-        z, x0, y0, cell = read_raster(path, "Manning map")
+        head = raster_header(path, "Manning map")
+        found = scan(path, "Manning map")
     except RasterError as e:
         raise FrictionMapError(str(e)) from None
-    if np.any(np.isinf(z)):
+    if found["infinite"]:
         raise FrictionMapError(f"{path}: the Manning map has non-finite cells; expected values "
                                "n >= 0, or NODATA where [friction] manning applies")
-    data = z[np.isfinite(z)]
-    if data.size and data.min() < 0.0:
+    if found["min"] < 0.0:
         raise FrictionMapError(f"{path}: the Manning map has negative cells (smallest "
-                               f"{data.min():g}); expected n >= 0")
-    return z, x0, y0, cell
+                               f"{found['min']:g}); expected n >= 0")
+    return head
+
+
+class MapColumns:
+    """A Manning map file read in column windows, never whole: the columns under a rank's
+    strip (hold, anew when the strips move), and for points beyond them a window read for
+    them. A window reaches PAD columns past the points it serves (or the map's edge), so that
+    nearest and bilinear sampling there equal the whole map's."""
+
+    PAD = 2
+
+    def __init__(self, path, fill):
+        """fill: the n of NODATA cells (the scalar [friction] manning)."""
+        from parsw.io.raster import raster_header
+        self.path = Path(path)
+        self.fill = float(fill)
+        self.nx, self.ny, self.x0, self.y0, self.cell = raster_header(self.path, "Manning map")
+        self.window = None          # (a, b, z[a:b, :] with NODATA as fill)
+        self.cells_read = 0
+
+    def _columns(self, x_lo, x_hi):
+        a = 0 if not np.isfinite(x_lo) else int(np.floor((x_lo - self.x0) / self.cell)) - self.PAD
+        b = self.nx if not np.isfinite(x_hi) else int(np.floor((x_hi - self.x0) / self.cell)) + 2 + self.PAD
+        a = min(max(a, 0), self.nx - 1)
+        return a, min(max(b, a + 1), self.nx)
+
+    def _read(self, a, b):
+        from parsw.io.raster import read_raster_window
+        z = read_raster_window(self.path, a, b, 0, self.ny)
+        # NODATA is the scalar: for the holding cell and for a bilinear neighbour alike
+        z = np.ascontiguousarray(np.where(np.isnan(z), self.fill, z))
+        self.cells_read += z.size
+        self.window = (a, b, z)
+
+    def hold(self, x_lo, x_hi):
+        """Hold the columns over [x_lo, x_hi] (all rows)."""
+        a, b = self._columns(x_lo, x_hi)
+        if self.window is None or self.window[:2] != (a, b):
+            self._read(a, b)
+
+    def grid_for(self, x):
+        """(z, x0) of a window of columns serving the points x (read when the window held does
+        not: the union of the two, so that a few points beyond the strip cost one read)."""
+        a, b = self._columns(float(np.min(x)), float(np.max(x)))
+        if self.window is None:
+            self._read(a, b)
+        elif not (self.window[0] <= a and b <= self.window[1]):
+            self._read(min(a, self.window[0]), max(b, self.window[1]))
+        a, _, z = self.window
+        return z, self.x0 + a * self.cell
 
 
 class FrictionMap:
@@ -64,7 +113,9 @@ class FrictionMap:
     centre of cell [0, 0]) sampled by `sampling`, and zones [(n, vertices (k, 2)), ...] in the
     case's order."""
 
-    def __init__(self, manning, dim, grid=None, sampling="nearest", zones=()):
+    def __init__(self, manning, dim, grid=None, sampling="nearest", zones=(), source=None):
+        """grid: the whole map in memory, (z, x0, y0, cell); source: a MapColumns instead (a
+        file read in column windows: friction_of)."""
         if sampling not in SAMPLINGS:
             raise ValueError(f"sampling {sampling!r}: expected one of {', '.join(SAMPLINGS)}")
         self.manning = float(manning)
@@ -72,6 +123,11 @@ class FrictionMap:
         self.sampling = sampling
         self.zones = [(float(n), np.asarray(v, dtype=float)) for n, v in zones]
         self.grid = None
+        self.source = source
+        if source is not None:
+            self.x0, self.y0, self.cell = source.x0, source.y0, source.cell
+            self.shape = (source.nx, source.ny)
+            self.grid = "columns"
         if grid is not None:
             z, x0, y0, cell = grid
             z = np.asarray(z, dtype=float)
@@ -79,6 +135,7 @@ class FrictionMap:
             self.z = np.ascontiguousarray(np.where(np.isnan(z), self.manning, z))
             self.x0, self.y0, self.cell = float(x0), float(y0), float(cell)
             self.grid = (self.z, self.x0, self.y0, self.cell)
+            self.shape = self.z.shape
 
     @property
     def uniform(self):
@@ -88,7 +145,7 @@ class FrictionMap:
 
     def extent(self):
         """(x_lo, x_hi, y_lo, y_hi): the outer edges of the map's cells."""
-        nx, ny = self.z.shape
+        nx, ny = self.shape
         h = 0.5 * self.cell
         return (self.x0 - h, self.x0 + (nx - 1) * self.cell + h,
                 self.y0 - h, self.y0 + (ny - 1) * self.cell + h)
@@ -106,13 +163,17 @@ class FrictionMap:
             on = (x >= lo_x) & (x <= hi_x)
             if self.dim == 2:
                 on &= (yy >= lo_y) & (yy <= hi_y)
-            if on.all():
-                sample(self.z, self.x0, self.y0, self.cell, self.cell, x, yy, out)
-            elif on.any():
-                idx = np.flatnonzero(on)
-                vals = np.empty(idx.size)
-                sample(self.z, self.x0, self.y0, self.cell, self.cell, x[idx], yy[idx], vals)
-                out[idx] = vals
+            if on.any():
+                idx = None if on.all() else np.flatnonzero(on)
+                px, py = (x, yy) if idx is None else (x[idx], yy[idx])
+                if self.source is not None:
+                    z, x0 = self.source.grid_for(px)
+                else:
+                    z, x0 = self.z, self.x0
+                vals = out if idx is None else np.empty(idx.size)
+                sample(z, x0, self.y0, self.cell, self.cell, px, py, vals)
+                if idx is not None:
+                    out[idx] = vals
         if self.zones:
             y = np.ascontiguousarray(y, dtype=float)
             for n, v in self.zones:           # in order: the last zone listed wins
@@ -121,11 +182,12 @@ class FrictionMap:
 
 
 def friction_of(case):
-    """The FrictionMap of a case: [friction] manning, manning_map (read here, relative to the
-    case file) with manning_map_sampling, and the case's friction_zones."""
+    """The FrictionMap of a case: [friction] manning, manning_map (relative to the case file,
+    read in column windows: MapColumns; Simulation holds its strip's) with
+    manning_map_sampling, and the case's friction_zones."""
     fr = case.friction
     path = map_path(case)
-    grid = read_manning_map(path) if path is not None else None
+    source = MapColumns(path, fr.manning) if path is not None else None
     zones = [(n, pts) for n, pts in getattr(case, "friction_zones", {}).values()]
-    return FrictionMap(fr.manning, case.case.dim, grid, fr.manning_map_sampling or "nearest",
-                       zones)
+    return FrictionMap(fr.manning, case.case.dim, None, fr.manning_map_sampling or "nearest",
+                       zones, source=source)

@@ -244,13 +244,16 @@ class Simulation:
         return out
 
     def _hold_dem(self):
-        """The DEM's columns under this rank's strip and a few smoothing lengths beyond (set-up
+        """The DEM's (and a Manning map's) columns under this rank's strip and a few smoothing lengths beyond (set-up
         and after every rebalance); a read beyond them (a particle that travelled further, a
         buffer side's band) reads a tile of its own (bathymetry.DemRaster)."""
         from parsw.bathymetry import hold_dem
         dom = self.domain
         margin = 2.0 * self.physics.l0 + 4.0 * self.case.particles.spacing
         hold_dem(self.case, dom.edges[dom.rank] - margin, dom.edges[dom.rank + 1] + margin)
+        source = self.physics.friction.source          # a Manning map: its columns likewise
+        if source is not None:
+            source.hold(dom.edges[dom.rank] - margin, dom.edges[dom.rank + 1] + margin)
 
     def balance_forces(self, level):
         """Well-balancing for the conservative forms (physics.md 5): the plain scheme's

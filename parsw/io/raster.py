@@ -124,18 +124,35 @@ def _ascii_origin(path, head, cell):
                       "xllcenter/yllcenter)")
 
 
-def check_finite(path, what="DEM"):
-    """Whether every cell of a raster file is finite (not NODATA), read a band of rows at a time
-    (never the whole raster)."""
+def scan(path, what="DEM"):
+    """One pass through a raster file a band of rows at a time (never the whole raster):
+    dict(nodata: any NODATA cell, infinite: any other non-finite cell (inf, or NaN written as
+    a number), min: the smallest finite data value (inf when none)). Raises RasterError naming
+    the file where the rows do not match the header."""
     path = Path(path)
     nx, ny, *_ = raster_header(path, what)
+    out = dict(nodata=False, infinite=False, min=np.inf)
+
+    def take(row, nodata):
+        if nodata is not None:
+            hole = row == nodata
+            out["nodata"] |= bool(hole.any())
+            row = row[~hole]
+        fin = np.isfinite(row)
+        out["infinite"] |= not bool(fin.all())
+        if fin.any():
+            out["min"] = min(out["min"], float(row[fin].min()))
+
     if path.suffix.lower() in (".tif", ".tiff"):
         step = max(1, BAND // max(nx, 1))
-        return all(np.all(np.isfinite(read_raster_window(path, 0, nx, iy0, min(iy0 + step, ny))))
-                   for iy0 in range(0, ny, step))
+        for iy0 in range(0, ny, step):       # read_raster_window gives NODATA as NaN
+            z = read_raster_window(path, 0, nx, iy0, min(iy0 + step, ny))
+            out["nodata"] |= bool(np.isnan(z).any())
+            take(z[~np.isnan(z)], None)
+        return out
     head, skip = _ascii_header(path)
     nodata = head.get("nodata_value")
-    finite, rows, bad_len = True, 0, None
+    rows, bad_len = 0, None
     try:
         with open(path) as f:
             for _ in range(skip):
@@ -147,9 +164,7 @@ def check_finite(path, what="DEM"):
                 rows += 1
                 if row.size != nx and bad_len is None:
                     bad_len = row.size
-                if finite and (not np.all(np.isfinite(row))
-                               or (nodata is not None and np.any(row == nodata))):
-                    finite = False
+                take(row, nodata)
     except OSError as e:
         raise RasterError(f"{path}: cannot be read ({e.strerror or type(e).__name__})") from None
     except ValueError:                  # (its message would quote the file: not shown)
@@ -158,7 +173,14 @@ def check_finite(path, what="DEM"):
     if rows != ny or bad_len is not None:
         raise RasterError(f"{path}: expected {ny} rows of {nx} values, found "
                           f"{(rows, bad_len if bad_len is not None else nx)}")
-    return finite
+    return out
+
+
+def check_finite(path, what="DEM"):
+    """Whether every cell of a raster file is finite (not NODATA), read a band of rows at a time
+    (never the whole raster)."""
+    found = scan(path, what)
+    return not (found["nodata"] or found["infinite"])
 
 
 def _read_geotiff(path):
