@@ -70,7 +70,10 @@ def _bed_map(case_text, n=160):
             return None
         (x0, x1), (y0, y1) = case.domain.x, case.domain.y
         X, Y = np.meshgrid(np.linspace(x0, x1, n), np.linspace(y0, y1, n), indexing="ij")
-        return X, Y, bed_of(case)(X.ravel(), Y.ravel()).reshape(X.shape), (x0, x1, y0, y1)
+        bed = bed_of(case)
+        # one line of x at a time: a DEM is read a few columns at a time (tiles), never whole
+        B = np.array([bed(X[i], Y[i]) for i in range(n)])
+        return X, Y, B, (x0, x1, y0, y1)
     except Exception:                 # noqa: BLE001 - a picture without contours is still one
         return None
 

@@ -528,3 +528,25 @@ def test_version_and_dry_run(tmp_path):
     r = _cli("run", str(ROOT / "cases/conical_island.toml"), "--dry-run", "--set",
              "particles.hsml_factor=9", cwd=tmp_path)
     assert r.returncode == 2 and "hsml_factor" in r.stderr
+
+
+def test_the_pictures_bed_contours_read_the_dem_a_few_columns_at_a_time(tmp_path, monkeypatch):
+    # a 400 x 60 cell DEM under a 2D case: the contour grid (160 x 160 points) is read line by
+    # line in tiles, so the picture never holds the whole DEM (bathymetry.DemRaster)
+    from parsw.bathymetry import dem_source
+    from parsw.plot import _bed_map
+    nx, ny = 400, 60
+    rows = "\n".join(" ".join(f"{0.001 * i + 0.01 * j:.4f}" for i in range(nx))
+                     for j in range(ny - 1, -1, -1))                # rows from the north
+    (tmp_path / "wide.asc").write_text(f"ncols {nx}\nnrows {ny}\nxllcorner 0\nyllcorner 0\n"
+                                       f"cellsize 1\n{rows}\n")
+    monkeypatch.chdir(tmp_path)
+    text = ('[case]\ndim = 2\nscene = "lake"\n[domain]\nx = [0.0, 400.0]\ny = [0.0, 60.0]\n'
+            '[bed]\ndem = "wide.asc"\n[lake]\neta = 0.5\n[particles]\nspacing = 2.0\n'
+            '[run]\nt_end = 1.0\n')
+    X, Y, B, _ = _bed_map(text)
+    assert B.shape == X.shape == (160, 160)
+    i, j = 80, 40
+    assert B[i, j] == pytest.approx(0.001 * (X[i, j] - 0.5) + 0.01 * (Y[i, j] - 0.5), abs=1e-9)
+    src = dem_source(tmp_path / "wide.asc")
+    assert src.cells_held < 0.25 * nx * ny
