@@ -352,12 +352,18 @@ class Simulation:
             ph.dlnh = ph.work = None            # (on every rank: the carried keys must agree)
             carried = self._carry(p, None)
         by_work = self.work_pending and not redist
-        if dom.rebalance_due(self.step, redist) or by_work:
+        # strips about to be outgrown by their ghost layer (a film spreading, supports growing)
+        # widen now, not fail at the next solve
+        widen = dom.tight() and not redist
+        if dom.rebalance_due(self.step, redist) or by_work or widen:
             # shared by work: the kernel terms of each particle's last solve, when it has one
             # (not the new particles of a redistribution: those go by count, and by work the
             # step after, once solved)
             work = carried.get("_work") if self.balance_work and not redist else None
-            carried = dom.rebalance(carried, p.x, weights=work, min_width=self._ghost_width())
+            need = self._ghost_width()
+            if widen:        # wide enough for the layer as it grows: half again the last one
+                need = max(need, 1.5 * float(dom.last_halo.max()))
+            carried = dom.rebalance(carried, p.x, weights=work, min_width=need)
             p = Particles.from_dict(carried)
             ph.dlnh = carried.get("_dlnh")
             self.rebalances += 1

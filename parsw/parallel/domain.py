@@ -99,6 +99,7 @@ class Domain:
                 raise DecompositionError(
                     f"ghost layer of {seam:.4g} m at the periodic seam is wider than an end strip "
                     f"({min(strip[0], strip[-1]):.4g} m): use fewer ranks or a finer resolution")
+        self.last_halo = (np.concatenate([[seam], halo]) if self.ring else halo).copy()
         for e, w in enumerate(halo, start=1):
             if w > strip[e - 1] or w > strip[e]:
                 raise DecompositionError(
@@ -333,6 +334,43 @@ class Domain:
             edges[r] = self.weighted_quantile(xs, ws, r * total / self.size) if total > 0 else 0.0
         return edges
 
+    def tight(self, margin=1.2):
+        """Whether the last ghost layers (edge_widths) came within 1/margin of a strip beside
+        them: the strips should widen before the layer outgrows one (the same answer on every
+        rank: the widths are allgathered)."""
+        halo = getattr(self, "last_halo", None)
+        if halo is None or self.size < 2:
+            return False
+        w = self.strip_widths(self.edges)
+        if self.ring:        # entry 0: the seam (between the last strip and strip 0), e: edge e
+            beside = np.minimum(np.roll(w, 1), w)
+        else:
+            beside = np.minimum(w[:-1], w[1:])
+        return bool(np.any(margin * halo > beside))
+
+    def widened(self, edges, min_width):
+        """`edges` moved as little as possible so that every strip is at least min_width wide
+        (the end strips of an open decomposition are unbounded): edges pushed right where a strip
+        is too narrow, then left from the other end. Where the domain is too short for that the
+        result still has a narrow strip (the solve then refuses)."""
+        e = np.array(edges, dtype=np.float64)
+        if self.ring:
+            x0, x1 = self.x_period
+            lo, hi = x0, x1
+        else:
+            lo, hi = -np.inf, np.inf
+        prev = lo
+        for r in range(1, self.size):
+            if np.isfinite(prev) and e[r] < prev + min_width:
+                e[r] = prev + min_width
+            prev = e[r]
+        nxt = hi
+        for r in range(self.size - 1, 0, -1):
+            if np.isfinite(nxt) and e[r] > nxt - min_width:
+                e[r] = nxt - min_width
+            nxt = e[r]
+        return e if np.all(np.diff(e[1:-1]) >= 0) else np.array(edges, dtype=np.float64)
+
     def strip_widths(self, edges):
         """Width of each strip between `edges` (inf for an open end strip; on a ring the end
         strips end at the period's ends)."""
@@ -348,13 +386,15 @@ class Domain:
         quantiles of all x, found by reductions: balanced_edges), or with `weights` (a cost per
         particle) the same work (weighted_edges), and send every particle to its new owner,
         however far. Strips narrower than min_width (the ghost layer the next solve needs) are
-        never made: the first of the work edges, the count edges and the edges as they are whose
-        strips are all at least that wide is taken (the edges as they are when none is). Collective; returns this rank's new fields dict (received blocks in
+        never made: the work edges or else the count edges, each widened where a strip is too
+        narrow (widened), whichever first has every strip at least that wide, else the edges as
+        they are. Collective; returns this rank's new fields dict (received blocks in
         source-rank order)."""
         if weights is not None and not self.sum(float(np.sum(weights))) > 0.0:
             weights = None                     # no work known anywhere: by count
         choices = ([self.weighted_edges(x, weights)] if weights is not None else []) + \
-            [self.balanced_edges(x), self.edges.copy()]
+            [self.balanced_edges(x)]
+        choices = [self.widened(c, min_width) for c in choices] + [self.edges.copy()]
         ok = [c for c in choices if np.all(self.strip_widths(c) >= min_width)]
         self.edges = ok[0] if ok else choices[-1]
         owner = owner_of(x, self.edges)

@@ -28,3 +28,25 @@ def test_hard_cases_run_through_on_strips(text):
     assert sim.step == ser.step
     x_par = sim.domain.max(float(sim.state.x.max()) if sim.state.n else -np.inf)
     assert x_par == pytest.approx(float(ser.state.x.max()), abs=1e-6)
+
+
+def test_strips_widen_before_a_spreading_film_outgrows_them():
+    # the colliding fronts from the count-balanced set-up: the reservoir's strips (50 m at 2
+    # ranks) are outgrown by the ghost layer of the thin film as it spreads (52 m at t = 4.2 s,
+    # which stopped the run before): the strips widen when the layer comes within 1/1.2 of one,
+    # and the run ends as the 1-rank run does
+    comm = MPI.COMM_WORLD
+    if comm.Get_size() > 2:
+        pytest.skip("a 400 m ring has room for two strips of this film's ghost layer")
+    case = text_case(COLLIDE)
+    sim = Simulation(case, comm=comm.Dup())
+    first = sim.domain.strip_widths(sim.domain.edges).min()
+    v0 = sim.total("volume")
+    sim.run()
+    assert abs(sim.total("volume") / v0 - 1.0) < 1e-13
+    assert sim.rebalances >= 2
+    assert sim.domain.strip_widths(sim.domain.edges).min() > first
+    ser = Simulation(case, comm=MPI.COMM_SELF.Dup()).run()
+    assert sim.step == ser.step
+    x_par = sim.domain.max(float(sim.state.x.max()) if sim.state.n else -np.inf)
+    assert x_par == pytest.approx(float(ser.state.x.max()), abs=1e-6)
