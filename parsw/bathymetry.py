@@ -252,9 +252,8 @@ class DemRaster:
     def hold_columns(self, x_lo, x_hi):
         """Hold the DEM's columns over [x_lo, x_hi] (all rows) instead of the last ones held
         (a rank's strip, anew when the strips move)."""
-        a = 0 if not np.isfinite(x_lo) else int(np.floor((x_lo - self.x0) / self.cell)) - self.PAD
-        b = self.nx if not np.isfinite(x_hi) else int(np.floor((x_hi - self.x0) / self.cell)) + 2 + self.PAD
-        a, b = max(a, 0), min(max(b, a + 1), self.nx)
+        from parsw.io.raster import column_span
+        a, b = column_span(self.x0, self.cell, self.nx, x_lo, x_hi, self.PAD)
         if self.held is not None and self.held[0][:2] == (a, b):
             return
         self.held = self._read(a, b, 0, self.ny)

@@ -76,10 +76,8 @@ class MapColumns:
         self.cells_read = 0
 
     def _columns(self, x_lo, x_hi):
-        a = 0 if not np.isfinite(x_lo) else int(np.floor((x_lo - self.x0) / self.cell)) - self.PAD
-        b = self.nx if not np.isfinite(x_hi) else int(np.floor((x_hi - self.x0) / self.cell)) + 2 + self.PAD
-        a = min(max(a, 0), self.nx - 1)
-        return a, min(max(b, a + 1), self.nx)
+        from parsw.io.raster import column_span
+        return column_span(self.x0, self.cell, self.nx, x_lo, x_hi, self.PAD)
 
     def _read(self, a, b):
         from parsw.io.raster import read_raster_window
@@ -107,6 +105,25 @@ class MapColumns:
         return z, self.x0 + a * self.cell
 
 
+class MapGrid:
+    """A whole Manning map in memory, (z, x0, y0, cell) with NaN for NODATA (tests, scripts),
+    behind the interface of MapColumns."""
+
+    def __init__(self, grid, fill):
+        z, x0, y0, cell = grid
+        z = np.asarray(z, dtype=float)
+        # NODATA is the scalar: for the holding cell and for a bilinear neighbour alike
+        self.z = np.ascontiguousarray(np.where(np.isnan(z), float(fill), z))
+        self.nx, self.ny = self.z.shape
+        self.x0, self.y0, self.cell = float(x0), float(y0), float(cell)
+
+    def hold(self, x_lo, x_hi):
+        """(all of it is held)"""
+
+    def grid_for(self, x):
+        return self.z, self.x0
+
+
 class FrictionMap:
     """Manning n at any points of a case's domain (module docstring): the scalar `manning`,
     a map grid = (z, x0, y0, cell) or None (z[ix, iy] cell-centred, NaN for NODATA, (x0, y0) the
@@ -122,43 +139,31 @@ class FrictionMap:
         self.dim = dim
         self.sampling = sampling
         self.zones = [(float(n), np.asarray(v, dtype=float)) for n, v in zones]
-        self.grid = None
-        self.source = source
-        if source is not None:
-            self.x0, self.y0, self.cell = source.x0, source.y0, source.cell
-            self.shape = (source.nx, source.ny)
-            self.grid = "columns"
-        if grid is not None:
-            z, x0, y0, cell = grid
-            z = np.asarray(z, dtype=float)
-            # NODATA is the scalar: for the holding cell and for a bilinear neighbour alike
-            self.z = np.ascontiguousarray(np.where(np.isnan(z), self.manning, z))
-            self.x0, self.y0, self.cell = float(x0), float(y0), float(cell)
-            self.grid = (self.z, self.x0, self.y0, self.cell)
-            self.shape = self.z.shape
+        self.source = MapGrid(grid, self.manning) if grid is not None else source
 
     @property
     def uniform(self):
         """The one n of the whole domain (the scalar) when there is neither a map nor a zone;
         None when n varies (a map or zones: n_at says where)."""
-        return self.manning if self.grid is None and not self.zones else None
+        return self.manning if self.source is None and not self.zones else None
 
     def extent(self):
         """(x_lo, x_hi, y_lo, y_hi): the outer edges of the map's cells."""
-        nx, ny = self.shape
-        h = 0.5 * self.cell
-        return (self.x0 - h, self.x0 + (nx - 1) * self.cell + h,
-                self.y0 - h, self.y0 + (ny - 1) * self.cell + h)
+        m = self.source
+        h = 0.5 * m.cell
+        return (m.x0 - h, m.x0 + (m.nx - 1) * m.cell + h,
+                m.y0 - h, m.y0 + (m.ny - 1) * m.cell + h)
 
     def n_at(self, x, y):
         """Manning n at the points (x, y) (arrays; y is not read in 1D), a new float64 array."""
         x = np.ascontiguousarray(x, dtype=float)
         out = np.full(x.shape, self.manning)
-        if self.grid is not None:
+        m = self.source
+        if m is not None:
             from parsw.kernels.raster import bilinear, nearest
             sample = nearest if self.sampling == "nearest" else bilinear
             yy = (np.ascontiguousarray(y, dtype=float) if self.dim == 2
-                  else np.full(x.shape, self.y0))
+                  else np.full(x.shape, m.y0))
             lo_x, hi_x, lo_y, hi_y = self.extent()
             on = (x >= lo_x) & (x <= hi_x)
             if self.dim == 2:
@@ -166,12 +171,9 @@ class FrictionMap:
             if on.any():
                 idx = None if on.all() else np.flatnonzero(on)
                 px, py = (x, yy) if idx is None else (x[idx], yy[idx])
-                if self.source is not None:
-                    z, x0 = self.source.grid_for(px)
-                else:
-                    z, x0 = self.z, self.x0
+                z, x0 = m.grid_for(px)
                 vals = out if idx is None else np.empty(idx.size)
-                sample(z, x0, self.y0, self.cell, self.cell, px, py, vals)
+                sample(z, x0, m.y0, m.cell, m.cell, px, py, vals)
                 if idx is not None:
                     out[idx] = vals
         if self.zones:

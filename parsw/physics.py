@@ -67,7 +67,7 @@ class ShallowWater:
         self.num = Sph(self.kind, self.dim, float(self.g), float(v.alpha), float(v.beta),
                        float(v.eps), float(v.switch_pair) if v.switch != "off" else 0.0)
         self.lmax = None
-        self.work = None          # per owned particle, kernel terms of the last solve (solve)
+        self.cost = None          # per owned particle, (depth terms, neighbours) of the last solve
         self.narrow_halo = True   # halos at the strip edges from the particles near them (solve)
         self.dlnh = None          # d ln h / dt of the owned particles at the last evaluation
         self.stats = dict(evaluations=0, depth_s=0.0, force_s=0.0, ghost_s=0.0, renorm_s=0.0, pairs=0,
@@ -202,9 +202,7 @@ class ShallowWater:
             if near is not None and rounds >= MAX_NARROW_ROUNDS:
                 near = None            # (never seen) the full widths: the loop of l_max alone
         self.cell = grid.cell
-        # each particle's work in kernel terms: its depth terms and its force pairs (the
-        # neighbours of the final l, FORCE_TERMS terms each): what work-balanced strips weigh
-        self.work = cost[:, 0] + FORCE_TERMS * cost[:, 1]
+        self.cost = cost
         st["depth_terms"] += int(cost[:, 0].sum())
         st["force_neighbours"] += int(cost[:, 1].sum())
         if dom.any(nfail > 0):
@@ -212,6 +210,14 @@ class ShallowWater:
                                   f"{self.maxiter} iterations for some particles")
         st["nr_iter_max"] = max(st["nr_iter_max"], worst)
         return plan, xl, yl, ml, grid
+
+    @property
+    def work(self):
+        """Each owned particle's work in kernel terms at the last solve (None before one): its
+        depth terms and its force pairs (the neighbours of the final l, FORCE_TERMS terms
+        each). What work-balanced strips weigh."""
+        c = self.cost
+        return None if c is None else c[:, 0] + FORCE_TERMS * c[:, 1]
 
     def evaluate(self, p, dt=0.0):
         """Solve the depth of the owned particles at their current positions (updates p.depth,

@@ -80,7 +80,7 @@ class Simulation:
                            edges=self.domain.edges)
             mine = Particles.from_dict(d)
         self.physics = ShallowWater(case, self.domain)
-        self._hold_dem()
+        self._hold_columns()
         self.redistribution = Redistribution(case, self.physics, self.domain)
         self.beta_max = self.residual_max = None
         self._strip_rasters = []          # the well-balancing rasters, held in strips
@@ -219,7 +219,7 @@ class Simulation:
     def _refresh_windows(self):
         """After the strips moved: the DEM's columns and every strip raster's window anew
         (collective)."""
-        self._hold_dem()
+        self._hold_columns()
         for sr, install in self._strip_rasters:
             install(self._window(sr))
 
@@ -243,10 +243,11 @@ class Simulation:
             return total
         return out
 
-    def _hold_dem(self):
-        """The DEM's (and a Manning map's) columns under this rank's strip and a few smoothing lengths beyond (set-up
-        and after every rebalance); a read beyond them (a particle that travelled further, a
-        buffer side's band) reads a tile of its own (bathymetry.DemRaster)."""
+    def _hold_columns(self):
+        """The DEM's and a Manning map's columns under this rank's strip and a few smoothing
+        lengths beyond (set-up and after every rebalance); a read beyond them (a particle that
+        travelled further, a buffer side's band) reads a tile or window of its own
+        (bathymetry.DemRaster, friction.MapColumns)."""
         from parsw.bathymetry import hold_dem
         dom = self.domain
         margin = 2.0 * self.physics.l0 + 4.0 * self.case.particles.spacing
@@ -349,7 +350,7 @@ class Simulation:
             if dom.rank == 0:
                 self.ledger["remapped"] += self.redistribution.last["volume_change"]
             acc = None                          # new particles: evaluate them
-            ph.dlnh = ph.work = None            # (on every rank: the carried keys must agree)
+            ph.dlnh = ph.cost = None            # (on every rank: the carried keys must agree)
             carried = self._carry(p, None)
         by_work = self.work_pending and not redist
         # strips about to be outgrown by their ghost layer (a film spreading, supports growing)
@@ -386,8 +387,8 @@ class Simulation:
         ph = self.physics
         if ph.dlnh is not None and ph.dlnh.shape[0] == p.n:
             d["_dlnh"] = ph.dlnh
-        if self.balance_work and ph.work is not None and ph.work.shape[0] == p.n:
-            d["_work"] = ph.work.astype(np.float64)
+        if self.balance_work and ph.cost is not None and ph.cost.shape[0] == p.n:
+            d["_work"] = ph.work
         if acc is not None:
             d["_ax"], d["_ay"] = acc
             if ph.grad is not None:
@@ -427,8 +428,12 @@ class Simulation:
 
     def imbalance(self):
         """Largest rank's particle count over the mean (1 = perfectly balanced)."""
-        counts = self.domain.comm.allgather(self.state.n)
-        return max(counts) / max(sum(counts) / len(counts), 1e-300)
+        return self._max_over_mean(self.state.n)
+
+    def _max_over_mean(self, mine):
+        """Collective: the largest rank's `mine` over the mean of all ranks' (1 = balanced)."""
+        every = self.domain.comm.allgather(float(mine))
+        return max(every) / max(sum(every) / len(every), 1e-300)
 
     def _ghost_width(self):
         """The narrowest strip a rebalancing may make (collective): the full ghost layer of the
@@ -442,8 +447,7 @@ class Simulation:
         """Largest rank's work (the kernel terms of its particles' last solve: what balance =
         "work" shares) over the mean (1 = perfectly balanced). Collective."""
         w = self.physics.work
-        work = self.domain.comm.allgather(float(w.sum()) if w is not None else 0.0)
-        return max(work) / max(sum(work) / len(work), 1e-300)
+        return self._max_over_mean(w.sum() if w is not None else 0.0)
 
     def count(self):
         return self.domain.sum(self.state.n)

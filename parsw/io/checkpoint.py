@@ -57,7 +57,7 @@ def write_checkpoint(path, sim, case_text, output_state, parallel=None):
     attrs = dict(time=sim.t, step=sim.step, case=case_text, n_ranks=comm.Get_size(), format=FORMAT,
                  schedule=json.dumps(output_state.get("schedule", {})),
                  water=json.dumps(sim.water_state()),
-                 work_pending=int(bool(getattr(sim, "work_pending", False))))
+                 work_pending=int(sim.work_pending))
     write_blocks(path, comm, blocks, attrs=attrs, extra=extra, parallel=parallel)
 
 

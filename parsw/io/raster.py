@@ -59,6 +59,16 @@ def raster_header(path, what=None):
     return nc, nr, x0, y0, cell
 
 
+def column_span(x0, cell, nx, x_lo, x_hi, pad):
+    """(a, b): the raster columns a .. b - 1 (cell centres x0 + i cell, nx of them) that cover
+    [x_lo, x_hi] with a bilinear stencil, `pad` columns more either side, clipped to the raster
+    (an infinite bound: to its end)."""
+    a = 0 if not np.isfinite(x_lo) else int(np.floor((x_lo - x0) / cell)) - pad
+    b = nx if not np.isfinite(x_hi) else int(np.floor((x_hi - x0) / cell)) + 2 + pad
+    a = min(max(a, 0), nx - 1)
+    return a, min(max(b, a + 1), nx)
+
+
 def read_raster_window(path, ix0, ix1, iy0, iy1):
     """z[ix0:ix1, iy0:iy1] of a raster file (the z[ix, iy] convention, iy from the south), NaN
     for NODATA, reading only those rows and columns (GeoTIFF: a window; ESRI ASCII: the rows in

@@ -40,6 +40,7 @@ class Domain:
         self.x_period = boundaries.x_period
         self.y_range = boundaries.y_range
         self.rebalance_every = rebalance_every
+        self.last_halo = None      # the ghost layers of the last ghost plan (edge_widths; tight)
         self.left = self.rank - 1 if self.rank > 0 else None
         self.right = self.rank + 1 if self.rank < self.size - 1 else None
         self.ring = self.x_period is not None and self.size > 1
@@ -88,11 +89,8 @@ class Domain:
         reaches, lefts, rights = rows[:, 0], rows[:, 1], rows[:, 2]
         full = np.maximum(reaches[:-1], reaches[1:]) + drift          # edges 1..size-1
         halo = np.minimum(np.maximum(rights[:-1], lefts[1:]) + drift, full)
-        strip = np.diff(self.edges)                                  # inf for the end strips
+        strip = self.strip_widths(self.edges)
         if self.ring:
-            x0, x1 = self.x_period
-            strip[0] = self.edges[1] - x0
-            strip[-1] = x1 - self.edges[-2]
             seam_full = max(reaches[0], reaches[-1]) + drift
             seam = min(max(lefts[0], rights[-1]) + drift, seam_full)
             if seam > strip[0] or seam > strip[-1]:
@@ -338,7 +336,7 @@ class Domain:
         """Whether the last ghost layers (edge_widths) came within 1/margin of a strip beside
         them: the strips should widen before the layer outgrows one (the same answer on every
         rank: the widths are allgathered)."""
-        halo = getattr(self, "last_halo", None)
+        halo = self.last_halo
         if halo is None or self.size < 2:
             return False
         w = self.strip_widths(self.edges)
