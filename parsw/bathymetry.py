@@ -223,8 +223,8 @@ def _read_dem(path):
 
 
 class DemRaster:
-    """A DEM read in tiles, never whole: a rank holds the columns of its strip (hold_columns,
-    all rows) and the small tiles that other reads ask for (a buffer side's band, set-up
+    """A DEM read in tiles, never whole: a rank holds the columns of its strip (hold, all
+    rows; the rows of its strip, all columns, where the strips run along y) and the small tiles that other reads ask for (a buffer side's band, set-up
     chunks), each read from the file when first needed (io/raster.read_raster_window). A tile
     serves the points whose bilinear stencil and central slopes lie inside it, so values and
     slopes equal the whole DEM's there. The same interface as Raster (value, values)."""
@@ -241,7 +241,7 @@ class DemRaster:
             raise BedError(str(e)) from None
         self.cy = self.cell
         self.source = str(path)
-        self.held = None           # the tile of hold_columns
+        self.held = None           # the tile of hold
         self.tiles = []            # other tiles, oldest first
         self.cells_read = 0
 
@@ -249,14 +249,20 @@ class DemRaster:
     def shape(self):
         return (self.nx, self.ny)
 
-    def hold_columns(self, x_lo, x_hi):
-        """Hold the DEM's columns over [x_lo, x_hi] (all rows) instead of the last ones held
-        (a rank's strip, anew when the strips move)."""
+    def hold(self, lo, hi, axis=0):
+        """Hold the DEM's columns over x in [lo, hi] (all rows; axis 1: its rows over y in
+        [lo, hi], all columns) instead of the last ones held (a rank's strip, anew when the
+        strips move)."""
         from parsw.io.raster import column_span
-        a, b = column_span(self.x0, self.cell, self.nx, x_lo, x_hi, self.PAD)
-        if self.held is not None and self.held[0][:2] == (a, b):
+        if axis == 0:
+            a, b = column_span(self.x0, self.cell, self.nx, lo, hi, self.PAD)
+            box = (a, b, 0, self.ny)
+        else:
+            a, b = column_span(self.y0, self.cy, self.ny, lo, hi, self.PAD)
+            box = (0, self.nx, a, b)
+        if self.held is not None and self.held[0] == box:
             return
-        self.held = self._read(a, b, 0, self.ny)
+        self.held = self._read(*box)
 
     def _read(self, ix0, ix1, iy0, iy1):
         from parsw.io.raster import read_raster_window
@@ -360,11 +366,12 @@ def dem_source(path):
     return _once(_SOURCES, path, DemRaster)
 
 
-def hold_dem(case, x_lo, x_hi):
-    """Hold the case's DEM (if any) over [x_lo, x_hi]: this rank's strip (or set-up block)."""
+def hold_dem(case, lo, hi, axis=0):
+    """Hold the case's DEM (if any) over x in [lo, hi] (axis 1: y): this rank's strip (or
+    set-up block)."""
     if case.bed.dem:
         from parsw.checks import beside_case
-        dem_source(beside_case(case.path, case.bed.dem)).hold_columns(x_lo, x_hi)
+        dem_source(beside_case(case.path, case.bed.dem)).hold(lo, hi, axis)
 
 
 class Bed:

@@ -399,11 +399,12 @@ class BufferSide(Side):
         vx, vy = (vn, vt) if self.axis == 0 else (vt, vn)
         return vx, (vy if self.dim == 2 else np.zeros_like(vx))
 
-    def buffer(self, lo, hi, width):
-        """The buffer particles this rank needs: along x sides all of them (the caller asks only
-        on the end strip), along y sides those with x in [lo - width, hi + width)."""
+    def buffer(self, lo, hi, width, strip_axis=0):
+        """The buffer particles this rank needs: of a side across the strips' axis all of them
+        (the caller asks only on the end strip), of a side along it those with the tangential
+        coordinate in the strip [lo - width, hi + width)."""
         sel = np.arange(self.bs.size)
-        if self.axis == 1:
+        if self.axis != strip_axis:
             sel = sel[(self.bt >= lo - width) & (self.bt < hi + width)]
         if sel.size == 0:
             return None
@@ -609,31 +610,51 @@ class Boundaries:
     @property
     def x_period(self):
         """(x_lo, x_hi) when the x ends are periodic, else None."""
-        return (self.x_lo.lo, self.x_lo.hi) if self.x_lo.kind == "periodic" else None
+        return self.period(0)
+
+    def period(self, axis):
+        """(lo, hi) of the axis (0: x, 1: y) when its sides are periodic, else None."""
+        lo = self.x_lo if axis == 0 else self.y_lo
+        return (lo.lo, lo.hi) if lo is not None and lo.kind == "periodic" else None
 
     @property
     def y_range(self):
-        return (self.y_lo.at, self.y_hi.at) if self.y_lo is not None else (0.0, 0.0)
+        return self.range(1)
+
+    def range(self, axis):
+        """(lo, hi) of the sides of an axis ((0, 0) for the y of a 1D channel)."""
+        lo, hi = (self.x_lo, self.x_hi) if axis == 0 else (self.y_lo, self.y_hi)
+        return (lo.at, hi.at) if lo is not None else (0.0, 0.0)
+
+    def across(self, axis):
+        """Whether the axis has sides (a 1D channel has none in y)."""
+        return (self.x_lo if axis == 0 else self.y_lo) is not None
 
     @staticmethod
-    def _holds(side, rank, size):
-        """Whether this rank holds an x side (the end strips), or any y side."""
-        if side.axis == 1:
+    def _holds(side, rank, size, strip_axis=0):
+        """Whether this rank holds a side: one across the strips' axis only on its end strip,
+        one along it on every strip."""
+        if side.axis != strip_axis:
             return True
         return rank == 0 if side.end == 0 else rank == size - 1
 
-    def image_groups(self, rank, size, width):
-        """The boundary image groups this rank adds to its ghosts, in order: the x sides it holds
-        (x_lo on the first strip, x_hi on the last; periodic x images only on a single rank,
-        the ring of strips does it otherwise), then the y sides (every strip)."""
+    def image_groups(self, rank, size, width, strip_axis=0):
+        """The boundary image groups this rank adds to its ghosts, in order: the sides across the
+        strips' axis it holds (the low one on the first strip, the high one on the last;
+        periodic images only on a single rank, the ring of strips does it otherwise), then the
+        sides along it (every strip)."""
         groups = []
-        for side in (self.x_lo, self.x_hi):
+        ends = (self.x_lo, self.x_hi) if strip_axis == 0 else (self.y_lo, self.y_hi)
+        along = (self.y_lo, self.y_hi) if strip_axis == 0 else (self.x_lo, self.x_hi)
+        for side in ends:
+            if side is None:
+                continue
             holds = rank == 0 if side.end == 0 else rank == size - 1
             if side.kind == "periodic":
                 holds = size == 1
             if holds and (g := side.image_group(width)) is not None:
                 groups.append(g)
-        for side in (self.y_lo, self.y_hi):
+        for side in along:
             if side is not None and (g := side.image_group(width)) is not None:
                 groups.append(g)
         return groups
@@ -684,13 +705,13 @@ class Boundaries:
                                                    + np.abs(s.vt[wet])))))
         return t
 
-    def buffer_rows(self, rank, size, lo, hi, width):
+    def buffer_rows(self, rank, size, lo, hi, width, strip_axis=0):
         """The buffer particles this rank adds to its local arrays (Buffer or None); lo, hi: its
-        strip (finite ends for the end strips)."""
+        strip along strip_axis (finite ends for the end strips)."""
         if not self.buffers:
             return None
-        return Buffer.join([b for s in self.buffers if self._holds(s, rank, size)
-                            and (b := s.buffer(lo, hi, width)) is not None])
+        return Buffer.join([b for s in self.buffers if self._holds(s, rank, size, strip_axis)
+                            and (b := s.buffer(lo, hi, width, strip_axis)) is not None])
 
     def update(self, p, bed_at, t, comm, bed_points=None):
         """The buffer state of every buffer side at time t from the fluid next to it (collective:
@@ -739,14 +760,15 @@ class Boundaries:
             s.refill()                    # rows where a column got wet (and at the start)
             k += n
 
-    def exchange(self, fields, dt, rank, size, edges, next_gid, comm):
+    def exchange(self, fields, dt, rank, size, edges, next_gid, comm, strip_axis=0):
         """Water through the buffer sides over a step of dt (collective). Owned particles (the
         dict of fields that migrates) that crossed a buffer side outwards leave the fluid and
         join that side's buffer (booked as volume out; every rank's leavers are gathered so
         that all ranks keep the same buffers); buffer particles that crossed it inwards become
         particles of the rank that owns their place (booked as volume in; global ids from
-        next_gid on in side and buffer order, the same whatever the strips). Returns (fields,
-        particles created over all ranks, volume in, volume out) (the volumes this rank's)."""
+        next_gid on in side and buffer order, the same whatever the strips; strip_axis: the
+        axis the strips are cut along). Returns (fields, particles created over all ranks,
+        volume in, volume out) (the volumes this rank's)."""
         from parsw.parallel.strips import owner_of
         sides = self.buffers
         x, y = fields["x"], fields["y"]
@@ -776,8 +798,8 @@ class Boundaries:
             order = np.arange(n_created, n_created + n)
             n_created += n
             px, py = s.place(-come["s"], come["t"])
-            mine = (np.full(n, self._holds(s, rank, size)) if s.axis == 0
-                    else owner_of(px, edges) == rank)
+            mine = (np.full(n, self._holds(s, rank, size, strip_axis)) if s.axis == strip_axis
+                    else owner_of(px if strip_axis == 0 else py, edges) == rank)
             if mine.any():
                 new.append((s, {k: v[mine] for k, v in come.items()}, px[mine], py[mine],
                             next_gid + order[mine]))

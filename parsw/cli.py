@@ -141,11 +141,13 @@ def _last_h5_of(xdmf):
 def dry_run(case, comm):
     """What a run of `case` would be: particles, memory, physics (rank 0 prints)."""
     from parsw.config import BYTES_PER_NODE, BYTES_PER_PARTICLE, lattice_nodes
-    from parsw.parallel.initial import column_counts
+    from parsw.parallel.initial import line_counts, strip_axis
     from parsw.scenes import EmptyScene, check_not_empty, rest_level
     try:               # counted column by column over the ranks: no rank makes them all
-        n = int(column_counts(case, comm)[0].sum())
+        columns, rows = line_counts(case, comm)
+        n = int(columns[0].sum())
         check_not_empty(case, n)
+        axis = strip_axis(case, columns, rows)
     except EmptyScene as e:
         return _fail(comm, str(e))
     if comm.Get_rank() != 0:
@@ -179,6 +181,8 @@ def dry_run(case, comm):
         f"redistribution: " + (f"every {rd.every} steps" if rd.every else "off")
         + (f", at disorder {rd.disorder:g}" if rd.disorder else ""),
         f"boundaries: {sides}; {len(case.obstacles)} obstacle(s); {len(case.gauges)} gauge(s)",
+        f"parallel: strips along {'xy'[axis]} ([parallel] axis = {case.parallel.axis}), balanced "
+        f"by {case.parallel.balance}",
         f"run: to t = {case.run.t_end:g} s" + (f", wall limit {case.run.wall_limit:g} s"
                                               if case.run.wall_limit else ""),
     ]
@@ -301,7 +305,7 @@ def _run(case, out, comm, restart_path, quiet):
         print(f"well-balancing {wb['state']} ({wb['form']} momentum){extra}", flush=True)
     output = Output(case, out, sim.domain.comm, case_text, bed=bed,
                     bed_points=sim.bed_points if bed is not None else None,
-                    edges=sim.domain.edges)
+                    edges=sim.domain.edges, axis=sim.domain.axis)
     if restart is None:
         output.begin(sim)
     else:

@@ -143,6 +143,11 @@ SCHEMA = {
                     "kernel terms of each particle's last depth solve and force sweep (the strips "
                     "move one step after every set-up, restart or redistribution, once the new "
                     "particles' work is known), or \"count\", the particles"),
+        "axis": (choice("x", "y", "auto"), "auto", "the axis the ranks' strips are cut along: "
+                 "\"x\" (strips side by side in x), \"y\", or \"auto\", the longer extent of the "
+                 "wet area at t = 0 (a valley or coast running north-south is cut across its length, "
+                 "not its narrow side); always x in 1D; a restart keeps the axis of the run it "
+                 "continues"),
     },
     "redistribution": {
         "every": (int_in(0, 10**9), None, "steps between redistributions of the particles on the "
@@ -462,6 +467,8 @@ def _check_sides(c):
     p = c.path
     if c.case.dim == 1 and (c.domain.y_lo is not None or c.domain.y_hi is not None):
         raise _err(p, "[domain] y_lo / y_hi", "a 1D case has no y sides; remove the keys")
+    if c.case.dim == 1 and c.parallel.axis == "y":
+        raise _err(p, "[parallel] axis = 'y'", "\"x\" or \"auto\" (a 1D channel is cut along x)")
     if c.case.dim == 2 and (c.domain.y_lo == "periodic") != (c.domain.y_hi == "periodic"):
         raise _err(p, f"[domain] y_lo = {c.domain.y_lo!r}, y_hi = {c.domain.y_hi!r}",
                    "expected both periodic or neither (a periodic pair of sides)")

@@ -4,7 +4,8 @@ first time the depth there exceeded `output.arrival_depth`) and the wet duration
 time during which it exceeded it).
 
 The raster is held in strips like the particles: each rank keeps the columns of cells whose
-centres lie in its strip (its own) and a margin either side that its particles' footprints can
+centres lie in its strip (its own; the rows where the strips run along y, the raster then held
+as its transpose, lines first) and a margin either side that its particles' footprints can
 reach. Every step each rank raises the cells under its own particles (kernels/raster.py) in its
 window; the margins' partial maxima are folded onto the columns' owners (a maximum of maxima; the
 arrival is kept as the maximum of -t, so that it reduces the same way) before any output and
@@ -72,10 +73,11 @@ class FloodMap:
     output and whenever the strips move). Nothing on a rank, and no message, is as large as the
     whole raster; one rank holds it all."""
 
-    def __init__(self, case, comm=None, edges=None, margin=None):
+    def __init__(self, case, comm=None, edges=None, margin=None, axis=0):
         """comm, edges: the ranks and their strips (None: one rank, the whole raster); margin:
         how far [m] beyond its strip a rank's particles mark cells (default: twice the largest
-        smoothing length plus two cells: a step's travel plus a footprint)."""
+        smoothing length plus two cells: a step's travel plus a footprint); axis: the strips'
+        (0: x, the raster held by columns; 1: y, by rows)."""
         d = case.domain
         self.dim = case.case.dim
         self.prj = None            # the DEM's projection (.prj text), written beside each grid
@@ -95,6 +97,10 @@ class FloodMap:
         else:                      # a channel: one row of cells centred on y = 0
             self.y0 = -0.5 * self.cell
             self.ny = 1
+        self.axis = axis
+        # the lines along the strips' axis (columns, or rows) and the cells across them
+        self.nl, self.nt = (self.nx, self.ny) if axis == 0 else (self.ny, self.nx)
+        self.l0, self.t0 = (self.x0, self.y0) if axis == 0 else (self.y0, self.x0)
         self.arrival_depth = case.output.arrival_depth
         self.raster_format = case.output.raster_format
         if margin is None:
@@ -105,31 +111,31 @@ class FloodMap:
         self.comm = MPI.COMM_SELF if comm is None else comm
         self.rank, self.size = self.comm.Get_rank(), self.comm.Get_size()
         self.edges = None
-        self.layers = np.zeros((len(MAXIMA), 0, self.ny))
-        self.wet_duration = np.zeros((0, self.ny))
+        self.layers = np.zeros((len(MAXIMA), 0, self.nt))
+        self.wet_duration = np.zeros((0, self.nt))
         self.wa = self.wb = self.ca = self.cb = 0
         self._place(np.array([-np.inf, np.inf] if edges is None else edges, dtype=float))
 
     # -- the strips ---------------------------------------------------------------------------
     def _owned(self, edges):
-        """[(ca, cb)] per rank: the columns whose centres lie in each strip."""
-        centres = self.x0 + (np.arange(self.nx) + 0.5) * self.cell
+        """[(ca, cb)] per rank: the lines (columns, or rows) whose centres lie in each strip."""
+        centres = self.l0 + (np.arange(self.nl) + 0.5) * self.cell
         cut = np.searchsorted(centres, edges[1:-1], side="left")
-        bounds = np.concatenate([[0], cut, [self.nx]]).astype(int)
+        bounds = np.concatenate([[0], cut, [self.nl]]).astype(int)
         return [(int(bounds[r]), int(bounds[r + 1])) for r in range(len(edges) - 1)]
 
     def _place(self, edges):
         """Take the strips `edges` with empty layers (the first placement)."""
         self.edges = edges
-        self.owned = self._owned(edges) if self.size > 1 else [(0, self.nx)]
+        self.owned = self._owned(edges) if self.size > 1 else [(0, self.nl)]
         self.ca, self.cb = self.owned[self.rank]
         self.wa = max(self.ca - self.margin, 0) if self.size > 1 else 0
-        self.wb = min(self.cb + self.margin, self.nx) if self.size > 1 else self.nx
-        if self.cb == self.ca:          # a strip without columns: no window
+        self.wb = min(self.cb + self.margin, self.nl) if self.size > 1 else self.nl
+        if self.cb == self.ca:          # a strip without lines: no window
             self.wa = self.wb = self.ca
-        self.layers = np.full((len(MAXIMA), self.wb - self.wa, self.ny), -np.inf)
-        self.wet_duration = np.zeros((self.wb - self.wa, self.ny))
-        self._wet = np.empty((1, self.wb - self.wa, self.ny))
+        self.layers = np.full((len(MAXIMA), self.wb - self.wa, self.nt), -np.inf)
+        self.wet_duration = np.zeros((self.wb - self.wa, self.nt))
+        self._wet = np.empty((1, self.wb - self.wa, self.nt))
         windows = self.comm.allgather((self.wa, self.wb)) if self.size > 1 else [(self.wa, self.wb)]
         # the wet marks: my window's part in another's columns goes to that rank; the other
         # windows' parts in my columns come here
@@ -181,16 +187,17 @@ class FloodMap:
         # "arrival" over water wet from the start, where the raster is finer than the particles)
         reach = (np.sqrt(0.5) if self.dim == 2 else 0.5) * spacing
         self._check_window(p, np.maximum(reach, p.hsml))
-        x0 = self.x0 + self.wa * self.cell
+        l0 = self.l0 + self.wa * self.cell
         nw = self.wb - self.wa
+        a, b = (p.x, p.y) if self.axis == 0 else (p.y, p.x)     # along the lines, across
         if nw > 0:
-            raster_max(p.x, p.y, values, reach, p.n, x0, self.y0, self.cell, nw, self.ny,
+            raster_max(a, b, values, reach, p.n, l0, self.t0, self.cell, nw, self.nt,
                        self.layers)
         if dt > 0.0:
             self._wet.fill(0.0)
             wet = (p.depth > self.arrival_depth).astype(float)[None, :]
             if nw > 0:
-                raster_max(p.x, p.y, wet, p.hsml, p.n, x0, self.y0, self.cell, nw, self.ny,
+                raster_max(a, b, wet, p.hsml, p.n, l0, self.t0, self.cell, nw, self.nt,
                            self._wet)
             mask = self._wet[0] > 0.0
             own = slice(self.ca - self.wa, self.cb - self.wa)
@@ -203,9 +210,10 @@ class FloodMap:
         """A particle marking cells beyond this rank's window would be lost: refuse."""
         if p.n == 0 or self.size == 1:
             return
-        lo = self.x0 + self.wa * self.cell if self.wa > 0 else -np.inf
-        hi = self.x0 + self.wb * self.cell if self.wb < self.nx else np.inf
-        if float((p.x - reach).min()) < lo or float((p.x + reach).max()) > hi:
+        lo = self.l0 + self.wa * self.cell if self.wa > 0 else -np.inf
+        hi = self.l0 + self.wb * self.cell if self.wb < self.nl else np.inf
+        c = p.x if self.axis == 0 else p.y
+        if float((c - reach).min()) < lo or float((c + reach).max()) > hi:
             from parsw.parallel.domain import DecompositionError
             raise DecompositionError(
                 f"flood map: particles of rank {self.rank} reach cells beyond its window "
@@ -217,7 +225,7 @@ class FloodMap:
         from parsw.parallel.mpi import MPI
         reqs, bufs = [], []
         for s, a, b in self._recv:
-            buf = np.empty((b - a, self.ny), np.uint8)
+            buf = np.empty((b - a, self.nt), np.uint8)
             bufs.append((a, buf))
             reqs.append(self.comm.Irecv(buf, source=s, tag=31))
         for s, a, b in self._send:
@@ -232,14 +240,15 @@ class FloodMap:
 
     # -- output -------------------------------------------------------------------------------
     def own_layers(self):
-        """{layer: (columns, ny) array} of this rank's own columns as kept (the maxima -inf where
+        """{layer: (lines, cells across) array} of this rank's own lines (columns (., ny), or
+        rows (., nx) for strips along y) as kept (the maxima -inf where
         never wet, the arrival as -t; the wet duration as it is): call after fold()."""
         own = slice(self.ca - self.wa, self.cb - self.wa)
         return dict(zip(MAXIMA, self.layers[:, own].copy()),
                     wet_duration=self.wet_duration[own].copy())
 
     def own_maps(self):
-        """{name: (columns, ny) array} of this rank's own columns, NaN where never wet (never
+        """{name: (lines, cells across) array} of this rank's own lines, NaN where never wet (never
         arrived; the wet duration NaN where never arrived): call after fold()."""
         g = self.own_layers()
         maps = {k: np.where(np.isfinite(v), v, np.nan) for k, v in g.items()}
@@ -257,11 +266,13 @@ class FloodMap:
         self.fold()
         maps = self.own_maps()
         h5 = out / "flood.h5"
-        write_columns(h5, self.comm, {k: v.T for k, v in maps.items()}, self.ca, self.nx,
+        # (ny, nx) datasets: each rank writes its columns, or its rows for strips along y
+        write_columns(h5, self.comm, {k: (v.T if self.axis == 0 else v) for k, v in maps.items()},
+                      self.ca, self.nl,
                       attrs=dict(x0=self.x0, y0=self.y0, cell=self.cell,
                                  arrival_depth=self.arrival_depth),
                       dataset_attrs={k: dict(unit=LAYERS[k][1], meaning=LAYERS[k][0])
-                                     for k in maps})
+                                     for k in maps}, along=1 - self.axis)
         if self.rank != 0:
             return []
         import h5py
@@ -317,17 +328,18 @@ class FloodMap:
             Path(tmp).write_text("\n".join(lines))
 
     def state(self):
-        """This rank's own columns of every layer, as kept ({layer: (columns, ny)}): a
-        checkpoint's output/flood_<layer> blocks, in rank order the whole (nx, ny) raster.
-        Collective (folds first)."""
+        """This rank's own lines of every layer, as kept ({layer: (lines, cells across)}): a
+        checkpoint's output/flood_<layer> blocks, in rank order the whole raster, (nx, ny) (its
+        transpose (ny, nx) for strips along y: a restart keeps the axis). Collective (folds
+        first)."""
         self.fold()
         return self.own_layers()
 
     def restore(self, read):
-        """Layers of a checkpoint: read(name, a, b) gives columns a .. b - 1 of its
+        """Layers of a checkpoint: read(name, a, b) gives lines a .. b - 1 of its
         output/flood_<name> (None where the checkpoint lacks the layer: written before it
         existed, it starts empty, a wet duration from 0 at the restart). Each rank reads its own
-        columns only."""
+        lines only."""
         own = slice(self.ca - self.wa, self.cb - self.wa)
         for k, name in enumerate(MAXIMA):
             a = read(name, self.ca, self.cb)

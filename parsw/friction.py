@@ -59,10 +59,10 @@ def check_manning_map(path):
 
 
 class MapColumns:
-    """A Manning map file read in column windows, never whole: the columns under a rank's
-    strip (hold, anew when the strips move), and for points beyond them a window read for
-    them. A window reaches PAD columns past the points it serves (or the map's edge), so that
-    nearest and bilinear sampling there equal the whole map's."""
+    """A Manning map file read in windows, never whole: the columns under a rank's strip (its
+    rows for strips along y; hold, anew when the strips move), and for points beyond them a
+    window read for them. A window reaches PAD cells past the points it serves (or the map's
+    edge), so that nearest and bilinear sampling there equal the whole map's."""
 
     PAD = 2
 
@@ -72,37 +72,46 @@ class MapColumns:
         self.path = Path(path)
         self.fill = float(fill)
         self.nx, self.ny, self.x0, self.y0, self.cell = raster_header(self.path, "Manning map")
-        self.window = None          # (a, b, z[a:b, :] with NODATA as fill)
+        self.window = None          # ((ix0, ix1, iy0, iy1), z[ix0:ix1, iy0:iy1], NODATA as fill)
         self.cells_read = 0
 
-    def _columns(self, x_lo, x_hi):
+    def _span(self, lo, hi, axis):
+        """The cells (ix0, ix1, iy0, iy1) covering [lo, hi] along `axis`, all of the other."""
         from parsw.io.raster import column_span
-        return column_span(self.x0, self.cell, self.nx, x_lo, x_hi, self.PAD)
+        if axis == 0:
+            return (*column_span(self.x0, self.cell, self.nx, lo, hi, self.PAD), 0, self.ny)
+        return (0, self.nx, *column_span(self.y0, self.cell, self.ny, lo, hi, self.PAD))
 
-    def _read(self, a, b):
+    def _read(self, box):
         from parsw.io.raster import read_raster_window
-        z = read_raster_window(self.path, a, b, 0, self.ny)
+        z = read_raster_window(self.path, *box)
         # NODATA is the scalar: for the holding cell and for a bilinear neighbour alike
         z = np.ascontiguousarray(np.where(np.isnan(z), self.fill, z))
         self.cells_read += z.size
-        self.window = (a, b, z)
+        self.window = (tuple(box), z)
 
-    def hold(self, x_lo, x_hi):
-        """Hold the columns over [x_lo, x_hi] (all rows)."""
-        a, b = self._columns(x_lo, x_hi)
-        if self.window is None or self.window[:2] != (a, b):
-            self._read(a, b)
+    def hold(self, lo, hi, axis=0):
+        """Hold the columns over x in [lo, hi] (all rows; axis 1: the rows over y in [lo, hi])."""
+        box = self._span(lo, hi, axis)
+        if self.window is None or self.window[0] != box:
+            self._read(box)
 
-    def grid_for(self, x):
-        """(z, x0) of a window of columns serving the points x (read when the window held does
+    def grid_for(self, x, y):
+        """(z, x0, y0) of a window serving the points (x, y) (read when the window held does
         not: the union of the two, so that a few points beyond the strip cost one read)."""
-        a, b = self._columns(float(np.min(x)), float(np.max(x)))
+        cx = self._span(float(np.min(x)), float(np.max(x)), 0)
+        cy = self._span(float(np.min(y)), float(np.max(y)), 1)
+        need = (cx[0], cx[1], cy[2], cy[3])
         if self.window is None:
-            self._read(a, b)
-        elif not (self.window[0] <= a and b <= self.window[1]):
-            self._read(min(a, self.window[0]), max(b, self.window[1]))
-        a, _, z = self.window
-        return z, self.x0 + a * self.cell
+            self._read(need)
+        else:
+            have = self.window[0]
+            if not (have[0] <= need[0] and need[1] <= have[1] and have[2] <= need[2]
+                    and need[3] <= have[3]):
+                self._read((min(have[0], need[0]), max(have[1], need[1]),
+                            min(have[2], need[2]), max(have[3], need[3])))
+        (ix0, _, iy0, _), z = self.window
+        return z, self.x0 + ix0 * self.cell, self.y0 + iy0 * self.cell
 
 
 class MapGrid:
@@ -117,11 +126,11 @@ class MapGrid:
         self.nx, self.ny = self.z.shape
         self.x0, self.y0, self.cell = float(x0), float(y0), float(cell)
 
-    def hold(self, x_lo, x_hi):
+    def hold(self, lo, hi, axis=0):
         """(all of it is held)"""
 
-    def grid_for(self, x):
-        return self.z, self.x0
+    def grid_for(self, x, y):
+        return self.z, self.x0, self.y0
 
 
 class FrictionMap:
@@ -171,9 +180,9 @@ class FrictionMap:
             if on.any():
                 idx = None if on.all() else np.flatnonzero(on)
                 px, py = (x, yy) if idx is None else (x[idx], yy[idx])
-                z, x0 = m.grid_for(px)
+                z, x0, y0 = m.grid_for(px, py)
                 vals = out if idx is None else np.empty(idx.size)
-                sample(z, x0, m.y0, m.cell, m.cell, px, py, vals)
+                sample(z, x0, y0, m.cell, m.cell, px, py, vals)
                 if idx is not None:
                     out[idx] = vals
         if self.zones:

@@ -2,6 +2,8 @@
 domain, identical on every rank, global ids in lattice order), how large their volumes and
 smoothing lengths are, and how close they may come to a wall. Scenes (parsw/scenes/) choose the
 depth and velocity at the nodes; redistribution puts particles back on the same lattice."""
+from collections import namedtuple
+
 import numpy as np
 
 from parsw.particles import Particles
@@ -29,10 +31,35 @@ def columns(lo, hi, dx):
     return lo + (np.arange(n) + 0.5) * dx
 
 
+class Window(namedtuple("Window", "i0 i1 axis", defaults=(0,))):
+    """The lattice lines i0 .. i1 - 1 along `axis` (0: columns, x centres i0 .. i1 - 1 of `axes`;
+    1: rows, y centres): one rank's strip of the initial lattice (parallel/initial.py). A plain
+    (i0, i1) means columns."""
+
+
+def window_of(window):
+    """A Window of a window given as (i0, i1), (i0, i1, axis) or a Window (None stays None)."""
+    return None if window is None else Window(*window)
+
+
 def column_index(case, x):
     """The lattice column of positions x on the initial lattice: the index into axes' x centres
     (x = x_lo + (i + 1/2) dx)."""
     return np.rint((np.asarray(x) - case.domain.x[0]) / spacing(case)[0] - 0.5).astype(np.int64)
+
+
+def row_index(case, y):
+    """The lattice row of positions y on the initial lattice: the index into axes' y centres
+    (y = y_lo + (j + 1/2) dy; 0 in 1D)."""
+    if case.case.dim == 1:
+        return np.zeros(np.shape(y), np.int64)
+    return np.rint((np.asarray(y) - case.domain.y[0]) / spacing(case)[1] - 0.5).astype(np.int64)
+
+
+def line_index(case, x, y, axis):
+    """The lattice line along `axis` of the positions (x, y): the column (axis 0) or the row
+    (axis 1)."""
+    return column_index(case, x) if axis == 0 else row_index(case, y)
 
 
 def axes(case):
@@ -45,11 +72,17 @@ def axes(case):
 
 
 def nodes(case, window=None):
-    """The lattice over the whole domain, or over its columns window = (i0, i1) (x centres
-    i0 .. i1 - 1 of `axes`: one rank's strip): (x, y, area) arrays, ordered by x then y."""
+    """The lattice over the whole domain, or over the lines of a Window (one rank's strip):
+    (x, y, area) arrays, ordered by x then y (by y then x over a window of rows: line by line,
+    as the strips number them)."""
     xs, ys, dx, dy = axes(case)
+    window = window_of(window)
+    if window is not None and window.axis == 1:
+        ys = ys[window.i0:window.i1]
+        Y, X = np.meshgrid(ys, xs, indexing="ij")
+        return X.ravel(), Y.ravel(), np.full(X.size, dx * dy)
     if window is not None:
-        xs = xs[window[0]:window[1]]
+        xs = xs[window.i0:window.i1]
     if case.case.dim == 1:
         return xs, np.zeros_like(xs), np.full(xs.size, dx)
     X, Y = np.meshgrid(xs, ys, indexing="ij")

@@ -60,6 +60,11 @@ class Obstacles:
     def __bool__(self):
         return bool(self.polygons)
 
+    def near(self, axis, at, width):
+        """Whether any obstacle comes within `width` of the line {axis coordinate = at}."""
+        return any(v[:, axis].min() - width < at < v[:, axis].max() + width
+                   for v in self.polygons)
+
     def inside(self, x, y):
         """Points inside any obstacle."""
         x = np.asarray(x, dtype=float)

@@ -16,10 +16,10 @@ TOL = 1e-9
 
 class Output:
     def __init__(self, case, out, comm, case_text, parallel=None, bed=None, bed_points=None,
-                 edges=None):
+                 edges=None, axis=0):
         """bed: callable b(x, y) at this rank's particles (None: flat, b = 0), for surface
         elevations; bed_points: the collective one at points given alike on every rank
-        (Simulation.bed_points, for the gauges); edges: the strips (the flood map follows
+        (Simulation.bed_points, for the gauges); edges, axis: the strips (the flood map follows
         them)."""
         self.bed = bed
         self.case = case
@@ -33,7 +33,7 @@ class Output:
         self.keep = o.checkpoint_keep
         self.snapshots = Snapshots(out, comm, case_text, parallel) if self.snap_every > 0 else None
         self.gauges = Gauges(case, bed, bed_points)
-        self.flood = FloodMap(case, comm, edges) if o.flood_map else None
+        self.flood = FloodMap(case, comm, edges, axis=axis) if o.flood_map else None
         self.next_snap = 0.0
         self.next_ckpt = self.ckpt_every
         self.checkpoints = []         # paths written, oldest first (rank 0)

@@ -93,14 +93,17 @@ class ShallowWater:
         return np.empty((0, 3)), np.ones(n)
 
     def drift(self, p):
-        """How far owned particles are outside this strip (and the y range): ghost width margin."""
+        """How far owned particles are outside this strip (and the range across it): ghost width
+        margin."""
         if p.n == 0:
             return 0.0
-        lo, hi = self.domain.bounds()      # (on a ring the end strips end at the period)
-        d = max(0.0, float(lo - p.x.min()), float(p.x.max() - hi))
-        if self.domain.boundaries.y_lo is not None:
-            y0, y1 = self.domain.y_range
-            d = max(d, float(y0 - p.y.min()), float(p.y.max() - y1))
+        dom = self.domain
+        lo, hi = dom.bounds()      # (on a ring the end strips end at the period)
+        s, c = (p.x, p.y) if dom.axis == 0 else (p.y, p.x)
+        d = max(0.0, float(lo - s.min()), float(s.max() - hi))
+        cross = dom.cross_range()
+        if cross is not None:
+            d = max(d, float(cross[0] - c.min()), float(c.max() - cross[1]))
         return d
 
     def switch(self, p, compression):
@@ -154,7 +157,7 @@ class ShallowWater:
         cell = CELL_SCALE * (1.0 + SKIN) * lq
         drift = dom.max(self.drift(p))
         narrow = self.narrow_halo and not dom.obstacles and dom.size > 1
-        near = list(dom.near_widths(p.x, np.minimum(p.hsml * amax * (1.0 + SKIN), self.cap),
+        near = list(dom.near_widths(dom.along(p.x, p.y), np.minimum(p.hsml * amax * (1.0 + SKIN), self.cap),
                                     drift)) if narrow else None
         held = np.zeros(p.n, np.bool_)
         cost = np.empty((p.n, 2), np.int64)
@@ -166,7 +169,7 @@ class ShallowWater:
                                                   (p.volume, "s", "volume"),
                                                   (p.hsml_coef, "s", "hsml_coef"), near=near)
             if near is not None:
-                left, right = dom.halo_limits(plan, p.x, drift)
+                left, right = dom.halo_limits(plan, dom.along(p.x, p.y), drift)
                 edge = np.minimum(left, right)
                 # bound by an edge where tighter than reach (beyond round-off: at the full width
                 # the limits equal reach up to it, and a hold there is l_max's)

@@ -127,19 +127,27 @@ class Redistribution:
 
     # ------------------------------------------------------------------ the remap
     def nodes(self, p, reach):
-        """This strip's lattice nodes inside the wet particles' bounding box grown by `reach`."""
+        """This strip's lattice nodes inside the wet particles' bounding box grown by `reach`,
+        line by line along the strips (by x then y; by y then x for strips along y)."""
         dom = self.domain
         xs, ys, dx, dy = axes(self.case)
         big = np.inf
         lo_x = dom.min(p.x.min() if p.n else big) - reach
         hi_x = dom.max(p.x.max() if p.n else -big) + reach
-        e0, e1 = dom.edges[dom.rank], dom.edges[dom.rank + 1]
-        xs = xs[(xs >= max(lo_x, e0)) & (xs < min(hi_x, e1))]
         if self.case.case.dim == 2:
             lo_y = dom.min(p.y.min() if p.n else big) - reach
             hi_y = dom.max(p.y.max() if p.n else -big) + reach
+        else:
+            lo_y, hi_y = -big, big
+        e0, e1 = dom.edges[dom.rank], dom.edges[dom.rank + 1]
+        if dom.axis == 0:
+            xs = xs[(xs >= max(lo_x, e0)) & (xs < min(hi_x, e1))]
             ys = ys[(ys >= lo_y) & (ys <= hi_y)]
-        X, Y = np.meshgrid(xs, ys, indexing="ij")
+            X, Y = np.meshgrid(xs, ys, indexing="ij")
+        else:
+            xs = xs[(xs >= lo_x) & (xs <= hi_x)]
+            ys = ys[(ys >= max(lo_y, e0)) & (ys < min(hi_y, e1))]
+            Y, X = np.meshgrid(ys, xs, indexing="ij")
         return X.ravel(), Y.ravel(), dx * dy if self.case.case.dim == 2 else dx
 
     def __call__(self, p):

@@ -7,7 +7,7 @@ from parsw import health
 from parsw.boundaries import boundaries_of
 from parsw.integrator import INTEGRATORS
 from parsw.kernels.cfl import min_cfl_time
-from parsw.lattice import axes, column_index
+from parsw.lattice import Window, axes, column_index, row_index
 from parsw.parallel.domain import Domain
 from parsw.parallel.initial import strip_particles
 from parsw.parallel.strips import owner_of
@@ -17,17 +17,17 @@ from parsw.redistribution import Redistribution
 from parsw.scenes import rest_level, rest_particles
 
 
-def make_domain(case, comm=None, edges=None):
-    """The strips of `comm` (None: a duplicate of COMM_WORLD) with the case's boundaries: the
-    given edges, or provisional ones (equal shares of the domain's x extent) that the caller
-    moves (Domain.rebalance)."""
+def make_domain(case, comm=None, edges=None, axis=0):
+    """The strips along `axis` (0: x, 1: y) of `comm` (None: a duplicate of COMM_WORLD) with the
+    case's boundaries: the given edges, or provisional ones (equal shares of the domain's extent
+    along the axis) that the caller moves (Domain.rebalance)."""
     from parsw.parallel.mpi import MPI
     comm = MPI.COMM_WORLD.Dup() if comm is None else comm
     if edges is None:
         size = comm.Get_size()
-        x0, x1 = case.domain.x
+        x0, x1 = case.domain.x if axis == 0 else case.domain.y
         edges = np.concatenate([[-np.inf], x0 + (x1 - x0) * np.arange(1, size) / size, [np.inf]])
-    return Domain(edges, boundaries_of(case), comm, case.parallel.rebalance_every)
+    return Domain(edges, boundaries_of(case), comm, case.parallel.rebalance_every, axis)
 
 
 def peak_rss_mb():
@@ -40,8 +40,11 @@ class Simulation:
     """One run of a case on a communicator. `run()` advances to t_end; `state` is the owned
     particles of this rank."""
 
-    def __init__(self, case, comm=None, progress=None, edges=None, restart=None):
-        """restart: the dict of io.checkpoint.read_checkpoint, to continue a run from it."""
+    def __init__(self, case, comm=None, progress=None, edges=None, restart=None, axis=None):
+        """edges: strip edges to start from (None: balanced on the count); axis: the strips'
+        axis, 0 (x) or 1 (y) (None: the case's [parallel] axis; with edges given, the axis the
+        case names, else x); restart: the dict of io.checkpoint.read_checkpoint, to continue a
+        run from it (its axis kept)."""
         self.case = case
         self.progress = progress
         self.wall = 0.0
@@ -51,15 +54,18 @@ class Simulation:
         comm = MPI.COMM_WORLD.Dup() if comm is None else comm
         given = edges is not None
         if restart is None:        # each rank makes its own strip (parallel/initial.py)
-            mine, edges, _ = strip_particles(case, comm, edges)
+            if axis is None and edges is not None:
+                axis = {"y": 1}.get(case.parallel.axis, 0)
+            mine, edges, _, axis = strip_particles(case, comm, edges, axis)
             self.t, self.step = 0.0, 0
-        else:
+        else:                      # the strips keep the axis of the run continued
             mine = Particles(**restart["fields"])
             self.t, self.step = restart["time"], restart["step"]
+            axis = restart.get("axis", 0)
             if restart["edges"] is not None:
                 edges = restart["edges"]
         self.integrator = INTEGRATORS[case.numerics.integrator]
-        self.domain = make_domain(case, comm, edges)
+        self.domain = make_domain(case, comm, edges, axis)
         # strips shared by work move one step after a set-up by count or a restart at another
         # rank count, once every particle's work is known; strips given (edges) or a
         # checkpoint's stay until their schedule moves them
@@ -74,7 +80,8 @@ class Simulation:
             # count (reductions), every particle sent to its owner
             d = self.domain.rebalance(dict(mine.as_dict(), _ax=restart["ax"], _ay=restart["ay"],
                                            **{k: restart[k] for k in ("grad", "dlnh")
-                                              if restart[k] is not None}), mine.x)
+                                              if restart[k] is not None}),
+                                      self.domain.along(mine.x, mine.y))
             restart = dict(restart, ax=d.pop("_ax"), ay=d.pop("_ay"),
                            grad=d.pop("grad", None), dlnh=d.pop("dlnh", None),
                            edges=self.domain.edges)
@@ -187,22 +194,25 @@ class Simulation:
     def _rest_raster(self, level, values_of, source, install):
         """The StripRaster (parallel/strip_raster.py) of values_of(the rest particles of this
         rank's strip) at the initial lattice's nodes (0 at nodes dry at rest): each rank makes
-        and holds only its strip's columns, and a window of the columns its particles reach,
-        given to install(rasters) now and after every rebalance."""
+        and holds only its strip's lattice lines (columns, or rows for strips along y), and a
+        window of the lines its particles reach, given to install(rasters) now and after every
+        rebalance."""
         from parsw.parallel.strip_raster import StripRaster
         dom = self.domain
         xs, ys, dx, dy = axes(self.case)
-        c0, c1 = StripRaster.columns_of(xs, dom.edges[dom.rank], dom.edges[dom.rank + 1])
-        p = rest_particles(self.case, level, (c0, c1))
+        lines = (xs, ys)[dom.axis]
+        c0, c1 = StripRaster.columns_of(lines, dom.edges[dom.rank], dom.edges[dom.rank + 1])
+        p = rest_particles(self.case, level, Window(c0, c1, dom.axis))
         vals = values_of(p)
-        ix = column_index(self.case, p.x) - c0
-        iy = np.rint((p.y - ys[0]) / dy).astype(int) if ys.size > 1 else np.zeros(p.n, int)
+        ix = column_index(self.case, p.x)
+        iy = row_index(self.case, p.y)
+        il, io = (ix - c0, iy) if dom.axis == 0 else (iy - c0, ix)
         blocks = []
         for v in vals:
-            grid = np.zeros((c1 - c0, ys.size))
-            grid[ix, iy] = v
+            grid = np.zeros((c1 - c0, (ys, xs)[dom.axis].size))
+            grid[il, io] = v
             blocks.append(grid)
-        sr = StripRaster(dom.comm, xs, ys, dx, dy, c0, c1, blocks, source)
+        sr = StripRaster(dom.comm, xs, ys, dx, dy, c0, c1, blocks, source, dom.axis)
         self._strip_rasters.append((sr, install))
         install(self._window(sr))
         return sr
@@ -232,7 +242,7 @@ class Simulation:
         y = np.asarray(y, dtype=float)
         if not ph.has_bed:
             return np.zeros(x.shape)
-        mine = owner_of(x, dom.edges) == dom.rank
+        mine = owner_of(dom.along(x, y), dom.edges) == dom.rank
         out = np.zeros(x.shape)
         if mine.any():
             out[mine] = ph.bed(x[mine], y[mine])
@@ -244,17 +254,18 @@ class Simulation:
         return out
 
     def _hold_columns(self):
-        """The DEM's and a Manning map's columns under this rank's strip and a few smoothing
-        lengths beyond (set-up and after every rebalance); a read beyond them (a particle that
-        travelled further, a buffer side's band) reads a tile or window of its own
-        (bathymetry.DemRaster, friction.MapColumns)."""
+        """The DEM's and a Manning map's columns (rows for strips along y) under this rank's
+        strip and a few smoothing lengths beyond (set-up and after every rebalance); a read
+        beyond them (a particle that travelled further, a buffer side's band) reads a tile or
+        window of its own (bathymetry.DemRaster, friction.MapColumns)."""
         from parsw.bathymetry import hold_dem
         dom = self.domain
         margin = 2.0 * self.physics.l0 + 4.0 * self.case.particles.spacing
-        hold_dem(self.case, dom.edges[dom.rank] - margin, dom.edges[dom.rank + 1] + margin)
-        source = self.physics.friction.source          # a Manning map: its columns likewise
+        lo, hi = dom.edges[dom.rank] - margin, dom.edges[dom.rank + 1] + margin
+        hold_dem(self.case, lo, hi, dom.axis)
+        source = self.physics.friction.source          # a Manning map: its lines likewise
         if source is not None:
-            source.hold(dom.edges[dom.rank] - margin, dom.edges[dom.rank + 1] + margin)
+            source.hold(lo, hi, dom.axis)
 
     def balance_forces(self, level):
         """Well-balancing for the conservative forms (physics.md 5): the plain scheme's
@@ -329,11 +340,11 @@ class Simulation:
         carried = self._carry(p, acc)
         if dom.boundaries.buffers:              # water entering and leaving through the sides
             carried, created, v_in, v_out = dom.boundaries.exchange(
-                carried, dt, dom.rank, dom.size, dom.edges, self.next_gid, dom.comm)
+                carried, dt, dom.rank, dom.size, dom.edges, self.next_gid, dom.comm, dom.axis)
             self.next_gid += created
             self.ledger["inflow"] += v_in
             self.ledger["outflow"] += v_out
-        carried = dom.migrate(carried, carried["x"])
+        carried = dom.migrate(carried, dom.along(carried["x"], carried["y"]))
         p = Particles.from_dict(carried)
         ph.dlnh = carried.get("_dlnh")
         if dom.boundaries.buffers:
@@ -364,7 +375,7 @@ class Simulation:
             need = self._ghost_width()
             if widen:        # wide enough for the layer as it grows: half again the last one
                 need = max(need, 1.5 * float(dom.last_halo.max()))
-            carried = dom.rebalance(carried, p.x, weights=work, min_width=need)
+            carried = dom.rebalance(carried, dom.along(p.x, p.y), weights=work, min_width=need)
             p = Particles.from_dict(carried)
             ph.dlnh = carried.get("_dlnh")
             self.rebalances += 1

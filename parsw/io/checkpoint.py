@@ -5,12 +5,12 @@ A checkpoint is one HDF5 file written by all ranks (io/parallel_h5.py), whole or
   /stage/ax, ay    the accelerations of the current state (the next step's first RK4 stage)
   /stage/grad      the velocity gradient (elliptic kernel only)
   /stage/dlnh      d ln h / dt (the next depth solve's first guess)
-  /ranks/counts    particles per rank; /ranks/edges the strip edges
-  /output/...      the flood-map layers (each rank its own raster columns, (nx, ny) in all) and the
-                   gauge records so far
+  /ranks/counts    particles per rank; /ranks/edges the strip edges (along attrs axis: 0 x, 1 y)
+  /output/...      the flood-map layers (each rank its own raster columns, (nx, ny) in all; its
+                   rows, (ny, nx), for strips along y) and the gauge records so far
   attrs: time, step, case (the case file's text), n_ranks, format, schedule (JSON), water (JSON:
          the buffer sides' state, the next global id, the volume ledger), work_pending (1: the
-         strips move by work after the next step)
+         strips move by work after the next step), axis (the strips': a restart keeps it)
 Every dataset carries the CRC-32 of each rank's block (io/parallel_h5.py). A restart refuses a
 file whose data does not match them, or that breaks an invariant (a non-finite or non-positive
 field where it must be positive, duplicate global ids, counts that do not add up), naming the
@@ -57,7 +57,7 @@ def write_checkpoint(path, sim, case_text, output_state, parallel=None):
     attrs = dict(time=sim.t, step=sim.step, case=case_text, n_ranks=comm.Get_size(), format=FORMAT,
                  schedule=json.dumps(output_state.get("schedule", {})),
                  water=json.dumps(sim.water_state()),
-                 work_pending=int(sim.work_pending))
+                 work_pending=int(sim.work_pending), axis=int(sim.domain.axis))
     write_blocks(path, comm, blocks, attrs=attrs, extra=extra, parallel=parallel)
 
 
@@ -236,4 +236,5 @@ def read_checkpoint(path, comm):
                     path=str(path), output_layers=layers,
                     schedule=json.loads(str(f.attrs["schedule"])),
                     water=json.loads(str(f.attrs["water"])) if "water" in f.attrs else None,
-                    work_pending=bool(f.attrs.get("work_pending", 1)))
+                    work_pending=bool(f.attrs.get("work_pending", 1)),
+                    axis=int(f.attrs.get("axis", 0)))

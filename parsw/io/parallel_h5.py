@@ -113,10 +113,12 @@ def write_blocks(path, comm, blocks, attrs=None, extra=None, parallel=None, data
     return offset
 
 
-def write_columns(path, comm, blocks, first, total, attrs=None, dataset_attrs=None, parallel=None):
+def write_columns(path, comm, blocks, first, total, attrs=None, dataset_attrs=None, parallel=None,
+                  along=1):
     """Write `blocks` (name -> this rank's (rows, columns) array, its columns starting at
     `first` of `total`; the ranks' columns together cover 0 .. total - 1 once) as (rows, total)
     datasets, with file attributes `attrs` and `dataset_attrs` (name -> {attribute: value}).
+    along = 0: the ranks' blocks are rows instead (first of total rows; (total, columns)).
     With mpio each rank writes its own columns; without it rank 0 gathers and writes the file
     (one notice). Collective; whole or not at all."""
     import h5py
@@ -129,7 +131,8 @@ def write_columns(path, comm, blocks, first, total, attrs=None, dataset_attrs=No
     err = None
 
     def create(f, name, a):
-        d = f.create_dataset(name, shape=(a.shape[0], total), dtype=a.dtype)
+        shape = (a.shape[0], total) if along == 1 else (total, a.shape[1])
+        d = f.create_dataset(name, shape=shape, dtype=a.dtype)
         for k, v in (dataset_attrs or {}).get(name, {}).items():
             d.attrs[k] = v
         return d
@@ -139,8 +142,8 @@ def write_columns(path, comm, blocks, first, total, attrs=None, dataset_attrs=No
                 _attrs(f, attrs)
                 dsets = {name: create(f, name, np.asarray(a)) for name, a in blocks.items()}
                 for name, a in blocks.items():
-                    if a.shape[1]:
-                        dsets[name][:, first:first + a.shape[1]] = a
+                    if a.shape[along]:
+                        _put(dsets[name], a, first, along)
         except Exception as e:          # noqa: BLE001 - reported on every rank below
             err = f"{type(e).__name__}: {e}"
     else:
@@ -154,11 +157,19 @@ def write_columns(path, comm, blocks, first, total, attrs=None, dataset_attrs=No
                     for name, a in blocks.items():
                         d = create(f, name, np.asarray(a))
                         for c0, b in gathered:
-                            if b[name].shape[1]:
-                                d[:, c0:c0 + b[name].shape[1]] = b[name]
+                            if b[name].shape[along]:
+                                _put(d, b[name], c0, along)
             except Exception as e:      # noqa: BLE001
                 err = f"{type(e).__name__}: {e}"
     _settle(comm, err, tmp, path)
+
+
+def _put(d, a, first, along):
+    """Write block a into dataset d at column (along = 1) or row (along = 0) `first`."""
+    if along == 1:
+        d[:, first:first + a.shape[1]] = a
+    else:
+        d[first:first + a.shape[0], :] = a
 
 
 def _settle(comm, err, tmp, path):

@@ -1,5 +1,7 @@
-"""The Domain: an MPI communicator, the strip edges along x and the boundaries; it builds ghost
-plans, migrates particles between strips and does the global reductions.
+"""The Domain: an MPI communicator, the strip edges along one axis (x, or y: [parallel] axis) and
+the boundaries; it builds ghost plans, migrates particles between strips and does the global
+reductions. Its methods that take one coordinate (near_widths, halo_limits, migrate, rebalance,
+the edges) take the coordinate along the strips' axis (`along`).
 
 A serial run is a 1-rank communicator on the same code path: it has no neighbour strips, and
 its ghosts are only the boundary images."""
@@ -16,16 +18,17 @@ class DecompositionError(RuntimeError):
 
 
 class Domain:
-    """Strips along x over `comm` (None: a duplicate of COMM_WORLD, so tags stay private).
+    """Strips along `axis` (0: x, 1: y) over `comm` (None: a duplicate of COMM_WORLD, so tags
+    stay private). "Left" and "right" are the low and the high side along that axis.
 
     boundaries: the sides and obstacles (parsw.boundaries.Boundaries; None: open x ends, 1D),
-    which contribute their images to the ghosts. With periodic x ends the strips form a ring (the
-    last strip's right neighbour is strip 0), ghosts across the seam are shifted by the period;
-    one rank makes shifted images of its own particles instead.
+    which contribute their images to the ghosts. With periodic ends along the axis the strips
+    form a ring (the last strip's right neighbour is strip 0), ghosts across the seam are
+    shifted by the period; one rank makes shifted images of its own particles instead.
     rebalance_every: steps between rebalancings on their own schedule (0: only with
     redistributions; `rebalance_due`)."""
 
-    def __init__(self, edges, boundaries=None, comm=None, rebalance_every=0):
+    def __init__(self, edges, boundaries=None, comm=None, rebalance_every=0, axis=0):
         self.comm = MPI.COMM_WORLD.Dup() if comm is None else comm
         self.rank = self.comm.Get_rank()
         self.size = self.comm.Get_size()
@@ -37,13 +40,15 @@ class Domain:
             boundaries = Boundaries(Open(0, 0, -np.inf), Open(0, 1, np.inf))
         self.boundaries = boundaries
         self.obstacles = boundaries.obstacles     # parsw.obstacles.Obstacles or None
-        self.x_period = boundaries.x_period
-        self.y_range = boundaries.y_range
+        self.axis = int(axis)
+        if self.axis == 1 and boundaries.y_lo is None:
+            raise DecompositionError("strips along y need a 2D case")
+        self.period = boundaries.period(self.axis)     # the ring's (lo, hi), or None
         self.rebalance_every = rebalance_every
         self.last_halo = None      # the ghost layers of the last ghost plan (edge_widths; tight)
         self.left = self.rank - 1 if self.rank > 0 else None
         self.right = self.rank + 1 if self.rank < self.size - 1 else None
-        self.ring = self.x_period is not None and self.size > 1
+        self.ring = self.period is not None and self.size > 1
         if self.ring:
             self.left = (self.rank - 1) % self.size
             self.right = (self.rank + 1) % self.size
@@ -62,11 +67,21 @@ class Domain:
         return bool(self.comm.allreduce(bool(flag), op=MPI.LOR))
 
     # ----------------------------------------------------------------- ghosts
+    def along(self, x, y):
+        """The coordinate along the strips' axis of the positions (x, y)."""
+        return x if self.axis == 0 else y
+
+    def cross_range(self):
+        """(lo, hi) of the sides across the strips (y's for strips along x, x's along y), or
+        None where there are none (a 1D channel)."""
+        other = 1 - self.axis
+        return self.boundaries.range(other) if self.boundaries.across(other) else None
+
     def bounds(self):
-        """(lo, hi) of this rank's strip: its edges; on a ring (periodic x) the period's ends for
-        the end strips; -inf / inf at the open outer ends otherwise."""
+        """(lo, hi) of this rank's strip: its edges; on a ring (periodic along the axis) the
+        period's ends for the end strips; -inf / inf at the open outer ends otherwise."""
         if self.ring:
-            x0, x1 = self.x_period
+            x0, x1 = self.period
             lo = x0 if self.rank == 0 else self.edges[self.rank]
             hi = x1 if self.rank == self.size - 1 else self.edges[self.rank + 1]
             return float(lo), float(hi)
@@ -74,7 +89,7 @@ class Domain:
 
     def edge_widths(self, reach, drift, near=None):
         """Ghost widths at the strip edges, (halo, full): entry e-1 is edge e (between strips
-        e-1 and e, e = 1..size-1); with a periodic x (a ring) entry 0 is the seam between the
+        e-1 and e, e = 1..size-1); with periodic ends (a ring) entry 0 is the seam between the
         last strip and strip 0 and entry e the edge e.
           full: max(reach of both strips) + drift, reach being each rank's 2 (1 + skin) l_max:
             the range of any pair that particles of the two strips can form across the edge
@@ -89,10 +104,21 @@ class Domain:
         reaches, lefts, rights = rows[:, 0], rows[:, 1], rows[:, 2]
         full = np.maximum(reaches[:-1], reaches[1:]) + drift          # edges 1..size-1
         halo = np.minimum(np.maximum(rights[:-1], lefts[1:]) + drift, full)
+        # an obstacle's mirror images are made from the local particles within the image depth
+        # w (>= full) of its edges: an image within reach of an owned particle by a corner can
+        # come from a particle up to full + 2 w away, so the halo is that deep near obstacles
+        for e in range(1, self.size):
+            w = max(full[e - 1], max(reaches) + drift)
+            if self.obstacles and self.obstacles.near(self.axis, self.edges[e], full[e - 1] + 2 * w):
+                halo[e - 1] = full[e - 1] + 2.0 * w
         strip = self.strip_widths(self.edges)
         if self.ring:
             seam_full = max(reaches[0], reaches[-1]) + drift
             seam = min(max(lefts[0], rights[-1]) + drift, seam_full)
+            w = max(seam_full, max(reaches) + drift)
+            if self.obstacles and any(self.obstacles.near(self.axis, at, seam_full + 2 * w)
+                                      for at in self.period):
+                seam = seam_full + 2.0 * w
             if seam > strip[0] or seam > strip[-1]:
                 raise DecompositionError(
                     f"ghost layer of {seam:.4g} m at the periodic seam is wider than an end strip "
@@ -101,8 +127,8 @@ class Domain:
         for e, w in enumerate(halo, start=1):
             if w > strip[e - 1] or w > strip[e]:
                 raise DecompositionError(
-                    f"ghost layer of {w:.4g} m at the strip edge x = {self.edges[e]:.6g} m is wider "
-                    f"than a strip beside it ({min(strip[e - 1], strip[e]):.4g} m): use fewer ranks, "
+                    f"ghost layer of {w:.4g} m at the strip edge {'xy'[self.axis]} = "
+                    f"{self.edges[e]:.6g} m is wider than a strip beside it ({min(strip[e - 1], strip[e]):.4g} m): use fewer ranks, "
                     f"a finer resolution or a smaller hsml_max_factor")
         if self.ring:
             return np.concatenate([[seam], halo]), np.concatenate([[seam_full], full])
@@ -181,24 +207,27 @@ class Domain:
         width = max(full[k_left] if self.left is not None else 0.0,
                     full[k_right] if self.right is not None else 0.0, reach + drift)
         n = x.shape[0]
-        send_left = np.flatnonzero(x < lo + w_left) if self.left is not None \
+        s = self.along(x, y)
+        send_left = np.flatnonzero(s < lo + w_left) if self.left is not None \
             else np.empty(0, np.int64)
-        send_right = np.flatnonzero(x >= hi - w_right) if self.right is not None \
+        send_right = np.flatnonzero(s >= hi - w_right) if self.right is not None \
             else np.empty(0, np.int64)
         n_from_left, n_from_right = self._swap_counts(send_left.size, send_right.size)
         plan = GhostPlan(self.comm, send_left, send_right, n, n_from_left, n_from_right,
                          self.left, self.right)
         plan.w_left, plan.w_right, plan.width = float(w_left), float(w_right), float(width)
         if self.ring:
-            period = self.x_period[1] - self.x_period[0]
+            period = self.period[1] - self.period[0]
+            plan.shift_kind = "px" if self.axis == 0 else "py"
             if self.rank == 0:
                 plan.shift_left = -period
             if self.rank == self.size - 1:
                 plan.shift_right = period
         if self.boundaries.buffers:      # buffer particles of the buffer sides this rank holds
-            plan.buffer = self.boundaries.buffer_rows(self.rank, self.size, lo, hi, width)
+            plan.buffer = self.boundaries.buffer_rows(self.rank, self.size, lo, hi, width,
+                                                      self.axis)
         xl, yl = plan.gather((x, "px", "x"), (y, "py", "y"))
-        groups = self.boundaries.image_groups(self.rank, self.size, width)
+        groups = self.boundaries.image_groups(self.rank, self.size, width, self.axis)
         # both sides of an axis select from the same particles (those before that axis' images):
         # an image made across one side must not be imaged back across the other
         base_axis, base = None, None
@@ -224,7 +253,7 @@ class Domain:
 
     def _swap_counts(self, to_left, to_right):
         """Tell the neighbours how many rows they get; return (from_left, from_right).
-        Non-blocking, so that a ring of strips (periodic x) cannot deadlock; with two ranks on a
+        Non-blocking, so that a ring of strips (periodic ends) cannot deadlock; with two ranks on a
         ring both neighbours are the same rank and the tags tell the directions apart."""
         got = np.zeros(2, np.int64)
         out = np.array([to_left, to_right], np.int64)
@@ -353,8 +382,7 @@ class Domain:
         result still has a narrow strip (the solve then refuses)."""
         e = np.array(edges, dtype=np.float64)
         if self.ring:
-            x0, x1 = self.x_period
-            lo, hi = x0, x1
+            lo, hi = self.period
         else:
             lo, hi = -np.inf, np.inf
         prev = lo
@@ -374,7 +402,7 @@ class Domain:
         strips end at the period's ends)."""
         w = np.diff(np.asarray(edges, dtype=np.float64))
         if self.ring:
-            x0, x1 = self.x_period
+            x0, x1 = self.period
             w[0] = edges[1] - x0
             w[-1] = x1 - edges[-2]
         return w

@@ -38,8 +38,10 @@ class GhostPlan:
         self.left = left
         self.right = right
         self.images = []          # list of (axis, kind, offset, src) applied in order
-        self.shift_left = 0.0     # added to the x of rows from the left (periodic x, rank 0: -L)
-        self.shift_right = 0.0    # ... from the right (periodic x, last rank: +L)
+        self.shift_left = 0.0     # added to the position along the strips of rows from the left
+                                  # (periodic along them, rank 0: -L)
+        self.shift_right = 0.0    # ... from the right (periodic, last rank: +L)
+        self.shift_kind = "px"    # the position they shift: "px" (strips along x) or "py"
         self.buffer = None        # boundaries.Buffer rows after the halo, or None
 
     @property
@@ -104,7 +106,7 @@ class GhostPlan:
         if self.shift_left != 0.0 or self.shift_right != 0.0:
             c = 0
             for (_, kind), w in zip(fields, widths):
-                if kind == "px":
+                if kind == self.shift_kind:
                     full[self.n_owned:self.n_owned + self.n_from_left, c] += self.shift_left
                     full[self.n_owned + self.n_from_left:n, c] += self.shift_right
                 c += w

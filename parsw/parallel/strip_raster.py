@@ -3,8 +3,9 @@ balance_bed, balance_forces), whose values come from the rest state's particles,
 rank building or holding the whole raster.
 
 Each rank computes the values at the lattice nodes of its own strip at set-up (its block of
-lattice columns, kept for the run) and holds a window: the columns that its particles can reach
-now (its strip plus a margin), fetched from the blocks' holders (one alltoall of O(window)).
+lattice lines: columns, or rows for strips along y, kept for the run) and holds a window: the
+lines that its particles can reach now (its strip plus a margin), fetched from the blocks'
+holders (one alltoall of O(window)).
 When the strips move (Domain.rebalance) the window is fetched anew. Points that every rank
 asks about alike (gauges, the probe lines of the buffer sides) are answered by the rank whose
 strip holds each point (Simulation.bed_points)."""
@@ -19,34 +20,38 @@ class OutsideWindow(RuntimeError):
 
 
 class WindowRaster(Raster):
-    """The columns [a, b) of a strip raster, refusing points beyond them (inside the lattice)."""
+    """The lines [a, b) of a strip raster, refusing points beyond them (inside the lattice)."""
 
-    def __init__(self, z, x0, y0, cell, source, cell_y, lo, hi):
+    def __init__(self, z, x0, y0, cell, source, cell_y, lo, hi, axis=0):
         super().__init__(z, x0, y0, cell, source, cell_y)
-        self.lo, self.hi = lo, hi           # the x range served (-inf / inf at the lattice ends)
+        self.lo, self.hi = lo, hi           # the range served (-inf / inf at the lattice ends)
+        self.axis = axis                    # ... along x (0) or y (1)
 
-    def _check(self, x):
-        x = np.asarray(x, dtype=float)
-        if x.size and (x.min() < self.lo or x.max() > self.hi):
-            raise OutsideWindow(f"{self.source}: read at x = {x.min():.6g} .. {x.max():.6g} m, "
-                                f"this rank holds {self.lo:.6g} .. {self.hi:.6g} m")
+    def _check(self, x, y):
+        c = np.asarray(x if self.axis == 0 else y, dtype=float)
+        if c.size and (c.min() < self.lo or c.max() > self.hi):
+            name = "xy"[self.axis]
+            raise OutsideWindow(f"{self.source}: read at {name} = {c.min():.6g} .. {c.max():.6g} "
+                                f"m, this rank holds {self.lo:.6g} .. {self.hi:.6g} m")
 
     def value(self, x, y):
-        self._check(x)
+        self._check(x, y)
         return super().value(x, y)
 
     def values(self, x, y, out):
-        self._check(x)
+        self._check(x, y)
         super().values(x, y, out)
 
 
 class StripRaster:
-    """k rasters on the lattice axes (xs, ys, dx, dy), each rank holding the columns
-    [c0, c1) of its strip (blocks: k arrays (c1 - c0, ny)). Collective construction."""
+    """k rasters on the lattice axes (xs, ys, dx, dy), each rank holding the lines [c0, c1) of
+    its strip along `axis` (blocks: k arrays (c1 - c0, ny) of columns, or (c1 - c0, nx) of rows
+    for axis 1). Collective construction."""
 
-    def __init__(self, comm, xs, ys, dx, dy, c0, c1, blocks, source):
+    def __init__(self, comm, xs, ys, dx, dy, c0, c1, blocks, source, axis=0):
         self.comm = comm
         self.xs, self.ys, self.dx, self.dy = xs, ys, dx, dy
+        self.axis = axis
         self.c0, self.c1 = int(c0), int(c1)
         self.blocks = [np.asarray(b, dtype=np.float64) for b in blocks]
         self.source = source
@@ -57,15 +62,17 @@ class StripRaster:
 
     @staticmethod
     def columns_of(xs, lo, hi):
-        """The columns whose centres lie in the strip [lo, hi) (lattice.axes' xs)."""
+        """The lines whose centres xs (lattice.axes' xs, or ys for rows) lie in the strip
+        [lo, hi)."""
         return int(np.searchsorted(xs, lo, side="left")), int(np.searchsorted(xs, hi, side="left"))
 
     def window(self, lo, hi, margin):
-        """Collective: fetch the columns within `margin` of the strip [lo, hi) (the other ranks
+        """Collective: fetch the lines within `margin` of the strip [lo, hi) (the other ranks
         fetch theirs in the same call). Returns the k WindowRasters."""
-        xs, n = self.xs, self.xs.size
-        a = 0 if not np.isfinite(lo) else int(np.clip(np.floor((lo - margin - xs[0]) / self.dx), 0, n))
-        b = n if not np.isfinite(hi) else int(np.clip(np.ceil((hi + margin - xs[0]) / self.dx) + 1, 0, n))
+        xs, d = (self.xs, self.dx) if self.axis == 0 else (self.ys, self.dy)
+        n = xs.size
+        a = 0 if not np.isfinite(lo) else int(np.clip(np.floor((lo - margin - xs[0]) / d), 0, n))
+        b = n if not np.isfinite(hi) else int(np.clip(np.ceil((hi + margin - xs[0]) / d) + 1, 0, n))
         a, b = min(a, max(n - 2, 0)), max(b, min(a + 2, n))   # bilinear needs two columns
         wants = self.comm.allgather((a, b))
         send = []
@@ -73,7 +80,7 @@ class StripRaster:
             s, e = max(wa, self.c0), min(wb, self.c1)
             send.append((s, [blk[s - self.c0:e - self.c0] for blk in self.blocks]) if e > s else None)
         got = self.comm.alltoall(send)
-        ny = self.ys.size
+        ny = (self.ys, self.xs)[self.axis].size       # the other axis' nodes
         z = [np.zeros((b - a, ny)) for _ in self.blocks]
         for item in got:
             if item is not None:
@@ -85,8 +92,12 @@ class StripRaster:
         x_lo = -np.inf if a == 0 else xs[a + 1]
         x_hi = np.inf if b == n else xs[b - 2]
         self.span = (a, b)
-        self.rasters = [WindowRaster(zk, xs[a], self.ys[0], self.dx, self.source, self.dy,
-                                     x_lo, x_hi) for zk in z]
+        if self.axis == 0:
+            self.rasters = [WindowRaster(zk, xs[a], self.ys[0], self.dx, self.source, self.dy,
+                                         x_lo, x_hi) for zk in z]
+        else:                 # rows: z[ix, iy] of the rows a .. b - 1
+            self.rasters = [WindowRaster(np.ascontiguousarray(zk.T), self.xs[0], xs[a], self.dx,
+                                         self.source, self.dy, x_lo, x_hi, 1) for zk in z]
         return self.rasters
 
 

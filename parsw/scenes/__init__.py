@@ -7,9 +7,10 @@ A scene module defines:
     particles(case, window=None)
                        the wet lattice nodes at t = 0: (x, y, depth, area, vx, vy) arrays, usually
                        parsw.lattice.wet(case, *parsw.lattice.nodes(case, window), depth, ...);
-                       window = (i0, i1): only the lattice columns i0 .. i1 - 1 (one rank's strip:
-                       parsw/parallel/initial.py). A scene whose particles() takes no window is
-                       made whole and cut to the window.
+                       window: a parsw.lattice.Window (i0, i1, axis), only the lattice columns
+                       (axis 0) or rows (axis 1) i0 .. i1 - 1 (one rank's strip:
+                       parsw/parallel/initial.py; lattice.nodes cuts them). A scene whose
+                       particles() takes no window is made whole and cut to the window.
 and may define:
     check(case, err)        consistency checks across keys; raise err(where, what was expected)
     defaults(case)          {"section.key": value} for keys the file left unset (the devices the
@@ -87,9 +88,10 @@ def _cut_to_window(make):
         arrays = make(case)
         if window is None:
             return arrays
-        from parsw.lattice import column_index
-        i = column_index(case, arrays[0])
-        keep = (i >= window[0]) & (i < window[1])
+        from parsw.lattice import line_index, window_of
+        w = window_of(window)
+        i = line_index(case, arrays[0], arrays[1], w.axis)
+        keep = (i >= w.i0) & (i < w.i1)
         return tuple(a[keep] for a in arrays)
     return particles
 
@@ -108,7 +110,7 @@ class EmptyScene(ValueError):
 
 def initial_particles(case, window=None):
     """The particles of the case's scene at t = 0 (before the depth solve) on the whole lattice,
-    or on its columns window = (i0, i1): global ids in lattice order over the whole lattice,
+    or on the lines of a lattice.Window: global ids in lattice order over the whole lattice,
     0 .. n - 1 over a window (parsw/parallel/initial.py numbers strips). Raises EmptyScene if
     no lattice node is wet (whole lattice only)."""
     from parsw.lattice import make_particles
@@ -143,7 +145,7 @@ def rest_level(case):
 
 def rest_particles(case, level, window=None):
     """The particles of still water at surface `level` over the case's bed (a lake), on the
-    whole lattice or its columns window = (i0, i1)."""
+    whole lattice or the lines of a lattice.Window."""
     from parsw.bathymetry import bed_of
     from parsw.lattice import make_particles, nodes, wet
     x, y, area = nodes(case, window)

@@ -10,7 +10,7 @@ mean the same. The upstream side needs one of its pair; the downstream side may 
 import numpy as np
 
 from parsw.checks import REQUIRED, finite, nonneg, positive
-from parsw.lattice import column_index, columns, spacing, wet
+from parsw.lattice import column_index, columns, spacing, wet, window_of
 
 SECTION = {
     "dam_x": (finite, REQUIRED, "position of the dam [m]"),
@@ -47,7 +47,7 @@ def flat_depth(d, which):
 def lattice(case, window=None):
     """The upstream side on [x_lo, dam_x), the downstream one on [dam_x, x_hi): arrays
     (x, y, value, area, is_level) on a cell-centred lattice, ordered by x then y, over the
-    domain or its lattice columns window = (i0, i1) (lattice.nodes); value is the depth where
+    domain or the lines of a lattice.Window (lattice.nodes); value is the depth where
     is_level is false, the surface elevation where it is true."""
     d = case.dam_break
     x0, x1 = case.domain.x
@@ -61,13 +61,19 @@ def lattice(case, window=None):
     xc = np.concatenate([cols for cols, _, _ in parts])
     hc = np.concatenate([np.full(cols.size, h) for cols, h, _ in parts])
     lc = np.concatenate([np.full(cols.size, lv) for cols, _, lv in parts])
-    if window is not None:             # the columns' indices on the full lattice
+    window = window_of(window)
+    if window is not None and window.axis == 0:     # the columns' indices on the full lattice
         i = column_index(case, xc)
-        keep = (i >= window[0]) & (i < window[1])
+        keep = (i >= window.i0) & (i < window.i1)
         xc, hc, lc = xc[keep], hc[keep], lc[keep]
     if case.case.dim == 1:
         return xc, np.zeros_like(xc), hc, np.full(xc.size, dx), lc
     yc = columns(*case.domain.y, dy)
+    if window is not None and window.axis == 1:     # rows: line by line, each by x
+        yc = yc[window.i0:window.i1]
+        Y, X = np.meshgrid(yc, xc, indexing="ij")
+        return (X.ravel(), Y.ravel(), np.tile(hc, yc.size), np.full(X.size, dx * dy),
+                np.tile(lc, yc.size))
     X, Y = np.meshgrid(xc, yc, indexing="ij")
     return (X.ravel(), Y.ravel(), np.repeat(hc, yc.size), np.full(X.size, dx * dy),
             np.repeat(lc, yc.size))

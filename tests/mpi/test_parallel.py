@@ -296,9 +296,9 @@ def test_building_across_a_strip_edge_equals_one_rank():
     if comm.size > 3:
         pytest.skip("the building case's strips at 4 ranks are narrower than the ghost layer")
     # by count: strips moved by work one step after a redistribution change the summation order
-    # there, and a particle then reaching the building's wall gap within round-off is reflected
-    # in one run and not in the other (8 mm a step later: the reflection is a switch, as at a
-    # wall); the strips that count gives keep the 1-rank order bit for bit here
+    # there, and a later redistribution then keeps one lattice node more in one run than in the
+    # other (1165 against 1164 particles: a node at its wet threshold within round-off); the
+    # strips that count gives keep the 1-rank order
     case = small("building_2d.toml", particles=dict(spacing=0.2), parallel=dict(balance="count"))
     ob = Obstacles(dict(case.obstacles))
     size = comm.Get_size()
@@ -392,19 +392,28 @@ def test_work_balanced_edges_split_the_weight_evenly(kind):
     assert np.all(np.diff(edges) >= 0)
 
 
+@pytest.mark.parametrize("axis", ["x", "y"])
 @pytest.mark.parametrize("name", ["dambreak_1d.toml", "dambreak_2d.toml", "building_2d.toml",
                                   "conical_island.toml", "thacker_2d.toml"])
-def test_each_rank_makes_only_its_strip_and_the_strips_are_the_whole_set(name, monkeypatch):
-    """parallel/initial.py: the strips made rank by rank (a count per lattice column, reduced;
-    then each rank its own columns) are the whole initial set cut at strips.balanced_edges: the
-    same ids, positions and volumes; no rank makes more than its strip plus a counting chunk."""
+def test_each_rank_makes_only_its_strip_and_the_strips_are_the_whole_set(name, axis, monkeypatch):
+    """parallel/initial.py: the strips made rank by rank (a count per lattice column and row,
+    reduced; then each rank its own columns, or rows for strips along y) are the whole initial
+    set cut at strips.balanced_edges of the coordinate along the strips, numbered line by line:
+    the same ids, positions and volumes; no rank makes more than its strip plus a counting
+    chunk."""
     from parsw import lattice
     from parsw.parallel import initial
     comm = MPI.COMM_WORLD
     case = config.with_overrides(config.load(CASES / name), [])
+    if case.case.dim == 1 and axis == "y":
+        pytest.skip("a 1D channel is cut along x")
+    case = config.with_overrides(case, [f'parallel.axis="{axis}"'])
     if case.case.dim == 2:
         case = config.with_overrides(case, [f"particles.spacing={case.particles.spacing * 2!r}"])
     whole = initial_particles(case)
+    a = "xy".index(axis)
+    if a == 1:                 # numbered row by row, each row by x
+        whole = whole.subset(np.lexsort((whole.x, lattice.row_index(case, whole.y))))
     made = []
     real = lattice.wet
 
@@ -415,17 +424,20 @@ def test_each_rank_makes_only_its_strip_and_the_strips_are_the_whole_set(name, m
         if getattr(mod, "wet", None) is real and mod.__name__.startswith("parsw.scenes"):
             monkeypatch.setattr(mod, "wet", counting)
     monkeypatch.setattr(initial, "CHUNK", 4096)
-    mine, edges, n = initial.strip_particles(case, comm.Dup())
+    mine, edges, n, got = initial.strip_particles(case, comm.Dup())
+    assert got == a
+    along = (lambda p: p.x) if a == 0 else (lambda p: p.y)
     assert n == whole.n
-    assert np.array_equal(edges, balanced_edges(whole.x, comm.Get_size()))
-    assert np.all(owner_of(mine.x, edges) == comm.rank)
+    assert np.array_equal(edges, balanced_edges(along(whole), comm.Get_size()))
+    assert np.all(owner_of(along(mine), edges) == comm.rank)
     ids = np.concatenate(comm.allgather(mine.gid))
     assert np.array_equal(np.sort(ids), np.arange(whole.n))
     ref = whole.subset(mine.gid)
     for k in ("x", "y", "volume", "depth", "hsml", "vx", "vy", "hsml_coef"):
         assert np.array_equal(getattr(mine, k), getattr(ref, k)), k
     xs, ys, _, _ = lattice.axes(case)
-    strip_nodes = np.sum((xs >= edges[comm.rank]) & (xs < edges[comm.rank + 1])) * ys.size
+    lines, other = (xs, ys) if a == 0 else (ys, xs)
+    strip_nodes = np.sum((lines >= edges[comm.rank]) & (lines < edges[comm.rank + 1])) * other.size
     assert made and max(made) <= max(strip_nodes, 4096 + ys.size), (max(made), strip_nodes)
 
 
