@@ -30,6 +30,12 @@ def make_domain(case, comm=None, edges=None, axis=0):
     return Domain(edges, boundaries_of(case), comm, case.parallel.rebalance_every, axis)
 
 
+# the most a particle's depth may rise in a step, relative and over CFL: particles closing in on
+# each other (a bore overrunning at low viscosity, a sheet slamming into a wall) raise their depth
+# rate before they overrun, where the sound-speed CFL does not see the closing pair
+DEPTH_RATE = 0.25
+
+
 def peak_rss_mb():
     """This process's peak resident memory so far [MB] (getrusage: kB on Linux)."""
     import resource
@@ -305,10 +311,17 @@ class Simulation:
         return p.hsml
 
     def time_step(self):
-        """Global CFL step: CFL min_i l_i / (c_i + |v_i|)."""
+        """Global CFL step: CFL min_i min(l_i / (c_i + |v_i|), DEPTH_RATE / max(d ln h_i / dt, 0))
+        (the second from the last evaluation's continuity rate, where water is compressed:
+        docs/physics.md, time step)."""
         p = self.state
         nm = self.case.numerics
         local = min_cfl_time(p.vx, p.vy, p.depth, self._cfl_lengths(), p.n, nm.gravity)
+        rate = self.physics.dlnh
+        if rate is not None and rate.shape[0] == p.n and p.n:
+            fastest = float(np.max(rate))          # the fastest compression (depth rising)
+            if fastest > 0.0:
+                local = min(local, DEPTH_RATE / fastest)
         bnd = self.domain.boundaries
         if bnd.buffers:
             local = min(local, bnd.cfl_time(nm.gravity))

@@ -125,8 +125,8 @@ def strip_particles(case, comm, edges=None, axis=None):
         hold_dem(case, lines[window.i0] - d, lines[window.i1 - 1] + d, axis)
     p = initial_particles(case, window)
     i = line_index(case, p.x, p.y, axis)
-    order = np.argsort(i, kind="stable")          # line by line (a scene cut to rows is by x)
-    if p.n and np.any(np.diff(i) < 0):
+    if p.n and np.any(np.diff(i) < 0):          # line by line (a scene cut to rows is by x)
+        order = np.argsort(i, kind="stable")
         p, i = p.subset(order), i[order]
     made = np.bincount(i - window.i0, minlength=window.i1 - window.i0) if p.n else \
         np.zeros(window.i1 - window.i0, np.int64)

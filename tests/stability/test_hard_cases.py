@@ -131,9 +131,11 @@ def test_a_solitary_wave_breaking_on_a_beach_with_the_eta_form():
     run(config.with_overrides(text_case(SOLITARY_BEACH), ['numerics.momentum="eta_gradient"']))
 
 
-@pytest.mark.xfail(strict=True, raises=RunFault,
-                   reason="defect: a 2-32 m deep reservoir released down a 0.3 slope: the thin "
-                          "front's step collapses at t = 5.3 s (CFL 0.3, Vila's form, alpha 2 too)")
+@pytest.mark.xfail(strict=True, raises=AssertionError,
+                   reason="defect: a 2-32 m deep reservoir released down a 0.3 slope runs through "
+                          "since the depth-rate step limit (it collapsed at t = 5.3 s before), but "
+                          "as the thin sheet slams into the end wall at t = 4.4 s one particle's "
+                          "depth rate reaches ~1000 /s and the step dips to 0.7 % of the first")
 def test_a_thin_film_draining_down_a_steep_slope():
     run(text_case("""
 [case]
@@ -153,24 +155,29 @@ t_end = 20.0
 """))
 
 
-@pytest.mark.xfail(strict=True, raises=RunFault,
-                   reason="defect: a Stoker bore with alpha 0.3 at CFL 0.8: particles overrun each "
-                          "other in the bore (the CFL step does not see the pairs' closing rate)")
 def test_stoker_with_low_viscosity_at_cfl_08():
-    run(config.with_overrides(config.load(CASES / "stoker_1d.toml"),
-                              ["numerics.cfl=0.8", "viscosity.alpha=0.3"]))
+    # particles in the bore used to overrun each other (the sound-speed CFL does not see a pair
+    # closing in); the depth-rate step limit (simulation.DEPTH_RATE) does
+    from parsw.particles import Particles
+    from parsw.scenes import scene_of
+    case = config.with_overrides(config.load(CASES / "stoker_1d.toml"),
+                                 ["numerics.cfl=0.8", "viscosity.alpha=0.3"])
+    sim = run(case)
+    errors, _ = scene_of(case).errors(case, Particles.from_dict(sim.gather()), sim.t, None)
+    # against Stoker's solution: 0.11 % (the default alpha 1 at CFL 0.5: 0.095 %)
+    assert errors["l1_depth_over_h0"] < 0.003, errors
 
 
-@pytest.mark.xfail(strict=True, raises=RunFault,
-                   reason="defect: a redistribution while a thin fast sheet slams into an end wall "
-                          "puts a lattice node moving back from the wall (-7.7 m/s) next to one "
-                          "coming in (+18.6 m/s), one spacing apart: the pair closes within two CFL "
-                          "steps and collapses (the same at dx 10 with the MUSCL Vila form and at "
-                          "dx 6.25 / 5 with Vila's; without redistribution it runs through)")
 def test_a_dam_break_front_slamming_into_the_end_wall_with_redistribution():
-    run(config.with_overrides(config.load(CASES / "dambreak_2d.toml"),
-                              ["particles.spacing=10.0", 'numerics.momentum="vila_muscl"']),
-        t_end=80.0)
+    # a redistribution while the thin sheet slams into the end wall puts a lattice node moving
+    # back from the wall (-7.7 m/s) next to one coming in (+18.6 m/s), one spacing apart: the
+    # pair used to close within two CFL steps; the depth-rate step limit resolves it
+    sim = run(config.with_overrides(config.load(CASES / "dambreak_2d.toml"),
+                                    ["particles.spacing=10.0", 'numerics.momentum="vila_muscl"']),
+              t_end=80.0)
+    g = sim.gather()
+    assert g["x"].max() < 2000.0                       # none through the wall
+    assert g["depth"][g["x"] > 1950.0].max() > 3.0     # the sheet piled up against it (6.4 m)
 
 
 @pytest.mark.slow
