@@ -188,7 +188,10 @@ class Redistribution:
         if v_new <= 0.0:
             raise RuntimeError("redistribution found no wet lattice node")
         dv = v_old - v_new
-        if v_moving > 0.0 and dv > -0.5 * v_moving:
+        # each volume scaled by 1 + dv |v_k| / sum_j m_j |v_j|: at least a half where the loss
+        # is small enough (dv > -V_moving / (2 max |v|)), else every volume alike
+        fastest = dom.max(float(speed.max()) if new.n else 0.0)
+        if v_moving > 0.0 and dv > -0.5 * v_moving / fastest:
             new.volume *= 1.0 + dv * speed / v_moving
         else:
             new.volume *= v_old / v_new

@@ -424,8 +424,16 @@ class Domain:
         ok = [c for c in choices if np.all(self.strip_widths(c) >= min_width)]
         self.edges = ok[0] if ok else choices[-1]
         owner = owner_of(x, self.edges)
-        send = [{k: v[owner == r] for k, v in fields.items()} for r in range(self.size)]
+        # only the particles that change owner travel (a rebalancing moves a few per cent: the
+        # rest stays put rather than being copied, pickled and unpickled with them)
+        moving = owner != self.rank
+        sent = np.flatnonzero(moving)
+        by_rank = owner[sent]
+        send = [None if r == self.rank else
+                {k: v[sent[by_rank == r]] for k, v in fields.items()} for r in range(self.size)]
         recv = self.comm.alltoall(send)
+        kept = {k: v[~moving] for k, v in fields.items()} if moving.any() else fields
+        recv[self.rank] = kept
         return {k: np.concatenate([recv[r][k] for r in range(self.size)]) for k in fields}
 
     def migrate(self, fields, x):
