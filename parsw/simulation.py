@@ -34,6 +34,9 @@ def make_domain(case, comm=None, edges=None, axis=0):
 # each other (a bore overrunning at low viscosity, a sheet slamming into a wall) raise their depth
 # rate before they overrun, where the sound-speed CFL does not see the closing pair
 DEPTH_RATE = 0.25
+# ... down to a tenth of the sound-speed step, no further: a compression the scheme does not
+# resolve (a front slamming into a buffer's standing water) must not drive the step to collapse
+RATE_FLOOR = 0.1
 
 
 def peak_rss_mb():
@@ -311,9 +314,9 @@ class Simulation:
         return p.hsml
 
     def time_step(self):
-        """Global CFL step: CFL min_i min(l_i / (c_i + |v_i|), DEPTH_RATE / max(d ln h_i / dt, 0))
-        (the second from the last evaluation's continuity rate, where water is compressed:
-        docs/physics.md, time step)."""
+        """Global CFL step: CFL min(t_c, max(DEPTH_RATE / max_i max(d ln h_i / dt, 0),
+        RATE_FLOOR t_c)), t_c = min_i l_i / (c_i + |v_i|) (the compression limit from the last
+        evaluation's continuity rate: docs/physics.md, time step)."""
         p = self.state
         nm = self.case.numerics
         local = min_cfl_time(p.vx, p.vy, p.depth, self._cfl_lengths(), p.n, nm.gravity)
@@ -321,7 +324,7 @@ class Simulation:
         if rate is not None and rate.shape[0] == p.n and p.n:
             fastest = float(np.max(rate))          # the fastest compression (depth rising)
             if fastest > 0.0:
-                local = min(local, DEPTH_RATE / fastest)
+                local = min(local, max(DEPTH_RATE / fastest, RATE_FLOOR * local))
         bnd = self.domain.boundaries
         if bnd.buffers:
             local = min(local, bnd.cfl_time(nm.gravity))
@@ -462,10 +465,12 @@ class Simulation:
     def _ghost_width(self):
         """The narrowest strip a rebalancing may make (collective): the full ghost layer of the
         largest support anywhere, 2 (1 + SKIN) l_max a_max (capped), with 25 % to spare for
-        the supports' growth before the next rebalancing."""
+        the supports' growth before the next rebalancing (three times that with obstacles)."""
         ph = self.physics
         lmax = self.domain.max(ph.lmax if ph.lmax is not None else 0.0)
-        return 1.25 * 2.0 * min(lmax * (1.0 + SKIN), ph.cap)
+        width = 1.25 * 2.0 * min(lmax * (1.0 + SKIN), ph.cap)
+        # near an obstacle the halo is the layer plus twice the image depth (Domain.edge_widths)
+        return 3.0 * width if self.domain.obstacles else width
 
     def work_imbalance(self):
         """Largest rank's work (the kernel terms of its particles' last solve: what balance =
