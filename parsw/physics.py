@@ -165,9 +165,12 @@ class ShallowWater:
         while True:
             t0 = time.perf_counter()
             reach = min(self.lmax * (1.0 + SKIN), self.cap)
+            over = dom.overreach(dom.along(p.x, p.y),
+                                 np.minimum(p.hsml * amax * (1.0 + SKIN), self.cap))
             plan, xl, yl, ml, cl = dom.ghost_plan(p.x, p.y, 2.0 * reach, drift,
                                                   (p.volume, "s", "volume"),
-                                                  (p.hsml_coef, "s", "hsml_coef"), near=near)
+                                                  (p.hsml_coef, "s", "hsml_coef"), near=near,
+                                                  over=over)
             if near is not None:
                 left, right = dom.halo_limits(plan, dom.along(p.x, p.y), drift)
                 edge = np.minimum(left, right)

@@ -49,6 +49,14 @@ class Domain:
         self.left = self.rank - 1 if self.rank > 0 else None
         self.right = self.rank + 1 if self.rank < self.size - 1 else None
         self.ring = self.period is not None and self.size > 1
+        # where the end strips end: the sides across the strips unless open (a wall's images and
+        # a buffer side's rows are made on its end strip only), a ring's period
+        lo_side, hi_side = (boundaries.x_lo, boundaries.x_hi) if self.axis == 0 else \
+            (boundaries.y_lo, boundaries.y_hi)
+        self.ends = tuple(self.period) if self.period is not None else (
+            lo_side.at if lo_side.kind != "open" else -np.inf,
+            hi_side.at if hi_side.kind != "open" else np.inf)
+        self.last_over = None      # how far the supports beside the end strips reach into them
         if self.ring:
             self.left = (self.rank - 1) % self.size
             self.right = (self.rank + 1) % self.size
@@ -87,7 +95,7 @@ class Domain:
             return float(lo), float(hi)
         return float(self.edges[self.rank]), float(self.edges[self.rank + 1])
 
-    def edge_widths(self, reach, drift, near=None):
+    def edge_widths(self, reach, drift, near=None, over=None):
         """Ghost widths at the strip edges, (halo, full): entry e-1 is edge e (between strips
         e-1 and e, e = 1..size-1); with periodic ends (a ring) entry 0 is the seam between the
         last strip and strip 0 and entry e the edge e.
@@ -97,11 +105,27 @@ class Domain:
           halo: the layer exchanged across the edge, min(max(near of both strips) + drift, full),
             near being what each rank wants at that edge (near_widths; None: its reach, so
             halo = full).
-        Raises on every rank if a halo layer would reach past the strip beside it."""
+          over: how far this rank's supports reach past its (left, right) edge (overreach; None:
+            not known): the supports of the strips beside the end strips must not reach past
+            the side beyond an end strip, which only that strip images.
+        Raises on every rank if a halo layer would reach past the strip beside it, or a support
+        past the side beyond an end strip."""
         near_left, near_right = (reach, reach) if near is None else near
-        rows = np.array(self.comm.allgather((float(reach), float(near_left), float(near_right))),
-                        dtype=np.float64).reshape(self.size, 3)
+        over_left, over_right = (-np.inf, -np.inf) if over is None else over
+        rows = np.array(self.comm.allgather((float(reach), float(near_left), float(near_right),
+                                             float(over_left), float(over_right))),
+                        dtype=np.float64).reshape(self.size, 5)
         reaches, lefts, rights = rows[:, 0], rows[:, 1], rows[:, 2]
+        if not self.ring and self.size > 1 and over is not None:
+            ends = self.bounded_widths(self.edges)
+            need = (rows[1, 3] + drift, rows[-2, 4] + drift)   # beside the low, the high end strip
+            self.last_over = need
+            for k, name in ((0, "low"), (1, "high")):
+                if need[k] > ends[-k]:
+                    raise DecompositionError(
+                        f"kernel supports reach {need[k]:.4g} m into the strip by the {name} "
+                        f"{'xy'[self.axis]} side, which is {ends[-k]:.4g} m wide: that side's "
+                        "images would be missing beyond it; use fewer ranks or other strip edges")
         full = np.maximum(reaches[:-1], reaches[1:]) + drift          # edges 1..size-1
         halo = np.minimum(np.maximum(rights[:-1], lefts[1:]) + drift, full)
         # an obstacle's mirror images are made from the local particles within the image depth
@@ -185,7 +209,15 @@ class Domain:
             right = 0.5 * np.where(x >= hi - w, d + w, d - drift)
         return left, right
 
-    def ghost_plan(self, x, y, reach, drift, *extra, near=None):
+    def overreach(self, s, reach):
+        """How far the supports 2 r_i of this rank's particles at s (the coordinate along the
+        strips; reach: r_i) reach past its (left, right) strip edge (-inf where none)."""
+        if s.size == 0:
+            return -np.inf, -np.inf
+        lo, hi = self.bounds()
+        return float(np.max(2.0 * reach - (s - lo))), float(np.max(2.0 * reach - (hi - s)))
+
+    def ghost_plan(self, x, y, reach, drift, *extra, near=None, over=None):
         """Plan the ghosts of the owned particles at (x, y): every particle of another strip or
         boundary image within the interaction range of an owned one. reach: this rank's
         2 (1 + skin) l_max; drift: how far any owned particle may be outside its strip; near:
@@ -196,7 +228,7 @@ class Domain:
         edges, reach + drift) deep either way (plan.width): what any local particle can need.
         Returns (plan, x_local, y_local, *extra_local) where extra are (array, kind) pairs or
         (array, kind, name) triples (halo.GhostPlan.gather)."""
-        halo, full = self.edge_widths(reach, drift, near)
+        halo, full = self.edge_widths(reach, drift, near, over)
         lo, hi = self.bounds()
         if self.ring:               # entry k is the edge left of strip k (0: the seam)
             k_left, k_right = self.rank, (self.rank + 1) % self.size
@@ -368,6 +400,10 @@ class Domain:
         halo = self.last_halo
         if halo is None or self.size < 2:
             return False
+        if self.last_over is not None:           # supports reaching into an end strip
+            ends = self.bounded_widths(self.edges)
+            if margin * self.last_over[0] > ends[0] or margin * self.last_over[1] > ends[-1]:
+                return True
         w = self.strip_widths(self.edges)
         if self.ring:        # entry 0: the seam (between the last strip and strip 0), e: edge e
             beside = np.minimum(np.roll(w, 1), w)
@@ -381,10 +417,7 @@ class Domain:
         is too narrow, then left from the other end. Where the domain is too short for that the
         result still has a narrow strip (the solve then refuses)."""
         e = np.array(edges, dtype=np.float64)
-        if self.ring:
-            lo, hi = self.period
-        else:
-            lo, hi = -np.inf, np.inf
+        lo, hi = self.ends
         prev = lo
         for r in range(1, self.size):
             if np.isfinite(prev) and e[r] < prev + min_width:
@@ -396,6 +429,15 @@ class Domain:
                 e[r] = nxt - min_width
             nxt = e[r]
         return e if np.all(np.diff(e[1:-1]) >= 0) else np.array(edges, dtype=np.float64)
+
+    def bounded_widths(self, edges):
+        """strip_widths with the end strips ending at the sides across the strips (`ends`: a
+        wall, a buffer side; inf past an open side)."""
+        w = self.strip_widths(edges)
+        if not self.ring and self.size > 1:
+            w[0] = edges[1] - self.ends[0]
+            w[-1] = self.ends[1] - edges[-2]
+        return w
 
     def strip_widths(self, edges):
         """Width of each strip between `edges` (inf for an open end strip; on a ring the end
@@ -421,7 +463,7 @@ class Domain:
         choices = ([self.weighted_edges(x, weights)] if weights is not None else []) + \
             [self.balanced_edges(x)]
         choices = [self.widened(c, min_width) for c in choices] + [self.edges.copy()]
-        ok = [c for c in choices if np.all(self.strip_widths(c) >= min_width)]
+        ok = [c for c in choices if np.all(self.bounded_widths(c) >= min_width)]
         self.edges = ok[0] if ok else choices[-1]
         owner = owner_of(x, self.edges)
         # only the particles that change owner travel (a rebalancing moves a few per cent: the

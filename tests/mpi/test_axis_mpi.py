@@ -97,18 +97,34 @@ def test_the_conical_island_cut_by_rows():
     _compare(case, t_end=4.0)
 
 
-def test_a_building_cut_by_a_row_strip_edge():
-    """The dam break against a rotated building, the strips along y cutting it: no particle
-    enters it and N ranks equal 1 rank."""
-    if COMM.size > 2:
-        pytest.skip("row strips of the 3.6 m flume at 3 ranks are narrower than the ghost layer "
-                    "by the building (three times the layer: its corner images)")
+def test_a_building_by_a_row_strip_edge():
+    """The dam break against a rotated building (y 1.35 .. 2.25 m) in a flume twice as wide
+    (7.2 m), cut into row strips: the building lies within the deep ghost layer of the edge at
+    y = 3.6 m (its corner images), no particle enters it and N ranks equal 1 rank. (An edge
+    through the building leaves the strip by the wall narrower than the thin front's supports,
+    2.1 m: refused, as it must be.)"""
     from parsw.obstacles import Obstacles
+    if COMM.size > 2:
+        pytest.skip("3 row strips of the flume are narrower than the layer by the building")
     case = along_y(config.load(CASES / "building_2d.toml"), particles=dict(spacing=0.25),
                    parallel=dict(balance="count", axis="y"))
+    case = config.with_overrides(case, ["domain.y=[0.0, 7.2]"])
     ob = Obstacles(dict(case.obstacles))
-    par = _compare(case, t_end=1.5, tol=1e-9)
+    par = Simulation(case, comm=COMM.Dup())
+    assert par.domain.axis == 1 and par.domain.obstacles.near(1, par.domain.edges[1], 3.0)
+    start = par.state.gid.copy()
+    par.run(t_end=1.5)
     assert not par.domain.any(ob.inside(par.state.x, par.state.y).any())
+    ser = Simulation(case, comm=MPI.COMM_SELF.Dup()).run(t_end=1.5)
+    gp, gs = par.gather(), ser.gather()
+    assert par.step == ser.step
+    assert par.domain.sum(int(np.setdiff1d(par.state.gid, start).size)) > 0
+
+    def check():
+        assert np.array_equal(gp["gid"], gs["gid"])
+        for k in ("x", "y", "vx", "vy", "depth"):
+            assert np.max(np.abs(gp[k] - gs[k])) < 1e-9 * max(1.0, np.max(np.abs(gs[k]))), k
+    on_root(COMM, check)
 
 
 @pytest.mark.parametrize("axis", ["x", "y"])

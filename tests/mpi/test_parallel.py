@@ -642,3 +642,15 @@ def test_halo_from_the_particles_near_each_edge():
                 err = np.max(np.abs(gp[k] - gs[k])) / max(1.0, np.max(np.abs(gs[k])))
                 assert err < 1e-10, (narrow, k, err)
     on_root(comm, check)
+
+
+def test_a_strip_by_a_wall_narrower_than_the_supports_beside_it_is_refused():
+    """Only the end strip images its wall: a strip of 6 m by the upstream wall of the 1D dam
+    break, with supports of the next strip reaching 12.8 m into it, would miss the wall's images
+    there (the run went on silently 0.44 m off the 1-rank depths). Every rank refuses it."""
+    from parsw.parallel.domain import DecompositionError
+    comm = MPI.COMM_WORLD
+    case = small("dambreak_1d.toml", particles=dict(spacing=5.0), parallel=dict(balance="count"))
+    edges = np.concatenate([[-np.inf], 6.0 + 600.0 * np.arange(comm.Get_size() - 1), [np.inf]])
+    with pytest.raises(DecompositionError, match="into the strip by the low x side"):
+        Simulation(case, comm=comm.Dup(), edges=edges)
