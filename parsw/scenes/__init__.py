@@ -82,7 +82,6 @@ def _load():
 
 def _cut_to_window(make):
     """particles(case, window) of a scene that makes the whole lattice only."""
-    import numpy as np
 
     def particles(case, window=None):
         arrays = make(case)

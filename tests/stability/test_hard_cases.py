@@ -2,7 +2,6 @@
 field finite (the health checks stop a run otherwise), the time step within a factor 100 of the
 first, and their own physical check. Those that do not yet are recorded as strict xfails naming
 the defect: a defect to fix, not a test to loosen (a strict xfail fails the suite once it runs)."""
-import math
 
 import numpy as np
 import pytest
