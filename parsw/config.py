@@ -461,14 +461,19 @@ def _boundary(table, path, values):
     return out
 
 
+def _check_parallel(c):
+    """Strips a case can be cut into."""
+    if c.case.dim == 1 and c.parallel.axis == "y":
+        raise _err(c.path, "[parallel] axis = 'y'",
+                   "\"x\" or \"auto\" (a 1D channel is cut along x)")
+
+
 def _check_sides(c):
     """Side kinds that fit together, and buffer-side values that can be used over the run."""
     from parsw.series import SeriesError, check_covers, read_series
     p = c.path
     if c.case.dim == 1 and (c.domain.y_lo is not None or c.domain.y_hi is not None):
         raise _err(p, "[domain] y_lo / y_hi", "a 1D case has no y sides; remove the keys")
-    if c.case.dim == 1 and c.parallel.axis == "y":
-        raise _err(p, "[parallel] axis = 'y'", "\"x\" or \"auto\" (a 1D channel is cut along x)")
     if c.case.dim == 2 and (c.domain.y_lo == "periodic") != (c.domain.y_hi == "periodic"):
         raise _err(p, f"[domain] y_lo = {c.domain.y_lo!r}, y_hi = {c.domain.y_hi!r}",
                    "expected both periodic or neither (a periodic pair of sides)")
@@ -526,6 +531,7 @@ def _check_consistency(c):
     elif c.domain.y is not None:
         raise _err(p, "[domain] y", "a 1D case has no y extent; remove the key or set dim = 2")
     _check_sides(c)
+    _check_parallel(c)
     SCENES[c.case.scene].check(c, lambda where, msg: _err(p, where, msg))
     from parsw.bathymetry import BedError, check_dem, check_shape
     for k, shape in enumerate(c.bed.shapes or []):

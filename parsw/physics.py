@@ -157,7 +157,8 @@ class ShallowWater:
         cell = CELL_SCALE * (1.0 + SKIN) * lq
         drift = dom.max(self.drift(p))
         narrow = self.narrow_halo and not dom.obstacles and dom.size > 1
-        near = list(dom.near_widths(dom.along(p.x, p.y), np.minimum(p.hsml * amax * (1.0 + SKIN), self.cap),
+        along = dom.along(p.x, p.y)           # the coordinate along the strips' axis
+        near = list(dom.near_widths(along, np.minimum(p.hsml * amax * (1.0 + SKIN), self.cap),
                                     drift)) if narrow else None
         held = np.zeros(p.n, np.bool_)
         cost = np.empty((p.n, 2), np.int64)
@@ -165,14 +166,13 @@ class ShallowWater:
         while True:
             t0 = time.perf_counter()
             reach = min(self.lmax * (1.0 + SKIN), self.cap)
-            over = dom.overreach(dom.along(p.x, p.y),
-                                 np.minimum(p.hsml * amax * (1.0 + SKIN), self.cap))
+            over = dom.overreach(along, np.minimum(p.hsml * amax * (1.0 + SKIN), self.cap))
             plan, xl, yl, ml, cl = dom.ghost_plan(p.x, p.y, 2.0 * reach, drift,
                                                   (p.volume, "s", "volume"),
                                                   (p.hsml_coef, "s", "hsml_coef"), near=near,
                                                   over=over)
             if near is not None:
-                left, right = dom.halo_limits(plan, dom.along(p.x, p.y), drift)
+                left, right = dom.halo_limits(plan, along, drift)
                 edge = np.minimum(left, right)
                 # bound by an edge where tighter than reach (beyond round-off: at the full width
                 # the limits equal reach up to it, and a hold there is l_max's)

@@ -117,7 +117,7 @@ class Domain:
                         dtype=np.float64).reshape(self.size, 5)
         reaches, lefts, rights = rows[:, 0], rows[:, 1], rows[:, 2]
         if not self.ring and self.size > 1 and over is not None:
-            ends = self.bounded_widths(self.edges)
+            ends = self.strip_widths(self.edges, at_sides=True)
             need = (rows[1, 3] + drift, rows[-2, 4] + drift)   # beside the low, the high end strip
             self.last_over = need
             for k, name in ((0, "low"), (1, "high")):
@@ -152,7 +152,8 @@ class Domain:
             if w > strip[e - 1] or w > strip[e]:
                 raise DecompositionError(
                     f"ghost layer of {w:.4g} m at the strip edge {'xy'[self.axis]} = "
-                    f"{self.edges[e]:.6g} m is wider than a strip beside it ({min(strip[e - 1], strip[e]):.4g} m): use fewer ranks, "
+                    f"{self.edges[e]:.6g} m is wider than a strip beside it "
+                    f"({min(strip[e - 1], strip[e]):.4g} m): use fewer ranks, "
                     f"a finer resolution or a smaller hsml_max_factor")
         if self.ring:
             return np.concatenate([[seam], halo]), np.concatenate([[seam_full], full])
@@ -400,11 +401,10 @@ class Domain:
         halo = self.last_halo
         if halo is None or self.size < 2:
             return False
+        w = self.strip_widths(self.edges, at_sides=True)
         if self.last_over is not None:           # supports reaching into an end strip
-            ends = self.bounded_widths(self.edges)
-            if margin * self.last_over[0] > ends[0] or margin * self.last_over[1] > ends[-1]:
+            if margin * self.last_over[0] > w[0] or margin * self.last_over[1] > w[-1]:
                 return True
-        w = self.strip_widths(self.edges)
         if self.ring:        # entry 0: the seam (between the last strip and strip 0), e: edge e
             beside = np.minimum(np.roll(w, 1), w)
         else:
@@ -430,23 +430,15 @@ class Domain:
             nxt = e[r]
         return e if np.all(np.diff(e[1:-1]) >= 0) else np.array(edges, dtype=np.float64)
 
-    def bounded_widths(self, edges):
-        """strip_widths with the end strips ending at the sides across the strips (`ends`: a
-        wall, a buffer side; inf past an open side)."""
-        w = self.strip_widths(edges)
-        if not self.ring and self.size > 1:
-            w[0] = edges[1] - self.ends[0]
-            w[-1] = self.ends[1] - edges[-2]
-        return w
-
-    def strip_widths(self, edges):
-        """Width of each strip between `edges` (inf for an open end strip; on a ring the end
-        strips end at the period's ends)."""
+    def strip_widths(self, edges, at_sides=False):
+        """Width of each strip between `edges`: an end strip ends at the ring's period, else it
+        is unbounded (inf); at_sides: it ends at the side beyond it unless that is open (`ends`:
+        a wall, a buffer side, which only the end strip images)."""
         w = np.diff(np.asarray(edges, dtype=np.float64))
-        if self.ring:
-            x0, x1 = self.period
-            w[0] = edges[1] - x0
-            w[-1] = x1 - edges[-2]
+        lo, hi = self.ends if at_sides else (self.period if self.ring else (-np.inf, np.inf))
+        if self.size > 1:
+            w[0] = edges[1] - lo
+            w[-1] = hi - edges[-2]
         return w
 
     def rebalance(self, fields, x, weights=None, min_width=0.0):
@@ -463,7 +455,7 @@ class Domain:
         choices = ([self.weighted_edges(x, weights)] if weights is not None else []) + \
             [self.balanced_edges(x)]
         choices = [self.widened(c, min_width) for c in choices] + [self.edges.copy()]
-        ok = [c for c in choices if np.all(self.bounded_widths(c) >= min_width)]
+        ok = [c for c in choices if np.all(self.strip_widths(c, at_sides=True) >= min_width)]
         self.edges = ok[0] if ok else choices[-1]
         owner = owner_of(x, self.edges)
         # only the particles that change owner travel (a rebalancing moves a few per cent: the

@@ -12,7 +12,7 @@ from mpi4py import MPI
 from parsw import config
 from parsw.simulation import Simulation
 from tests.conftest import CASES
-from tests.mpi.test_parallel import on_root
+from tests.mpi.test_parallel import on_root, same_particles
 
 pytestmark = pytest.mark.mpi(min_size=2)
 COMM = MPI.COMM_WORLD
@@ -36,15 +36,7 @@ def _compare(case, t_end=None, max_steps=None, tol=1e-9):
     ser = Simulation(case, comm=MPI.COMM_SELF.Dup()).run(t_end=t_end, max_steps=max_steps)
     assert par.step == ser.step and par.count() == ser.state.n
     assert abs(par.volume_ledger()["balance"]) < 1e-12
-    gp, gs = par.gather(), ser.gather()
-
-    def check():
-        assert np.array_equal(gp["gid"], gs["gid"])
-        for k in ("x", "y", "vx", "vy", "depth", "hsml", "mxx", "mxy", "myy"):
-            scale = max(1.0, float(np.max(np.abs(gs[k]))))
-            err = float(np.max(np.abs(gp[k] - gs[k]))) / scale
-            assert err < tol, (k, err)
-    on_root(COMM, check)
+    same_particles(COMM, par.gather(), ser.gather(), tol)
     assert moved > 0 or par.redistribution.count > 0     # particles went from strip to strip
     assert par.domain.sum(par.physics.stats["halo"]) > 0
     return par
@@ -119,12 +111,7 @@ def test_a_building_by_a_row_strip_edge():
     gp, gs = par.gather(), ser.gather()
     assert par.step == ser.step
     assert par.domain.sum(int(np.setdiff1d(par.state.gid, start).size)) > 0
-
-    def check():
-        assert np.array_equal(gp["gid"], gs["gid"])
-        for k in ("x", "y", "vx", "vy", "depth"):
-            assert np.max(np.abs(gp[k] - gs[k])) < 1e-9 * max(1.0, np.max(np.abs(gs[k]))), k
-    on_root(COMM, check)
+    same_particles(COMM, gp, gs, 1e-9, keys=("x", "y", "vx", "vy", "depth"))
 
 
 @pytest.mark.parametrize("axis", ["x", "y"])
@@ -142,12 +129,7 @@ def test_a_dem_case_holds_only_its_strip_of_the_dem(axis):
     g = par.gather()
     ser = Simulation(case, comm=MPI.COMM_SELF.Dup()).run(max_steps=20)
     gs = ser.gather()
-
-    def check():
-        assert np.array_equal(g["gid"], gs["gid"])
-        for k in ("x", "y", "vx", "vy", "depth"):
-            assert np.max(np.abs(g[k] - gs[k])) < 1e-10 * max(1.0, np.max(np.abs(gs[k]))), k
-    on_root(COMM, check)
+    same_particles(COMM, g, gs, 1e-10, keys=("x", "y", "vx", "vy", "depth"))
 
 
 COLUMN = """

@@ -26,6 +26,22 @@ def on_root(comm, check):
     assert message is None, message
 
 
+SHAPE_FIELDS = ("x", "y", "vx", "vy", "depth", "hsml", "mxx", "mxy", "myy")
+
+
+def same_particles(comm, gp, gs, tol, keys=SHAPE_FIELDS):
+    """Collective: the gathered runs gp (N ranks) and gs (1 rank) hold the same ids and every
+    field in keys equal to tol relative to max(1, its largest value) (checked on rank 0, failing
+    on every rank)."""
+    def check():
+        assert np.array_equal(gp["gid"], gs["gid"])
+        for k in keys:
+            scale = max(1.0, float(np.max(np.abs(gs[k]))))
+            err = float(np.max(np.abs(gp[k] - gs[k]))) / scale
+            assert err < tol, (k, err)
+    on_root(comm, check)
+
+
 def small(name, **changes):
     case = config.load(CASES / name)
     for section, values in changes.items():
@@ -106,16 +122,10 @@ def _compare(case, t_end, first, last):
     assert par.step == ser.step and par.t == pytest.approx(ser.t, rel=1e-12)
     assert par.count() == ser.state.n
     gp, gs = par.gather(), ser.gather()
-
-    def check():
-        assert np.array_equal(gp["gid"], gs["gid"])
-        for k in ("x", "y", "vx", "vy", "depth", "hsml", "mxx", "mxy", "myy"):
-            scale = max(1.0, float(np.max(np.abs(gs[k]))))
-            err = float(np.max(np.abs(gp[k] - gs[k]))) / scale
-            # round-off of the summation order, grown over the run (measured up to 3e-10)
-            assert err < 1e-9, (k, err)
+    # round-off of the summation order, grown over the run (measured up to 3e-10)
+    same_particles(comm, gp, gs, tol=1e-9)
+    if comm.rank == 0:
         assert gp["volume"].sum() == pytest.approx(gs["volume"].sum(), rel=1e-15)
-    on_root(comm, check)
     # the decomposition was really exercised: particles crossed strips, ghosts were exchanged
     assert moved > 0
     assert par.domain.sum(par.physics.stats["halo"]) > 0

@@ -300,58 +300,35 @@ def test_a_map_equal_to_the_scalar_gives_the_scalar_run(tmp_path):
     assert np.max(np.abs(frictionless["vx"] - scalar["vx"])) > 1e-4      # friction did act
 
 
+@pytest.mark.parametrize("axis", [0, 1])
 @pytest.mark.parametrize("sampling", ["nearest", "bilinear"])
-def test_a_strip_holds_only_its_columns_and_reads_as_the_whole_map(tmp_path, sampling):
-    # a 60 x 7 map of random n (a NODATA cell too) read whole, and through the column window of
-    # a strip x in [20, 30) (+ its margin): the same n at every point of the strip and around
-    # it, and beyond the window a point costs one more window, not the whole map
+def test_a_strip_holds_only_its_lines_and_reads_as_the_whole_map(tmp_path, sampling, axis):
+    # a 60 x 7 map of random n (a NODATA cell too; 7 x 60 for strips along y) read whole, and
+    # through the window of a strip in [20, 30) along the axis (+ its margin): the same n at
+    # every point of the strip and around it, and beyond the window a point costs one more
+    # window, not the whole map
     from parsw.friction import FrictionMap, MapColumns
     rng = np.random.default_rng(4)
     z = np.round(rng.uniform(0.01, 0.08, (60, 7)), 6)      # as the file writes them
     z[25, 3] = np.nan
+    if axis == 1:
+        z = np.ascontiguousarray(z.T)
+    nx, ny = z.shape
     rows = "\n".join(" ".join("-9999" if np.isnan(v) else f"{v:.6f}" for v in z[:, j])
-                     for j in range(6, -1, -1))
-    path = tmp_path / "wide.asc"
-    path.write_text("ncols 60\nnrows 7\nxllcorner 0\nyllcorner 0\ncellsize 1\nNODATA_value -9999\n"
-                    + rows + "\n")
-    whole = FrictionMap(SCALAR, 2, (np.where(np.isnan(z), np.nan, z), 0.5, 0.5, 1.0), sampling)
-    cols = MapColumns(path, SCALAR)
-    strip = FrictionMap(SCALAR, 2, None, sampling, source=cols)
-    cols.hold(20.0 - 1.5, 30.0 + 1.5)
-    held = cols.cells_read
-    assert held <= (10 + 3 + 2 * (MapColumns.PAD + 1)) * 7 < z.size / 2
-    x = rng.uniform(18.5, 31.5, 400)
-    y = rng.uniform(0.0, 7.0, 400)
-    assert np.array_equal(strip.n_at(x, y), whole.n_at(x, y))
-    assert cols.cells_read == held                      # served by the held columns
-    far = np.array([45.2, 45.7]), np.array([3.1, 6.9])
-    assert np.array_equal(strip.n_at(*far), whole.n_at(*far))
-    assert cols.cells_read - held < z.size
-
-
-@pytest.mark.parametrize("sampling", ["nearest", "bilinear"])
-def test_a_row_strip_holds_only_its_rows_and_reads_as_the_whole_map(tmp_path, sampling):
-    # strips along y: a 7 x 60 map (tall) held by the rows of y in [20, 30) (+ its margin) reads
-    # as the whole map there, and a point beyond costs one more window, not the whole map
-    from parsw.friction import FrictionMap, MapColumns
-    rng = np.random.default_rng(5)
-    z = np.round(rng.uniform(0.01, 0.08, (7, 60)), 6)
-    z[3, 25] = np.nan
-    rows = "\n".join(" ".join("-9999" if np.isnan(v) else f"{v:.6f}" for v in z[:, j])
-                     for j in range(59, -1, -1))
-    path = tmp_path / "tall.asc"
-    path.write_text("ncols 7\nnrows 60\nxllcorner 0\nyllcorner 0\ncellsize 1\nNODATA_value -9999\n"
-                    + rows + "\n")
+                     for j in range(ny - 1, -1, -1))
+    path = tmp_path / "map.asc"
+    path.write_text(f"ncols {nx}\nnrows {ny}\nxllcorner 0\nyllcorner 0\ncellsize 1\n"
+                    "NODATA_value -9999\n" + rows + "\n")
     whole = FrictionMap(SCALAR, 2, (z, 0.5, 0.5, 1.0), sampling)
     cols = MapColumns(path, SCALAR)
     strip = FrictionMap(SCALAR, 2, None, sampling, source=cols)
-    cols.hold(20.0 - 1.5, 30.0 + 1.5, axis=1)
+    cols.hold(20.0 - 1.5, 30.0 + 1.5, axis)
     held = cols.cells_read
     assert held <= (10 + 3 + 2 * (MapColumns.PAD + 1)) * 7 < z.size / 2
-    x = rng.uniform(0.0, 7.0, 400)
-    y = rng.uniform(18.5, 31.5, 400)
-    assert np.array_equal(strip.n_at(x, y), whole.n_at(x, y))
-    assert cols.cells_read == held                      # served by the held rows
-    far = np.array([3.1, 6.9]), np.array([45.2, 45.7])
+    along, across = rng.uniform(18.5, 31.5, 400), rng.uniform(0.0, 7.0, 400)
+    pts = (along, across) if axis == 0 else (across, along)
+    assert np.array_equal(strip.n_at(*pts), whole.n_at(*pts))
+    assert cols.cells_read == held                      # served by the held lines
+    far = (np.array([45.2, 45.7]), np.array([3.1, 6.9]))[::1 if axis == 0 else -1]
     assert np.array_equal(strip.n_at(*far), whole.n_at(*far))
     assert cols.cells_read - held < z.size
