@@ -401,10 +401,13 @@ class Domain:
         halo = self.last_halo
         if halo is None or self.size < 2:
             return False
-        w = self.strip_widths(self.edges, at_sides=True)
         if self.last_over is not None:           # supports reaching into an end strip
-            if margin * self.last_over[0] > w[0] or margin * self.last_over[1] > w[-1]:
+            ends = self.strip_widths(self.edges, at_sides=True)
+            if margin * self.last_over[0] > ends[0] or margin * self.last_over[1] > ends[-1]:
                 return True
+        # the halo against the strips as edge_widths checks it (a halo deeper than an end strip
+        # asks for nothing beyond that strip's side)
+        w = self.strip_widths(self.edges)
         if self.ring:        # entry 0: the seam (between the last strip and strip 0), e: edge e
             beside = np.minimum(np.roll(w, 1), w)
         else:
