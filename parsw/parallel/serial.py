@@ -1,7 +1,9 @@
 """A stand-in for mpi4py's MPI module where mpi4py is not installed: one process, a 1-rank
 communicator with the interface parsw uses (the same code path as `mpirun -n 1`). Reductions
-return their argument, gathers a one-element list, point-to-point calls are never made (a
-single strip has no neighbours)."""
+return their argument (the buffer forms copy it into the receive buffer), gathers a one-element
+list, broadcasts leave the buffer as it is, point-to-point calls are never made (a single strip
+has no neighbours). tests/unit/test_install.py checks that every communicator method parsw's
+source calls is here."""
 import os
 
 import numpy as np
@@ -51,6 +53,24 @@ class SerialComm:
     def bcast(self, value, root=0):
         return value
 
+    def Bcast(self, buf, root=0):
+        return None                     # the root's buffer is everyone's
+
+    def reduce(self, value, op=SUM, root=0):
+        return value
+
+    def Reduce(self, send, recv, op=SUM, root=0):
+        np.copyto(recv, send)
+
+    def Allgather(self, send, recv):
+        np.copyto(np.reshape(recv, np.shape(send)), send)
+
+    def scatter(self, values, root=0):
+        return values[0]
+
+    def scan(self, value, op=SUM):
+        return value
+
     def exscan(self, value, op=SUM):
         return None                     # as MPI: undefined on rank 0
 
@@ -63,7 +83,7 @@ class SerialComm:
     def Isend(self, *args, **kwargs):
         raise RuntimeError("a 1-rank run has no neighbour to send to")
 
-    Irecv = Isend
+    Irecv = Send = Recv = Sendrecv = Isend
 
 
 COMM_WORLD = SerialComm()

@@ -70,3 +70,32 @@ def test_numba_caches_beside_a_checkout_and_in_the_user_cache_for_a_read_only_in
     monkeypatch.setattr(k.os, "access", lambda path, mode: False)
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
     assert k._cache_dir() == str(tmp_path / "parsw" / "numba")
+
+
+def test_the_serial_stand_in_has_every_communicator_method_the_source_calls():
+    """Every `<...comm>.Method(` call in parsw's source names a method of the 1-rank stand-in, so
+    no case fails without mpi4py for want of one (Bcast was missing: every inflow side failed)."""
+    import re
+    from parsw.parallel import serial
+    called = set()
+    for f in (ROOT / "parsw").rglob("*.py"):
+        called |= set(re.findall(r"\bcomm\w*\.([A-Za-z_]\w*)\(", f.read_text()))
+    called |= {m for m in re.findall(r"\bMPI\.(\w+)", "".join(
+        f.read_text() for f in (ROOT / "parsw").rglob("*.py"))) if m not in ("COMM_WORLD",)}
+    assert {"Bcast", "allreduce", "Allreduce", "alltoall"} <= called     # the scan finds calls
+    missing = sorted(m for m in called
+                     if not hasattr(serial.SerialComm, m) and not hasattr(serial, m))
+    assert not missing, f"parallel/serial.py lacks {missing}"
+
+
+def test_the_serial_stand_in_broadcasts_and_gathers_buffers_as_one_rank():
+    import numpy as np
+    from parsw.parallel import serial
+    c = serial.COMM_WORLD
+    a = np.arange(4.0)
+    c.Bcast(a, root=0)
+    assert np.array_equal(a, np.arange(4.0))
+    out = np.empty(4)
+    c.Allgather(a, out)
+    assert np.array_equal(out, a)
+    assert c.reduce(2.0) == 2.0 and c.scan(3) == 3 and c.scatter([7]) == 7
