@@ -49,6 +49,7 @@ import numpy as np
 SKIN = 0.1          # as physics.SKIN: the buffer is deep enough for l up to 2 l0 (1 + SKIN)
 RELAX = 4.0         # the fluid within RELAX l0 (two kernel supports) of a buffer side is relaxed to the face state
 PROBE = 2.0         # the interior state is read PROBE l0 (and half a spacing) inside a buffer side
+CARRY = (0.5, 2.0)  # the range of the scale on an entering row's volume (BufferSide.carry)
 
 
 class Side:
@@ -216,10 +217,11 @@ class BufferSide(Side):
         self.tang = None
 
     # ------------------------------------------------------------------ set-up
-    def bind(self, case, bed):
-        """Lattice columns along the side, the bed under them, the buffer depth in rows."""
+    def bind(self, case, bed, obstacles=None):
+        """Lattice columns along the side, the bed under them, the buffer depth in rows, and
+        the columns an obstacle blocks (`blocked`: no water enters or sits there)."""
         from parsw.kernels.smoothing import KERNEL_IDS
-        from parsw.lattice import axes, initial_hsml, lattice_sum, spacing
+        from parsw.lattice import axes, initial_hsml, lattice_sum, spacing, wall_gap
         xs, ys, dx, dy = axes(case)
         self.dim = case.case.dim
         if self.axis == 0:
@@ -234,7 +236,7 @@ class BufferSide(Side):
         self.norm = lattice_sum(KERNEL_IDS[case.numerics.kernel], self.dim, self.l0, dxs, dys)
         self.g = case.numerics.gravity
         self.wet = case.particles.wet_depth
-        self.rows = int(np.ceil(2.0 * (1.0 + SKIN) * 2.0 * self.l0 / self.dn)) + 1
+        self.rows = buffer_rows(self.l0, self.dn)
         px, py = self.points(self.at)
         self.bed = None if bed.flat else bed
         self.b = np.zeros(self.tang.size) if bed.flat else bed.at(px, py, corrected=False)[0]
@@ -243,6 +245,9 @@ class BufferSide(Side):
         n = self.tang.size
         self.h, self.vn, self.vt = np.zeros(n), np.zeros(n), np.zeros(n)
         self.depth_max = (self.rows - 0.5) * self.dn       # the outermost row's distance
+        self.blocked = blocked_columns(self, obstacles, wall_gap(case))
+        self.open_width = np.where(self.blocked, 0.0, self.width_t)
+        self.owed = 0.0          # volume due through the side not yet carried in (Inflow)
         self.clear()
 
     def clear(self):
@@ -282,7 +287,7 @@ class BufferSide(Side):
         self.refill()
 
     def set_state(self, h, vn, vt):
-        dry = h <= self.wet
+        dry = (h <= self.wet) | self.blocked
         self.h = np.where(dry, 0.0, h)
         self.vn = np.where(dry, 0.0, vn)
         self.vt = np.where(dry, 0.0, vt)
@@ -317,6 +322,37 @@ class BufferSide(Side):
         """(h_B, v_n, v_t) per column at time t from the interior depth h_I, inward normal and
         tangential velocities."""
         raise NotImplementedError
+
+    def coming_time(self, t, t_end):
+        """l0 over the fastest signal of the water this side can bring in over [t, t_end]
+        (inf: none): the step of a run with no water yet (Simulation.time_step)."""
+        return np.inf
+
+    def _surface_time(self, series, t, t_end, base=0.0):
+        """coming_time of water entering at surface base + series(t): a dam-break front into
+        dry land, |v| + c up to 3 sqrt(g h) (Ritter: v = 2 c at the front)."""
+        h = base + series_max(series, t, t_end) - float(np.min(self.b[~self.blocked],
+                                                                initial=np.inf))
+        return self.l0 / (3.0 * np.sqrt(self.g * h)) if h > self.wet else np.inf
+
+    def due(self, t, dt):
+        """The volume the side's series lets in over [t, t + dt] (None: what the rows carry)."""
+        return None
+
+    def carry(self, come):
+        """Give the lattice rows entering this step (come: dict of Boundaries.exchange, the
+        same on every rank) the volume due (self.owed), shared in proportion to their own
+        volumes, each scaled by no less than CARRY[0] and no more than CARRY[1] (a particle far
+        lighter or heavier than its neighbours would disturb the depth it carries); what they
+        do not carry (also a deficit: rows that entered with more than was due) waits for the
+        next rows. Fluid that left and comes back (`own`) keeps its own volume."""
+        rows = ~come["own"]
+        nominal = float(come["m"][rows].sum())
+        if nominal <= 0.0:
+            return
+        f = min(max(self.owed / nominal, CARRY[0]), CARRY[1])
+        come["m"] = np.where(rows, come["m"] * f, come["m"])
+        self.owed -= f * nominal
 
     # the Riemann-invariant pieces, per column (arrays)
     @staticmethod
@@ -433,7 +469,7 @@ class BufferSide(Side):
         self.bs = self.bs - self.vn[self.bc] * dt
         enter = self.bs < 0.0
         come = dict(s=-self.bs[enter], t=self.bt[enter], m=self.bm[enter], h=self.bh[enter],
-                    l=self.bl[enter], c=self.bc[enter])
+                    l=self.bl[enter], c=self.bc[enter], own=self.own[enter])
         self._take(~enter & (self.bs <= self.depth_max + 0.5 * self.dn))
         if left["s"].size:
             self._append(left["s"], left["t"], left["m"], left["h"], left["l"],
@@ -468,8 +504,10 @@ class BufferSide(Side):
         return (c < self.at) if self.end == 0 else (c > self.at)
 
     def state(self):
-        return {k: getattr(self, k).tolist() for k in
-                ("h", "vn", "vt", "bs", "bt", "bm", "bh", "bl", "bc", "own")}
+        out = {k: getattr(self, k).tolist() for k in
+               ("h", "vn", "vt", "bs", "bt", "bm", "bh", "bl", "bc", "own")}
+        out["owed"] = float(self.owed)
+        return out
 
     def restore(self, s):
         for k in ("h", "vn", "vt"):
@@ -481,6 +519,7 @@ class BufferSide(Side):
         for k, dt in (("bs", float), ("bt", float), ("bm", float), ("bh", float), ("bl", float),
                       ("bc", np.int64), ("own", bool)):
             setattr(self, k, np.asarray(s[k], dtype=dt))
+        self.owed = float(s.get("owed", 0.0))
         x, y = self.place(self.bs, self.bt)
         self.bb = self.bed.at(x, y, corrected=False)[0] if (self.bed is not None and self.bs.size) \
             else np.zeros(self.bs.size)
@@ -494,12 +533,31 @@ class Inflow(BufferSide):
     kind = "inflow"
     surface = False
 
+    def due(self, t, dt):
+        """The exact integral of the discharge's interpolant over [t, t + dt] (series.py)."""
+        return max(self.params["discharge"].integral(t, t + dt), 0.0)
+
+    def coming_time(self, t, t_end):
+        """At each sample time of the discharge (and depth) over [t, t_end]: the unit discharge
+        q over the open columns, at the imposed depth or else the critical depth
+        h_c = (q^2 / g)^(1/3) (what a dry inlet takes), the signal q / h + sqrt(g h)."""
+        q_s, d_s = self.params["discharge"], self.params.get("depth")
+        times = sample_times([q_s] + ([d_s] if d_s is not None else []), t, t_end)
+        width = float(self.open_width.sum())
+        q = np.maximum(np.array([q_s(a) for a in times]), 0.0) / max(width, 1e-300)
+        h = (np.array([max(d_s(a), 0.0) for a in times]) if d_s is not None
+             else (q * q / self.g) ** (1.0 / 3.0))
+        wet = (q > 0.0) & (h > 0.0)
+        if not wet.any():
+            return np.inf
+        return self.l0 / float(np.max(q[wet] / h[wet] + np.sqrt(self.g * h[wet])))
+
     def target(self, t, hi, vi, ti):
         q = max(self.params["discharge"](t), 0.0)
-        w = self.width_t
+        w = self.open_width                # blocked columns carry none of the discharge
         depth = self.params.get("depth")
         if depth is not None:
-            h = np.full(hi.size, max(depth(t), 0.0))
+            h = np.where(self.blocked, 0.0, max(depth(t), 0.0))
             total = float((h * w).sum())
             v = q / total if total > 0.0 else 0.0
             return h, np.full(hi.size, v), np.zeros(hi.size)
@@ -532,7 +590,7 @@ class Inflow(BufferSide):
             # supercritical: a discharge alone cannot fix the depth (both characteristics come
             # in), and the invariant would lock the inlet into a shallow jet; the critical depth
             # (q^2 / g)^(1/3) of the mean unit discharge is the least deep water that carries q
-            hc = ((q / float(w * wet.sum())) ** 2 / self.g) ** (1.0 / 3.0)
+            hc = ((q / float(w[wet].sum())) ** 2 / self.g) ** (1.0 / 3.0)
             h = np.where(wet, np.maximum(h, hc), 0.0)
             v = q / float((h * w).sum())
         return h, np.full(hi.size, v), np.zeros(hi.size)
@@ -541,6 +599,9 @@ class Inflow(BufferSide):
 class Stage(BufferSide):
     """The surface elevation eta(t) imposed; v_n from the outgoing invariant."""
     kind = "stage"
+
+    def coming_time(self, t, t_end):
+        return self._surface_time(self.params["stage"], t, t_end)
 
     def target(self, t, hi, vi, ti):
         h = np.maximum(self.params["stage"](t) - self.b, 0.0)
@@ -551,6 +612,9 @@ class Wave(BufferSide):
     """An incident wave eta(t) (relative to `level`) entering, non-reflecting for what leaves;
     after the series ends, absorbing (eta = 0)."""
     kind = "wave"
+
+    def coming_time(self, t, t_end):
+        return self._surface_time(self.params["wave"], t, t_end, self.params.get("level", 0.0))
 
     def target(self, t, hi, vi, ti):
         s = self.params["wave"]
@@ -573,6 +637,10 @@ class Outflow(BufferSide):
         (within it, the layer relaxed towards what it reads holds any state: a weir)."""
         return PROBE if self.surface else RELAX + 1.0
 
+    def coming_time(self, t, t_end):
+        if "stage" in self.params:
+            return self._surface_time(self.params["stage"], t, t_end)
+        return np.inf
 
     def target(self, t, hi, vi, ti):
         if "stage" in self.params:
@@ -580,6 +648,55 @@ class Outflow(BufferSide):
         if "level" in self.params:
             return self._absorbing(self.params["level"], 0.0, hi, vi, ti)
         return hi.copy(), vi.copy(), ti.copy()
+
+
+def sample_times(series, t, t_end):
+    """t, t_end and the sample times of the series between them (where piecewise-linear series
+    take their extremes over [t, t_end])."""
+    inner = [s.t[(s.t > t) & (s.t < t_end)] for s in series if not s.constant]
+    return np.unique(np.concatenate([[t, max(t, t_end)]] + inner))
+
+
+def series_max(series, t, t_end):
+    """The largest value of a series over [t, t_end]."""
+    return max(series(a) for a in sample_times([series], t, t_end))
+
+
+def buffer_rows(l0, dn):
+    """Rows of a buffer zone: deep enough for a support of 2 l (l up to 2 l0 (1 + SKIN))."""
+    return int(np.ceil(2.0 * (1.0 + SKIN) * 2.0 * l0 / dn)) + 1
+
+
+def blocking(case, name):
+    """(the names of the obstacles that block columns of the buffer side `name`, the mask of
+    its blocked columns) of a 2D case, before any set-up (parsw/config.py refuses an inflow side
+    blocked whole)."""
+    from parsw.lattice import axes, initial_hsml, wall_gap
+    from parsw.obstacles import Obstacles
+    axis, end = next(k for k, v in SIDE_NAMES.items() if v == name)
+    xs, ys, dx, dy = axes(case)
+    side = Side(axis, end, (case.domain.x, case.domain.y)[axis][end])
+    side.inward = 1.0 if end == 0 else -1.0
+    side.tang, side.dn = (ys, dx) if axis == 0 else (xs, dy)
+    side.depth_max = (buffer_rows(initial_hsml(case), side.dn) - 0.5) * side.dn
+    side.place = BufferSide.place.__get__(side)
+    names = [k for k, poly in case.obstacles.items()
+             if blocked_columns(side, Obstacles({k: poly}), wall_gap(case)).any()]
+    return names, blocked_columns(side, Obstacles(dict(case.obstacles)), wall_gap(case))
+
+
+def blocked_columns(side, obstacles, gap):
+    """Mask of a buffer side's columns that an obstacle touches or overhangs: a point of the
+    column from the buffer's outer end to a spacing inside the side (where its rows sit and
+    enter) is inside an obstacle or closer than `gap` to one. No water sits or enters there."""
+    n = side.tang.size
+    if not obstacles:
+        return np.zeros(n, bool)
+    s = np.arange(-side.depth_max, side.dn + 1e-9 * side.dn, 0.5 * side.dn)   # outside > 0 in
+    ss, tt = np.meshgrid(s, side.tang, indexing="ij")
+    x, y = side.place(-ss.ravel(), tt.ravel())
+    return ~obstacles.clear(np.asarray(x, float), np.asarray(y, float), gap).reshape(
+        s.size, n).all(axis=0)
 
 
 SIDE_KINDS = {"wall": Wall, "open": Open, "periodic": Periodic, "inflow": Inflow,
@@ -675,7 +792,7 @@ class Boundaries:
         """Set up the buffer sides over the case's lattice and bed (Simulation, once)."""
         self.case = case
         for s in self.buffers:
-            s.bind(case, bed)
+            s.bind(case, bed, self.obstacles)
 
     def rest(self, level):
         for s in self.buffers:
@@ -704,6 +821,11 @@ class Boundaries:
                 t = min(t, float(np.min(s.l0 / (np.sqrt(g * s.h[wet]) + np.abs(s.vn[wet])
                                                    + np.abs(s.vt[wet])))))
         return t
+
+    def coming_time(self, t, t_end, g):
+        """The smallest BufferSide.coming_time: the step for the water the sides will bring
+        over [t, t_end] when no water limits it yet (inf: none will come)."""
+        return min((s.coming_time(t, t_end) for s in self.buffers), default=np.inf)
 
     def buffer_rows(self, rank, size, lo, hi, width, strip_axis=0):
         """The buffer particles this rank adds to its local arrays (Buffer or None); lo, hi: its
@@ -760,15 +882,18 @@ class Boundaries:
             s.refill()                    # rows where a column got wet (and at the start)
             k += n
 
-    def exchange(self, fields, dt, rank, size, edges, next_gid, comm, strip_axis=0):
+    def exchange(self, fields, dt, rank, size, edges, next_gid, comm, strip_axis=0, time=None):
         """Water through the buffer sides over a step of dt (collective). Owned particles (the
         dict of fields that migrates) that crossed a buffer side outwards leave the fluid and
         join that side's buffer (booked as volume out; every rank's leavers are gathered so
         that all ranks keep the same buffers); buffer particles that crossed it inwards become
         particles of the rank that owns their place (booked as volume in; global ids from
         next_gid on in side and buffer order, the same whatever the strips; strip_axis: the
-        axis the strips are cut along). Returns (fields, particles created over all ranks,
-        volume in, volume out) (the volumes this rank's)."""
+        axis the strips are cut along). A side whose series fixes the volume let in (an
+        inflow's discharge: BufferSide.due over [time, time + dt], the step's) gives its
+        entering rows exactly that volume, any not yet carried waiting for the next rows
+        (BufferSide.carry). Returns (fields, particles created over all ranks, volume in,
+        volume out) (the volumes this rank's)."""
         from parsw.parallel.strips import owner_of
         sides = self.buffers
         x, y = fields["x"], fields["y"]
@@ -792,6 +917,10 @@ class Boundaries:
         new, n_created = [], 0
         for s, lv in zip(sides, lefts):
             come = s.advance(dt, dict(s=lv[:, 0], t=lv[:, 1], m=lv[:, 2], h=lv[:, 3], l=lv[:, 4]))
+            due = s.due(time, dt) if time is not None else None
+            if due is not None:
+                s.owed += due
+                s.carry(come)
             n = come["s"].size
             if n == 0:
                 continue
@@ -839,9 +968,13 @@ SIDE_NAMES = {(0, 0): "x_lo", (0, 1): "x_hi", (1, 0): "y_lo", (1, 1): "y_hi"}
 
 # [boundary.<side>] keys of each buffer kind: key -> (required, a time series, meaning)
 SIDE_KEYS = {
-    "inflow": {"discharge": (True, True, "discharge Q(t) over the side [m^3/s] (1D: q(t) [m^2/s])"),
-               "depth": (False, True, "imposed depth h(t) [m] as well (supercritical inflow); "
-                         "default: from the outgoing Riemann invariant")},
+    "inflow": {"discharge": (True, True, "discharge Q(t) over the side [m^3/s] (1D: q(t) "
+                             "[m^2/s]), linear between samples: the volume let in is its exact "
+                             "integral (trapezoids)"),
+               "depth": (False, True, "imposed depth h(t) [m] as well (supercritical inflow), "
+                         "> 0 wherever the discharge is positive; default: from the outgoing "
+                         "Riemann invariant (into dry land the critical depth (q^2/g)^(1/3) of "
+                         "the unit discharge q)")},
     "stage": {"stage": (True, True, "surface elevation eta(t) [m]")},
     "wave": {"wave": (True, True, "incident wave eta(t) [m] above `level`; after the series "
                       "ends the side absorbs"),

@@ -27,7 +27,8 @@ def _parser():
     plot.add_argument("--out", help="PNG file (default: beside the snapshot, .png)")
     plot.add_argument("--field", help="what to draw: depth (default), eta, speed, hazard (depth x "
                       "speed) or bed for particles; for flood.h5 a layer: max_depth (default), "
-                      "max_eta, max_speed, max_depth_speed, arrival_time, wet_duration")
+                      "max_eta, max_speed, max_depth_speed, arrival_time, wet_duration, hazard_aidr, "
+                      "hazard_rating, hazard_rating_class")
     pg = sub.add_parser("plot-gauges", help="PNG of gauge series, against a measured record")
     pg.add_argument("gauges", help="gauges.csv of a run")
     pg.add_argument("--measured", help="measured record, NTHMP column format (e.g. ts2b.txt)")
@@ -63,28 +64,165 @@ def _fail(comm, msg, code=2):
 
 
 def main(argv=None):
+    """The command line. An error ends every rank promptly: a closed output pipe quietly (141,
+    as a process ended by SIGPIPE), a file-system error (a full disk, a folder removed) with one
+    line (2), anything else, a bug, with one line naming the file its traceback went to (1)."""
     argv = sys.argv[1:] if argv is None else list(argv)
-    if argv[:1] == ["workprecision"]:
-        from parsw.studies.workprecision import main as workprecision
-        return workprecision(argv[1:])
-    args = _parser().parse_args(argv)
-    from parsw.parallel.mpi import MPI
-    comm = MPI.COMM_WORLD
+    comm = _Self()                  # until MPI is set up: workprecision runs its own processes
     try:
+        if argv[:1] == ["workprecision"]:
+            from parsw.studies.workprecision import main as workprecision
+            return workprecision(argv[1:])
+        args = _parser().parse_args(argv)
+        from parsw.parallel.mpi import MPI
+        comm = MPI.COMM_WORLD
         if args.command == "run":
-            return run(args, comm)
-        if args.command == "keys":
-            return keys()
-        if args.command in ("plot", "plot-gauges"):
-            return plot(args, comm)
-        from parsw.studies.bench import bench
-        return bench(args, comm)
-    except Exception as e:   # an error on one rank ends all ranks, never a hang
-        print(f"parsw: rank {comm.Get_rank()}: error: {type(e).__name__}: {e}", file=sys.stderr,
-              flush=True)
-        if comm.Get_size() > 1:
-            comm.Abort(1)
+            code = run(args, comm)
+        elif args.command == "keys":
+            code = keys()
+        elif args.command in ("plot", "plot-gauges"):
+            code = plot(args, comm)
+        else:
+            from parsw.studies.bench import bench
+            code = bench(args, comm)
+        sys.stdout.flush()          # here, not at exit: a closed pipe is then caught below
+        return code
+    except BrokenPipeError:     # the reader of stdout went away (`parsw keys | head`): quiet
+        return _closed_pipe(comm)
+    except OSError as e:        # the file system, not parsw: one line
+        return _io_error(comm, e)
+    except Exception as e:      # noqa: BLE001 - a bug: its traceback to a file, one line here
+        return _internal_error(comm, e)
+
+
+class _Self:
+    """The communicator of one process before MPI is set up (rank 0 of 1)."""
+
+    def Get_rank(self):
+        return 0
+
+    def Get_size(self):
         return 1
+
+
+CLOSED_PIPE = 141               # 128 + SIGPIPE: what a process ended by a closed pipe returns
+
+
+def _closed_pipe(comm):
+    """Quiet end on a closed stdout: later writes (the interpreter's flush at exit included) go
+    to /dev/null instead of raising again; the other ranks are ended with this one."""
+    import os
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError):
+        pass
+    if comm.Get_size() > 1:
+        comm.Abort(CLOSED_PIPE)
+    return CLOSED_PIPE
+
+
+def _io_message(e):
+    """One line for an OSError: its own text where it has no errno (parsw's write errors name
+    the file and the cause), else the file and the system's reason."""
+    if e.strerror is None:
+        return str(e)
+    return f"{e.filename}: {e.strerror}" if e.filename else e.strerror
+
+
+def _io_error(comm, e, lock=None):
+    """Exit 2 on an OSError, one line: from rank 0 where every rank raised it together
+    (io/atomic.CollectiveOSError), else from the rank that raised it, which ends the others."""
+    from parsw.io.atomic import CollectiveOSError
+    msg = (f"{_io_message(e)} (the run stopped; the files already written are whole)")
+    if isinstance(e, CollectiveOSError):
+        return _fail(comm, msg, 2)
+    _print_err(f"parsw: error: {msg}" if comm.Get_size() == 1 else
+               f"parsw: rank {comm.Get_rank()}: error: {msg}")
+    if comm.Get_size() > 1:
+        if lock is not None:
+            lock.release()
+        comm.Abort(2)
+    return 2
+
+
+def _print_err(line):
+    try:
+        print(line, file=sys.stderr, flush=True)
+    except OSError:
+        pass
+
+
+def _internal_error(comm, e, out=None, lock=None):
+    """Exit 1 on an unexpected exception (a bug): its traceback written to
+    <out>/error-rank<r>.txt (the system's temporary folder where there is no output folder or it
+    cannot be written) and one line naming that file; the other ranks are ended with this one."""
+    import os
+    import tempfile
+    import traceback
+    rank = comm.Get_rank()
+    text = "".join(traceback.format_exception(type(e), e, e.__traceback__))
+    where = None
+    if out is not None:
+        try:
+            from parsw.io.atomic import atomic_path
+            where = Path(out) / f"error-rank{rank}.txt"
+            with atomic_path(where) as tmp:
+                Path(tmp).write_text(text)
+        except OSError:
+            where = None
+    if where is None:
+        try:
+            fd, name = tempfile.mkstemp(prefix=f"parsw-error-rank{rank}-", suffix=".txt")
+            with os.fdopen(fd, "w") as f:
+                f.write(text)
+            where = Path(name)
+        except OSError:
+            where = None
+    line = f"parsw: rank {rank}: internal error: {type(e).__name__}: {e}"
+    _print_err(f"{line} (a bug in parsw; traceback in {where.resolve()}: please report it with "
+               "that file)" if where is not None else f"{line}\n{text}")
+    if comm.Get_size() > 1:
+        if lock is not None:
+            lock.release()
+        comm.Abort(1)
+    return 1
+
+
+def _kernels_uncompiled():
+    """Whether Numba's cache holds no compiled kernel of parsw/kernels (no index file *.nbi of
+    theirs where Numba keeps them: NUMBA_CACHE_DIR, which parsw/kernels sets for a read-only
+    install, else __pycache__ beside the sources), as on the first run after an install: the run
+    compiles them before its first step."""
+    import hashlib
+    import os
+    if os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0"):
+        return False
+    import parsw.kernels as kernels          # chooses the cache folder on import
+    here = os.path.dirname(os.path.abspath(kernels.__file__))
+    cache = os.environ.get("NUMBA_CACHE_DIR")
+    folder = (Path(cache) / f"{os.path.basename(here)}_{hashlib.sha1(here.encode()).hexdigest()}"
+              if cache else Path(here) / "__pycache__")
+    modules = {p.stem for p in Path(here).glob("*.py")} - {"__init__"}
+    try:
+        return not any(p.name.split(".")[0] in modules for p in folder.glob("*.nbi"))
+    except OSError:
+        return True
+
+
+_compile_noticed = False
+
+
+def _compile_notice(comm):
+    """Rank 0 says, once per process, that the kernels are being compiled when they are not in
+    Numba's cache (otherwise the run is silent for the compilation's half minute)."""
+    global _compile_noticed
+    if _compile_noticed or comm.Get_rank() != 0:
+        return
+    _compile_noticed = True
+    if _kernels_uncompiled():
+        print("parsw: compiling the kernels (first run after install, about 30 s)...", flush=True)
 
 
 def plot(args, comm):
@@ -140,7 +278,8 @@ def _last_h5_of(xdmf):
 
 def dry_run(case, comm):
     """What a run of `case` would be: particles, memory, physics (rank 0 prints)."""
-    from parsw.config import BYTES_PER_NODE, BYTES_PER_PARTICLE, lattice_nodes
+    from parsw.config import (BYTES_PER_NODE, BYTES_PER_PARTICLE, flood_bytes_per_cell,
+                              flood_cells, lattice_nodes)
     from parsw.parallel.initial import line_counts, strip_axis
     from parsw.scenes import EmptyScene, check_not_empty, rest_level
     try:               # counted column by column over the ranks: no rank makes them all
@@ -153,6 +292,8 @@ def dry_run(case, comm):
     if comm.Get_rank() != 0:
         return 0
     nodes = lattice_nodes(case)
+    cells = flood_cells(case)
+    flood = cells * flood_bytes_per_cell()
     nm, v, fr, rd, b = case.numerics, case.viscosity, case.friction, case.redistribution, case.bed
     bed = ("flat (no bed term)" if not (b.shapes or b.dem) else
            ", ".join(filter(None, [f"{len(b.shapes)} shape(s)" if b.shapes else "",
@@ -166,8 +307,9 @@ def dry_run(case, comm):
     lines = [
         f"{case.path}: valid. {case.case.dim}D {case.case.scene}, {n} particles at t = 0 "
         f"(lattice of {nodes} nodes, spacing {case.particles.spacing:g} m)",
-        f"memory: about {(n * BYTES_PER_PARTICLE + nodes * BYTES_PER_NODE) / 1e6:.3g} MB in all "
-        f"(set-up peak; {n * BYTES_PER_PARTICLE / 1e6:.3g} MB while running)",
+        f"memory: about {(n * BYTES_PER_PARTICLE + nodes * BYTES_PER_NODE + flood) / 1e6:.3g} MB "
+        f"in all (set-up peak; {(n * BYTES_PER_PARTICLE + flood) / 1e6:.3g} MB while running"
+        + (f", of which the flood map's {cells} cells {flood / 1e6:.3g} MB" if cells else "") + ")",
         f"momentum: {nm.momentum}; kernel {nm.kernel}, {nm.kernel_shape}; {nm.integrator} at CFL "
         f"{nm.cfl:g}",
         f"viscosity: alpha {v.alpha:g}, beta {v.beta:g}, switch {v.switch}",
@@ -231,8 +373,9 @@ def run(args, comm):
 
 def run_case(case_path, out=None, comm=None, restart_path=None, quiet=False, overrides=()):
     """`parsw run` on a communicator (default: the world): validate, run, write. Returns the exit
-    status: 0; 2 bad input (or an output folder in use); 3 the run went wrong (health.py); 4 the
-    wall limit, 128 + n signal n (stop.py), each after a checkpoint."""
+    status: 0; 2 bad input (or an output folder in use, or a file system that fails a write: a
+    full disk); 3 the run went wrong (health.py); 4 the wall limit, 128 + n signal n (stop.py),
+    each after a checkpoint; 1 an internal error (its traceback in <out>/error-rank<r>.txt)."""
     if comm is None:
         from parsw.parallel.mpi import MPI
         comm = MPI.COMM_WORLD
@@ -267,8 +410,16 @@ def run_case(case_path, out=None, comm=None, restart_path=None, quiet=False, ove
     problem = comm.bcast(problem, root=0)
     if problem is not None:
         return _fail(comm, problem)
+    if not quiet:
+        _compile_notice(comm)
     try:
         return _run(case, out, comm, restart_path, quiet)
+    except BrokenPipeError:            # stdout closed: main ends quietly
+        raise
+    except OSError as e:               # a full disk, a folder removed: one line, exit 2
+        return _io_error(comm, e, lock)
+    except Exception as e:             # noqa: BLE001 - a bug: traceback to <out>/error-rank<r>.txt
+        return _internal_error(comm, e, out, lock)
     finally:
         lock.release()
 
@@ -297,6 +448,9 @@ def _run(case, out, comm, restart_path, quiet):
         return _fail(comm, str(newton_fault(str(e), 0, 0.0)), 3)
     except EmptyScene as e:            # every rank builds the same lattice: all raise
         return _fail(comm, str(e))
+    problem = _output_problem(case, sim, out, comm)
+    if problem is not None:
+        return _fail(comm, problem)
     bed = sim.physics.bed_at if sim.physics.has_bed else None
     wb = sim.well_balancing
     if comm.Get_rank() == 0 and wb["state"] != "not needed":
@@ -317,9 +471,26 @@ def _run(case, out, comm, restart_path, quiet):
     try:
         with StopRequests(sim.domain.comm, case.run.wall_limit, t0) as stop:
             sim.run(hooks=[output, stop])
-    except RunFault as e:               # raised on every rank in the same step
-        path = write_fault(out / "fault.h5", sim, case_text, str(e))
-        return _fail(comm, f"{e}\ndiagnostic snapshot: {path.resolve()}", 3)
+    except RunFault as e:               # raised on every rank in the same step ...
+        if e.collective or comm.Get_size() == 1:
+            path = write_fault(out / "fault.h5", sim, case_text, str(e))
+            return _fail(comm, f"{e}\ndiagnostic snapshot: {path.resolve()}", 3)
+        # ... or on this rank alone (an error inside its step, health.error_fault): the others
+        # wait in a collective, so this rank writes its own particles and ends every rank
+        from mpi4py import MPI
+        from parsw.io.parallel_h5 import write_blocks
+        from parsw.io.snapshots import particle_blocks
+        rank = comm.Get_rank()
+        path = out / f"fault_rank{rank}.h5"
+        try:
+            write_blocks(path, MPI.COMM_SELF, particle_blocks(sim.state, 0, None),
+                         attrs=dict(time=sim.t, step=sim.step, case=case_text, fault=str(e)))
+            where = f"diagnostic snapshot (rank {rank}'s particles): {path.resolve()}"
+        except Exception as w:          # noqa: BLE001 - the fault is the message that matters
+            where = f"no diagnostic snapshot ({type(w).__name__}: {w})"
+        print(f"parsw: rank {rank}: error: {e}\n{where}", file=sys.stderr, flush=True)
+        comm.Abort(3)
+        return 3
     except StopRun as e:                # every rank, at the end of the same step
         if progress is not None:
             progress.close(sim)
@@ -350,6 +521,20 @@ def _run(case, out, comm, restart_path, quiet):
                        restart, bed, memory, t0, t1, t2)
     except OSError as e:
         return _fail(comm, _unwritten(e, out), 2)
+
+
+def _output_problem(case, sim, out, comm):
+    """Collective, after set-up and before any output: an output interval shorter than the
+    first step, or files that will not fit in the output folder (output_budget.py); the same
+    message (or None) on every rank."""
+    from parsw import output_budget
+    dt0 = sim.time_step()
+    n = sim.count()
+    problem = None
+    if comm.Get_rank() == 0:
+        problem = (output_budget.interval_problem(case, dt0)
+                   or output_budget.disk_problem(case, n, out))
+    return comm.bcast(problem, root=0)
 
 
 def _bed_of(parts):
@@ -392,6 +577,9 @@ def _finish(case, out, comm, sim, output, n, ledger, volume0, volume1, written, 
     else:
         pictured = plot_snapshot(png, state)
     steps = sim.step - (restart["step"] if restart else 0)
+    # relative to the water at the start; a run that started dry has none to be relative to
+    # (null: its volume_ledger's balance says how well the water let in was kept)
+    change = volume1 / volume0 - 1 if volume0 > 0.0 else None
     summary = dict(case=case.case.name, ranks=comm.Get_size(), particles=n, steps=steps,
                    step=sim.step, time=sim.t, setup_s=t1 - t0, run_s=t2 - t1,
                    wall_per_step_s=(t2 - t1) / max(steps, 1),
@@ -399,8 +587,8 @@ def _finish(case, out, comm, sim, output, n, ledger, volume0, volume1, written, 
                    redistributions=sim.redistribution.count, rebalances=sim.rebalances,
                    snapshots=output.snapshot_count, snapshot_s=output.snapshot_s,
                    checkpoints=output.checkpoint_count, checkpoint_s=output.checkpoint_s,
-                   volume_change=volume1 / volume0 - 1, well_balancing=sim.well_balancing,
-                   volume_ledger=ledger, **memory,
+                   volume_change=change, well_balancing=sim.well_balancing,
+                   volume_ledger=ledger, **output.sections.summary(), **memory,
                    **errors)
     write_json(out / "run.json", summary)
     print(f"{case.case.name}: {n} particles, {sim.step} steps to t = {sim.t:.3f} s on "
@@ -414,7 +602,8 @@ def _finish(case, out, comm, sim, output, n, ledger, volume0, volume1, written, 
     else:
         for k, v in errors.items():
             print(f"{k.replace('_', ' ')}: {v:.4g}")
-    print(f"volume change {volume1 / volume0 - 1:.1e}" + (
+    print((f"volume change {change:.1e}" if change is not None else
+           "volume change: none (no water at the start)") + (
         f"; ledger: in {ledger['inflow']:.6g}, out {ledger['outflow']:.6g}, stored "
         f"{ledger['stored']:.6g} m^(d+1), balance {ledger['balance']:.1e}"
         if ledger["inflow"] or ledger["outflow"] else ""))

@@ -3,6 +3,7 @@
 Every key is declared in SCHEMA with its type, default and check. Unknown sections or keys, wrong
 types and impossible values raise CaseError naming the file, the key and what was expected.
 """
+import copy
 import dataclasses
 import math
 import os
@@ -18,6 +19,7 @@ from parsw.boundaries import BUFFER_KINDS, SIDE_KEYS, SIDE_KINDS
 from parsw.forms import FORMS
 from parsw.kernels.smoothing import KERNEL_IDS
 from parsw.scenes import SCENES
+from parsw import sections as _sections
 
 
 class CaseError(ValueError):
@@ -92,9 +94,11 @@ SCHEMA = {
                        "(kick-drift-kick, one depth solve + force per step) or rk4 (the paper's, four)"),
         "cfl": (positive, 0.5, "CFL number of the time step (0.5 stays stable where a thin front "
                 "slams into a wall; 0.7 is accurate on smooth flows; limit 1 leapfrog, 2 rk4)"),
-        "depth_tol": (positive, 1e-14, "Newton-Raphson tolerance |R|/h of the depth solve"),
+        "depth_tol": (between(1e-16, 0.1), 1e-14, "Newton-Raphson tolerance |R|/h of the depth "
+                      "solve"),
         "depth_maxiter": (int_in(1, 1000), 50, "Newton-Raphson iteration limit"),
-        "gravity": (positive, 9.81, "gravity [m/s^2]"),
+        "gravity": (between(0.01, 1000.0), 9.81, "gravity [m/s^2] (a bound keeps a typo from a "
+                    "run that crawls: Earth 9.81, a centrifuge model up to a few hundred)"),
     },
     "viscosity": {
         "alpha": (between(0.0, 10.0), 1.0, "linear artificial viscosity coefficient (paper: 0.5..2)"),
@@ -113,7 +117,7 @@ SCHEMA = {
                        "viscosity everywhere keeps the particle noise down)"),
     },
     "friction": {
-        "manning": (nonneg, 0.0, "Manning n [s m^-1/3] everywhere (where neither manning_map nor "
+        "manning": (between(0.0, 1.0), 0.0, "Manning n [s m^-1/3] everywhere (where neither manning_map nor "
                     "a [friction.zones] zone sets it); 0 turns friction off there"),
         "manning_map": (string, None, "raster of Manning n: ESRI ASCII grid (.asc), or GeoTIFF "
                         "with rasterio; relative to the case file; it must cover the domain; "
@@ -196,6 +200,9 @@ SCHEMA = dict(list(SCHEMA.items())[:2] + [(name, sc.section) for name, sc in SCE
 # sections whose keys are names chosen by the user: section -> (check, meaning)
 FREE_SECTIONS = {
     "gauges": (point, "gauge position [x, y] in 2D, [x] or x in 1D [m]"),
+    "sections": (_sections.line, "cross section [m] (parsw/sections.py): its discharge "
+                 "[m^3/s] over time in sections.csv, positive to the right of the line's "
+                 "direction (normal (dy, -dx)), and the volume that crossed it in run.json"),
     "obstacles": (polygon, "solid polygon [[x, y], [x, y], [x, y], ...] (at least 3 vertices, "
                   "2D only) [m]: a building or wall inside the domain"),
     # a table inside [friction] (raw["friction"]["zones"]), not a section of its own
@@ -219,16 +226,22 @@ class _CaseMethods:
     friction_zones {name: (n, ((x, y), ...))} ([friction.zones], in the file's order)."""
 
     def replace(self, section, **values):
-        """A copy with some keys of one section changed (checked like the file)."""
+        """A copy with some keys of one section changed (checked like the file). The keys also
+        join the case's own tables (`source`), as if written in the file, so that overrides made
+        later (with_overrides) start from them."""
         raw = self.as_dict()
         raw[section].update(values)
-        return from_dict(raw, self.path)
+        source = _merged(self.source, [((section, k), v) for k, v in values.items()])
+        return from_dict(raw, self.path, source=source)
 
     def as_dict(self):
         """The case as TOML-like tables (every key, defaults filled in)."""
         raw = {s: dataclasses.asdict(getattr(self, s)) for s in SCHEMA if getattr(self, s) is not None}
         raw["gauges"] = {k: list(v) for k, v in self.gauges.items()}
         raw["obstacles"] = {k: [list(p) for p in v] for k, v in self.obstacles.items()}
+        if self.sections:
+            raw["sections"] = {k: v[0][0] if self.case.dim == 1 else [list(p) for p in v]
+                               for k, v in self.sections.items()}
         if self.boundary:
             raw["boundary"] = {k: dict(v) for k, v in self.boundary.items()}
         if self.friction_zones:
@@ -241,7 +254,11 @@ Case = dataclasses.make_dataclass(
     "Case", [("path", str)] + [(name, object) for name in SCHEMA]
     + [("gauges", dict), ("obstacles", dict, dataclasses.field(default_factory=dict)),
        ("boundary", dict, dataclasses.field(default_factory=dict)),
-       ("friction_zones", dict, dataclasses.field(default_factory=dict))],
+       ("friction_zones", dict, dataclasses.field(default_factory=dict)),
+       ("sections", dict, dataclasses.field(default_factory=dict)),
+       # the tables as the file wrote them (defaults not filled in): --set edits these and the
+       # case is validated anew, so an override is the key written in the file
+       ("source", object, dataclasses.field(default=None, compare=False, repr=False))],
     bases=(_CaseMethods,), frozen=True)
 Case.__doc__ = _CaseMethods.__doc__
 
@@ -250,10 +267,12 @@ def _err(path, where, msg):
     return CaseError(f"{path}: {where}: {msg}")
 
 
-def from_dict(raw, path="<case>"):
-    """Validate a parsed TOML table and build the Case."""
+def from_dict(raw, path="<case>", source=None):
+    """Validate a parsed TOML table and build the Case. source: the tables the user wrote, where
+    `raw` has defaults filled in (Case.replace); default `raw` itself."""
     if not isinstance(raw, dict):
         raise _err(path, "file", "expected a TOML table")
+    source = copy.deepcopy(raw if source is None else source)
     known = list(SCHEMA) + [s for s in FREE_SECTIONS if "." not in s] + ["boundary"]
     for section in raw:
         if section not in known:
@@ -298,12 +317,13 @@ def from_dict(raw, path="<case>"):
     _resolve_defaults(values, raw)
     values["gauges"] = _gauges(raw.get("gauges", {}), path, values["case"].dim)
     values["obstacles"] = _obstacles(raw.get("obstacles", {}), path, values["case"].dim)
+    values["sections"] = _section_lines(raw.get("sections", {}), path, values["case"].dim)
     values["boundary"] = _boundary(raw.get("boundary", {}), path, values)
     values["friction_zones"] = _friction_zones(zones, path, values["case"].dim)
     if values["case"].name is None:         # the file's name, made safe for a folder name
         stem = "".join(ch if ch in SAFE else "_" for ch in Path(path).stem).lstrip(".-") or "case"
         values["case"] = dataclasses.replace(values["case"], name=stem[:64])
-    case = Case(path=str(path), **values)
+    case = Case(path=str(path), source=source, **values)
     _check_consistency(case)
     return case
 
@@ -357,6 +377,19 @@ def _gauges(table, path, dim):
             raise _err(path, f"[gauges] {name} = {v!r}", f"expected {check.expected} ({meaning})")
         v = [float(v)] if finite(v) else [float(t) for t in v]
         out[name] = (v[0], v[1] if len(v) == 2 else 0.0)
+    return out
+
+
+def _section_lines(table, path, dim):
+    """{name: ((x, y), ...)} of [sections] (in 1D each a single point (x, 0))."""
+    if not isinstance(table, dict):
+        raise _err(path, "[sections]", f"expected a table of name = {_sections.line.expected}")
+    out = {}
+    for name, v in table.items():
+        problem, pts = _sections.line_problem(v, dim)
+        if problem:
+            raise _err(path, f"[sections] {name} = {v!r}", problem)
+        out[name] = pts
     return out
 
 
@@ -501,9 +534,44 @@ def _check_sides(c):
                                       f"values >= 0 ({meaning})")
             except SeriesError as e:
                 raise CaseError(f"{p}: {e}") from None
+        if kind == "inflow" and "depth" in sub:
+            _check_inflow_depth(c, name, sub)
+        if kind == "inflow" and c.case.dim == 2 and c.obstacles:
+            _check_inflow_open(c, name)
         if kind == "outflow" and "stage" in sub and "level" in sub:
             raise _err(p, f"[boundary.{name}]", "stage and level both given; expected one "
                        "(fixed stage, or absorbing towards still water at level)")
+
+
+def _check_inflow_depth(c, name, sub):
+    """An inflow's imposed depth must carry its discharge: a depth of 0 where the discharge is
+    positive would let no water in. Both series are piecewise-linear, so checking at every
+    sample time of either (and at 0 and t_end) covers the whole run."""
+    from parsw.boundaries import sample_times
+    from parsw.series import read_series
+    base = Path(c.path).parent
+    q = read_series(sub["discharge"], base, f"[boundary.{name}] discharge")
+    d = read_series(sub["depth"], base, f"[boundary.{name}] depth")
+    for t in sample_times([q, d], 0.0, c.run.t_end):
+        if d(t) <= 0.0 < q(t):
+            raise _err(c.path, f"[boundary.{name}] depth = {sub['depth']!r}",
+                       f"expected a depth > 0 wherever the discharge is positive (it is "
+                       f"{d(t):g} m at t = {t:g} s, where the discharge is {q(t):g}); or no "
+                       f"depth key: the depth then comes from the outgoing Riemann invariant "
+                       f"(the critical depth (q^2/g)^(1/3) into dry land)")
+
+
+def _check_inflow_open(c, name):
+    """An inflow side needs open columns: an obstacle touching or overhanging it blocks the
+    columns it covers (no water enters there, the discharge goes through the others), and one
+    that blocks them all leaves the discharge nowhere to enter."""
+    from parsw.boundaries import blocking
+    names, blocked = blocking(c, name)
+    if blocked.all():
+        raise _err(c.path, f"[obstacles] {', '.join(names)}",
+                   f"the obstacle covers the whole inflow side [domain] {name} (within a "
+                   f"quarter spacing): its discharge has nowhere to enter; expected at least "
+                   f"part of the side open")
 
 
 def _check_consistency(c):
@@ -553,6 +621,7 @@ def _check_consistency(c):
     _check_obstacles(c)
     _check_names(c)
     _check_size(c)
+    _check_output_counts(c)
     if c.particles.hsml_max_factor < 1.0:
         raise _err(p, f"[particles] hsml_max_factor = {c.particles.hsml_max_factor}", "expected >= 1")
     if c.numerics.kernel_shape == "elliptic" and c.case.dim != 2:
@@ -614,6 +683,15 @@ def _check_friction(c):
             raise _err(c.path, where, f"the map covers {extent}, not the whole domain; expected a "
                        "map over the domain (NODATA cells where it has no data: [friction] "
                        "manning applies there)")
+        if c.bed.dem:                   # the DEM's CRS and the map's (each where it has one)
+            from parsw.io.raster import RasterError, crs_conflict
+            try:
+                clash = crs_conflict([("DEM", beside_case(c.path, c.bed.dem)),
+                                      ("Manning map", map_path(c))])
+            except RasterError as e:
+                raise _err(c.path, where, str(e)) from None
+            if clash is not None:
+                raise _err(c.path, f"[bed] dem = {c.bed.dem!r} and {where}", clash)
     for name, (n, pts) in c.friction_zones.items():
         x0, x1 = c.domain.x
         y0, y1 = c.domain.y
@@ -702,6 +780,13 @@ def _check_raster_format(c):
 
 
 def _check_names(c):
+    for name in c.sections:
+        if not safe_name(name):
+            raise _err(c.path, f"[sections] {name!r}", f"expected a name of {safe_name.expected} "
+                       "(it becomes a CSV column)")
+    problem = _sections.case_problem(c)
+    if problem:
+        raise _err(c.path, *problem)
     for name in c.gauges:
         if not safe_name(name):
             raise _err(c.path, f"[gauges] {name!r}", f"expected a name of {safe_name.expected} "
@@ -756,29 +841,81 @@ def launch_ranks(env=None):
     return world, min(local or world, world)
 
 
+def flood_cells(c):
+    """Cells of the case's flood-map raster (0 without one), from the headers only."""
+    if not c.output.flood_map:
+        return 0
+    from parsw.floodmap import grid_shape
+    nx, ny, _ = grid_shape(c)
+    return nx * ny
+
+
+def flood_bytes_per_cell():
+    """Bytes a rank holds per flood-map cell: every layer kept, the wet duration, the step's
+    wet marks."""
+    from parsw.floodmap import MAXIMA
+    return 8 * (len(MAXIMA) + 2) + 1
+
+
+def memory_need(c):
+    """(bytes the whole set-up needs, its parts {what: bytes}): the initial lattice and its
+    particles, and the flood-map raster (held in strips: the ranks share it)."""
+    parts = {"lattice": lattice_nodes(c) * (BYTES_PER_NODE + BYTES_PER_PARTICLE),
+             "flood map": flood_cells(c) * flood_bytes_per_cell()}
+    return sum(parts.values()), parts
+
+
 def _check_size(c):
-    """Refuse a lattice whose set-up cannot fit in this node's memory (before allocating it).
-    Each rank sets up its own strip (parallel/initial.py), so this node needs its ranks' share
+    """Refuse a case whose set-up cannot fit in this node's memory (before allocating it): the
+    initial lattice and the flood-map raster. Each rank sets up its own strip
+    (parallel/initial.py) and holds its share of the raster, so this node needs its ranks' share
     of the whole: (ranks on this node) / (ranks in the job)."""
-    n = lattice_nodes(c)
     world, local = launch_ranks()
-    need = n * (BYTES_PER_NODE + BYTES_PER_PARTICLE) * local / world
+    total, parts = memory_need(c)
+    need = total * local / world
     avail = _available_memory()
-    if avail is not None and need > avail:
-        dx = c.particles.spacing
-        fit = dx * math.sqrt(need / avail) if c.case.dim == 2 else dx * need / avail
-        share = f" ({local} of the job's {world} ranks on this node)" if world > 1 else ""
-        raise _err(c.path, f"[particles] spacing = {dx:g}", f"the initial lattice has {n:.3g} "
-                   f"nodes, about {need / 1e9:.3g} GB to set up on this node{share}, and "
-                   f"{avail / 1e9:.3g} GB are available here; expected a spacing of at least "
-                   f"{fit:.3g} m (or a smaller domain, or more nodes)")
+    if avail is None or need <= avail:
+        return
+    share = f" ({local} of the job's {world} ranks on this node)" if world > 1 else ""
+    what = ", ".join(f"{k} {v / 1e9:.3g} GB" for k, v in parts.items() if v)
+    if parts["flood map"] > parts["lattice"]:
+        nx_ny = flood_cells(c)
+        cell = c.output.flood_cell or "the DEM's"
+        raise _err(c.path, f"[output] flood_cell = {c.output.flood_cell:g}",
+                   f"the flood map has {nx_ny:.3g} cells ({cell} m cells over the domain): "
+                   f"about {need / 1e9:.3g} GB to set up on this node{share} ({what}), and "
+                   f"{avail / 1e9:.3g} GB are available here; expected a coarser "
+                   "output.flood_cell (or output.flood_map = false)")
+    dx = c.particles.spacing
+    fit = dx * math.sqrt(need / avail) if c.case.dim == 2 else dx * need / avail
+    raise _err(c.path, f"[particles] spacing = {dx:g}", f"the initial lattice has "
+               f"{lattice_nodes(c):.3g} nodes, about {need / 1e9:.3g} GB to set up on this "
+               f"node{share} ({what}), and {avail / 1e9:.3g} GB are available here; expected a "
+               f"spacing of at least {fit:.3g} m (or a smaller domain, or more nodes)")
+
+
+MAX_OUTPUT_FILES = 100_000     # snapshots (or checkpoints written) in one run
+
+
+def _check_output_counts(c):
+    """An output interval that would write more than MAX_OUTPUT_FILES files over the run (a
+    typo such as 1e-9 writes one per step until the disk fills) is refused."""
+    for key in ("snapshot_every", "checkpoint_every"):
+        every = getattr(c.output, key)
+        if every > 0 and c.run.t_end / every > MAX_OUTPUT_FILES:
+            raise _err(c.path, f"[output] {key} = {every:g}",
+                       f"{c.run.t_end / every:.3g} files over [run] t_end = {c.run.t_end:g} s; "
+                       f"expected at most {MAX_OUTPUT_FILES} (an interval of at least "
+                       f"{c.run.t_end / MAX_OUTPUT_FILES:.3g} s), or 0 for none")
 
 
 def _toml_value(v):
     if isinstance(v, bool):
         return "true" if v else "false"
-    if isinstance(v, (int, float)):
-        return repr(v)
+    if isinstance(v, (int, np.integer)):
+        return repr(int(v))
+    if isinstance(v, (float, np.floating)):   # a plain number, also for a numpy scalar
+        return repr(float(v))
     if isinstance(v, str):
         return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
     if isinstance(v, (list, tuple)):
@@ -822,26 +959,94 @@ def _value(text):
         return text.strip('"')
 
 
+def _merged(source, items):
+    """A deep copy of the tables `source` with ((table, ..., key), value) items set (tables
+    made where missing)."""
+    out = copy.deepcopy(source) if source is not None else {}
+    for path, value in items:
+        t = out
+        for name in path[:-1]:
+            if not isinstance(t.get(name), dict):
+                t[name] = {}
+            t = t[name]
+        t[path[-1]] = value
+    return out
+
+
 def with_overrides(case, overrides):
-    """The case with `section.key=value` overrides (command line --set), checked like the file."""
+    """The case with `section.key=value` overrides (command line --set; a table inside a section
+    as `boundary.x_lo.discharge=...`, `friction.zones.road.n=...`): each is the key written into
+    the file's tables, and the case is validated once with all of them, so their order does not
+    matter and a key whose effect reaches others (friction.dry_depth) acts as in the file."""
+    overrides = list(overrides)
+    if not overrides:
+        return case
+    known = list(SCHEMA) + [s for s in FREE_SECTIONS if "." not in s] + ["boundary"]
+    items = []
     for kv in overrides:
         if "=" not in kv or "." not in kv.split("=", 1)[0]:
             raise CaseError(f"--set {kv}: expected section.key=value (e.g. particles.spacing=5)")
         key, value = kv.split("=", 1)
-        section, name = key.strip().split(".", 1)
-        if section not in SCHEMA:
-            raise CaseError(f"--set {kv}: unknown section [{section}]; expected one of {', '.join(SCHEMA)}")
-        case = case.replace(section, **{name: _value(value)})
-    return case
+        path = tuple(t.strip() for t in key.strip().split("."))
+        if path[0] not in known:
+            raise CaseError(f"--set {kv}: unknown section [{path[0]}]; expected one of "
+                            f"{', '.join(known)}")
+        if not all(path):
+            raise CaseError(f"--set {kv}: expected section.key=value (e.g. particles.spacing=5)")
+        items.append((path, _value(value)))
+    source = case.source if case.source is not None else case.as_dict()
+    try:
+        return from_dict(_merged(source, items), case.path)
+    except CaseError as e:
+        raise CaseError(f"{e} (with --set {' '.join(overrides)})") from None
+
+
+CASE_FILE_MAX = 16 * 2**20      # bytes: a case file is a page of text; larger is not one
+
+
+def _file_kind(mode):
+    import stat
+    for test, kind in ((stat.S_ISDIR, "a folder"), (stat.S_ISFIFO, "a FIFO"),
+                       (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
+                       (stat.S_ISSOCK, "a socket")):
+        if test(mode):
+            return kind
+    return "not a file"
 
 
 def load(path):
-    """Read and validate a case file."""
+    """Read and validate a case file: a regular file (a FIFO or a device such as /dev/zero is
+    refused before it is opened: reading one may block or never end) of at most CASE_FILE_MAX
+    bytes."""
+    import os
+    import stat
     path = Path(path)
     try:
-        text = path.read_text()
+        st = os.stat(path)
+        if not stat.S_ISREG(st.st_mode):
+            raise CaseError(f"{path}: not a regular file ({_file_kind(st.st_mode)}); expected a "
+                            "case file (TOML)")
+        if st.st_size > CASE_FILE_MAX:
+            raise CaseError(f"{path}: {st.st_size / 2**20:.3g} MB; expected a case file (TOML) of "
+                            f"at most {CASE_FILE_MAX // 2**20} MB")
+        # opened without blocking (a FIFO put at the name after the check), read to the limit
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+        with os.fdopen(fd, "rb") as f:
+            if not stat.S_ISREG(os.fstat(f.fileno()).st_mode):
+                raise CaseError(f"{path}: not a regular file; expected a case file (TOML)")
+            data = f.read(CASE_FILE_MAX + 1)
+    except FileNotFoundError:
+        raise CaseError(f"{path}: cannot read the case file (no such file)") from None
     except OSError as e:
         raise CaseError(f"{path}: cannot read the case file ({e.strerror})") from None
+    if len(data) > CASE_FILE_MAX:
+        raise CaseError(f"{path}: larger than {CASE_FILE_MAX // 2**20} MB; expected a case file "
+                        "(TOML)")
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise CaseError(f"{path}: not a text file (byte {e.start} is not UTF-8); expected a case "
+                        "file (TOML)") from None
     try:
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:

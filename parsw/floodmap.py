@@ -1,7 +1,9 @@
 """The flood map: the maxima reached on a raster over the domain of the depth, the surface
-elevation, the speed and the depth x speed (the hazard product, m^2/s), the arrival time (the
-first time the depth there exceeded `output.arrival_depth`) and the wet duration (the simulated
-time during which it exceeded it).
+elevation, the speed and the depth x speed (the hazard product, m^2/s), the hazard classes (the
+highest AIDR 2017 combined hazard class and the largest FD2320 hazard rating reached, each step's
+class from that step's depth and speed; docs/flood_hazard.md), the arrival time (the first time
+the depth there exceeded `output.arrival_depth`) and the wet duration (the simulated time during
+which it exceeded it).
 
 The raster is held in strips like the particles: each rank keeps the columns of cells whose
 centres lie in its strip (its own; the rows where the strips run along y, the raster then held
@@ -27,9 +29,11 @@ arrival_depth, like the arrival time). flood.h5 is written by all ranks (each it
 grids are written by rank 0 from flood.h5, a band of rows at a time.
 
 The raster is the DEM's own grid where the bed is a DEM (same cell and alignment, over the
-domain, the DEM's .prj beside every grid, or its CRS inside every GeoTIFF with
-output.raster_format = "tif"), else cells of output.flood_cell (default twice the
-particle spacing) from the domain's corner."""
+domain; the DEM's CRS, from its .prj or from a GeoTIFF DEM's own tags, in a .prj beside every
+grid, or inside every GeoTIFF with output.raster_format = "tif"), else cells of
+output.flood_cell (default twice the particle spacing) from the domain's corner. flood.xdmf
+indexes the raster as a mesh of quadrilaterals (flood_mesh.h5: corners, cells and each layer one
+value per cell), which ParaView and meshio both open."""
 from pathlib import Path
 
 import numpy as np
@@ -38,32 +42,92 @@ from parsw.io.atomic import atomic_path
 from parsw.io.raster import write_esri_ascii_rows, write_geotiff_rows
 from parsw.kernels.raster import raster_max
 
+# The hazard classes (docs/flood_hazard.md gives the sources):
+# AIDR 2017 combined hazard curves (Australian Disaster Resilience Handbook 7, Guideline 7-3;
+# Australian Rainfall and Runoff 2019, Book 6, Table 6.7.4): class k (H1 .. H5) holds where depth <= D, speed <= V and depth x speed <= DV
+# of its row; beyond H5 it is H6. The regions are nested (each row's limits at least the row
+# above's), so the class is 6 minus the number of rows whose limits hold.
+AIDR_LIMITS = (          # (D [m], V [m/s], DV [m^2/s]) of H1 .. H5
+    (0.3, 2.0, 0.3),
+    (0.5, 2.0, 0.6),
+    (1.2, 2.0, 0.6),
+    (2.0, 2.0, 1.0),
+    (4.0, 4.0, 4.0),
+)
+# Defra / Environment Agency FD2320 (Flood Risks to People, Phase 2, 2006): the hazard rating
+# HR = d (v + 0.5) + DF, the debris factor DF = 0.5 where d > 0.25 m (the guidance's value for
+# pasture and arable land, and its simplified single value), else 0; its four classes: 1 low
+# HR < 0.75, 2 moderate 0.75 <= HR <= 1.25, 3 significant 1.25 < HR <= 2.0, 4 extreme HR > 2.0
+# (the guidance's table gives the bands as "< 0.75", "0.75 - 1.25", "1.25 - 2.0", "> 2.0").
+FD2320_DEBRIS_DEPTH = 0.25          # m
+FD2320_DEBRIS_FACTOR = 0.5
+FD2320_BOUNDS = (0.75, 1.25, 2.0)
+
+
+def aidr_class(depth, speed):
+    """The AIDR 2017 combined hazard class (1 .. 6 for H1 .. H6, float) of depth [m] and
+    speed [m/s], element by element; each limit inclusive."""
+    d = np.asarray(depth, dtype=float)
+    v = np.asarray(speed, dtype=float)
+    held = np.zeros(np.broadcast(d, v).shape)
+    for dmax, vmax, dvmax in AIDR_LIMITS:
+        held += (d <= dmax) & (v <= vmax) & (d * v <= dvmax)
+    return 6.0 - held
+
+
+def fd2320_rating(depth, speed):
+    """The FD2320 hazard rating HR = d (v + 0.5) + DF of depth d [m] and speed v [m/s]."""
+    d = np.asarray(depth, dtype=float)
+    v = np.asarray(speed, dtype=float)
+    return d * (v + 0.5) + np.where(d > FD2320_DEBRIS_DEPTH, FD2320_DEBRIS_FACTOR, 0.0)
+
+
+def fd2320_class(rating):
+    """The FD2320 class of hazard ratings (1 low, 2 moderate, 3 significant, 4 extreme; float,
+    NaN where the rating is NaN)."""
+    hr = np.asarray(rating, dtype=float)
+    low, moderate, significant = FD2320_BOUNDS
+    c = 1.0 + (hr >= low) + (hr > moderate) + (hr > significant)
+    return np.where(np.isnan(hr), np.nan, c)
+
+
 # layer -> (meaning, unit): the maxima, reduced over ranks with MAX; arrival_time is kept as the
-# maximum of -t
+# maximum of -t. The hazard classes are maxima of the class at each step (a function of that
+# step's depth and speed), not the class of the separate maxima of depth and speed.
 MAXIMA = {
     "max_depth": ("largest depth reached", "m"),
     "max_eta": ("highest surface elevation reached", "m"),
     "max_speed": ("largest depth-averaged speed |v| reached", "m/s"),
     "max_depth_speed": ("largest depth x speed reached (hazard)", "m^2/s"),
     "arrival_time": ("first time the depth exceeded output.arrival_depth", "s"),
+    "hazard_aidr": ("highest AIDR 2017 combined hazard class reached (1 .. 6 for H1 .. H6; "
+                    "Australian Disaster Resilience Handbook 7, Guideline 7-3)", "-"),
+    "hazard_rating": ("largest FD2320 hazard rating d (v + 0.5) + DF reached (Defra/Environment "
+                      "Agency, Flood Risks to People, 2006)", "-"),
 }
-# every layer written (flood_<layer>.asc, flood.h5) and checkpointed (output/flood_<layer>)
+# layers computed from the others when written (not kept, nor checkpointed)
+DERIVED = {
+    "hazard_rating_class": ("FD2320 class of the largest hazard rating (1 low: HR < 0.75, 2 "
+                            "moderate: <= 1.25, 3 significant: <= 2.0, 4 extreme: > 2.0)", "-"),
+}
+# every layer written (flood_<layer>.asc, flood.h5); all but DERIVED checkpointed
+# (output/flood_<layer>)
 LAYERS = dict(MAXIMA, wet_duration=(
     "simulated time during which the depth exceeded output.arrival_depth (a step counts when "
-    "the cell is wet at its end)", "s"))
+    "the cell is wet at its end)", "s"), **DERIVED)
 
 
 def _dem_grid(case):
-    """(x_llcorner, y_llcorner, cell, .prj text or None) of the case's DEM, or None without one."""
+    """(x_llcorner, y_llcorner, cell, CRS as WKT or None) of the case's DEM, or None without
+    one. The CRS is the DEM's own (a GeoTIFF's GeoKeys, or the .prj beside it)."""
     if not case.bed.dem:
         return None
     from parsw.bathymetry import dem_source
     from parsw.checks import beside_case
+    from parsw.io.raster import raster_crs
     path = beside_case(case.path, case.bed.dem)
     r = dem_source(path)                      # its header only
-    prj = path.with_suffix(".prj")
-    return (r.x0 - 0.5 * r.cell, r.y0 - 0.5 * r.cy, r.cell,
-            prj.read_text() if prj.is_file() else None)
+    return (r.x0 - 0.5 * r.cell, r.y0 - 0.5 * r.cy, r.cell, raster_crs(path))
 
 
 class FloodMap:
@@ -80,10 +144,12 @@ class FloodMap:
         (0: x, the raster held by columns; 1: y, by rows)."""
         d = case.domain
         self.dim = case.case.dim
-        self.prj = None            # the DEM's projection (.prj text), written beside each grid
-        dem = _dem_grid(case) if not case.output.flood_cell else None
-        if dem is not None:        # the DEM's own cells over the domain, and its CRS
-            xll, yll, self.cell, self.prj = dem
+        dem = _dem_grid(case)
+        # the DEM's CRS (WKT, or None): a .prj beside each grid, inside each GeoTIFF (the case's
+        # coordinates are the DEM's, on its own cells or on cells of output.flood_cell)
+        self.prj = dem[3] if dem is not None else None
+        if dem is not None and not case.output.flood_cell:    # the DEM's own cells
+            xll, yll, self.cell, _ = dem
             x_lo, y_lo = xll, yll
         else:
             self.cell = case.output.flood_cell or 2.0 * case.particles.spacing
@@ -180,7 +246,9 @@ class FloodMap:
         eta = p.depth if bed is None else p.depth + bed
         speed = np.hypot(p.vx, p.vy)
         arrived = np.where(p.depth > self.arrival_depth, -t, -np.inf)
-        values = np.stack([p.depth, eta, speed, p.depth * speed, arrived])
+        # one row per MAXIMA layer, in its order
+        values = np.stack([p.depth, eta, speed, p.depth * speed, arrived,
+                           aidr_class(p.depth, speed), fd2320_rating(p.depth, speed)])
         spacing = np.sqrt(p.volume / p.depth) if self.dim == 2 else p.volume / p.depth
         # the footprint covers the particle's own lattice cell: half its diagonal in 2D (half a
         # spacing left the cells between diagonal neighbours unmarked: stripes of late
@@ -254,13 +322,14 @@ class FloodMap:
         maps = {k: np.where(np.isfinite(v), v, np.nan) for k, v in g.items()}
         maps["arrival_time"] = -maps["arrival_time"]
         maps["wet_duration"][np.isnan(maps["arrival_time"])] = np.nan
+        maps["hazard_rating_class"] = fd2320_class(maps["hazard_rating"])
         return maps
 
     def write(self, out):
         """Collective: flood.h5 written by every rank (its own columns), then on rank 0
-        flood_<layer>.asc (with the DEM's .prj) or flood_<layer>.tif (output.raster_format; the
-        DEM's CRS inside) read back from flood.h5 a band of rows at a time, and flood.xdmf.
-        Returns the paths written (rank 0)."""
+        flood_<layer>.asc (with a .prj of the DEM's CRS) or flood_<layer>.tif
+        (output.raster_format; the DEM's CRS inside) read back from flood.h5 a band of rows at a
+        time, flood_mesh.h5 and flood.xdmf. Returns the paths written (rank 0)."""
         from parsw.io.parallel_h5 import write_columns
         out = Path(out)
         self.fold()
@@ -296,33 +365,87 @@ class FloodMap:
                     with atomic_path(p.with_suffix(".prj")) as tmp:
                         Path(tmp).write_text(self.prj)
         paths.append(h5)
+        mesh = out / "flood_mesh.h5"
+        self.write_mesh(mesh, h5, list(maps))
         xdmf = out / "flood.xdmf"
-        self.write_xdmf(xdmf, h5.name, maps)
-        paths.append(xdmf)
+        self.write_xdmf(xdmf, mesh.name, list(maps))
+        paths += [mesh, xdmf]
         return paths
 
-    def write_xdmf(self, path, h5name, names):
-        """XDMF index of flood.h5 (ParaView opens it): a 3DCoRectMesh one node thick at z = 0
-        whose nodes are the raster's cell centres, ny x nx of them from (x0 + cell/2,
-        y0 + cell/2), spacing cell, each layer a node-centred scalar there. (XDMF lists
-        dimensions, origin and spacing slowest first: (z, y, x), as the (ny, nx) datasets.)
-        Node-centred because VTK's XDMF reader drops cell data on a mesh one node thick, and a
-        2DCoRectMesh it lays in the y-z plane; ParaView draws the layers between the cell
-        centres (the outer half cells are not drawn; a 1D channel's single row is a line)."""
-        h = 0.5 * self.cell
+    def _int(self):
+        """(numpy dtype, XDMF precision) of the node numbers: 4 bytes while they fit."""
+        big = (self.nx + 1) * (self.ny + 1) >= 2 ** 31
+        return (np.int64, 8) if big else (np.int32, 4)
+
+    def write_mesh(self, path, h5, names):
+        """Rank 0: flood_mesh.h5, the raster as an unstructured mesh for flood.xdmf (readers of
+        XDMF such as meshio take unstructured topologies only): `xy` the (nx + 1)(ny + 1) cell
+        corners (x0 + i cell, y0 + j cell) numbered j (nx + 1) + i, `quad` the ny nx cells
+        numbered j nx + i (j from the south), each its four corners counter-clockwise, and
+        `cells/<layer>` each layer of flood.h5 as one value per cell in that order. Built a band
+        of rows at a time from flood.h5 (never the whole raster); whole or not at all."""
+        import os
+
+        import h5py
+
+        from parsw.io.parallel_h5 import IMAGE_MAX, _settle, _temporary, _write_alone
+        from parsw.parallel.mpi import MPI
+        nx, ny, cell = self.nx, self.ny, self.cell
+        idt, isz = self._int()
+        need = (nx + 1) * (ny + 1) * 16 + nx * ny * (4 * isz + 8 * len(names)) + 65536
+        # a file above IMAGE_MAX goes to disk through HDF5 directly (a small one is built in
+        # memory, a full disk then one OSError): its room is checked first
+        if need > IMAGE_MAX and hasattr(os, "statvfs"):
+            st = os.statvfs(path.parent)
+            if st.f_bavail * st.f_frsize < need:
+                raise OSError(f"{path.parent}: no space left on device for a file of "
+                              f"{need / 1e6:.3g} MB ({path.name})")
+        step = max(1, (1 << 20) // max(nx, 1))      # rows of cells per band
+        xs = self.x0 + np.arange(nx + 1) * cell
+
+        def fill(f):
+            xy = f.create_dataset("xy", shape=((nx + 1) * (ny + 1), 2), dtype=np.float64)
+            quad = f.create_dataset("quad", shape=(nx * ny, 4), dtype=idt)
+            cells = {k: f.create_dataset(f"cells/{k}", shape=(nx * ny,), dtype=np.float64)
+                     for k in names}
+            with h5py.File(h5, "r") as src:
+                for j0 in range(0, ny + 1, step):
+                    j1 = min(j0 + step, ny + 1)           # corner rows j0 .. j1 - 1
+                    ys = self.y0 + np.arange(j0, j1) * cell
+                    X, Y = np.meshgrid(xs, ys)
+                    xy[j0 * (nx + 1):j1 * (nx + 1)] = np.column_stack([X.ravel(), Y.ravel()])
+                for j0 in range(0, ny, step):
+                    j1 = min(j0 + step, ny)               # cell rows j0 .. j1 - 1
+                    j = np.arange(j0, j1, dtype=np.int64)[:, None]
+                    i = np.arange(nx, dtype=np.int64)[None, :]
+                    c = (j * (nx + 1) + i).ravel()
+                    quad[j0 * nx:j1 * nx] = np.column_stack(
+                        [c, c + 1, c + nx + 2, c + nx + 1]).astype(idt)
+                    for k in names:
+                        cells[k][j0 * nx:j1 * nx] = src[k][j0:j1].ravel()
+
+        tmp = _temporary(MPI.COMM_SELF, path)          # the project's whole-or-nothing write
+        _settle(MPI.COMM_SELF, _write_alone(tmp, fill, need), tmp, path)
+
+    def write_xdmf(self, path, mesh, names):
+        """XDMF index of the flood map (ParaView and meshio open it): the raster's cells as a
+        Quadrilateral mesh in the plane z = 0 (flood_mesh.h5's corners and cells: write_mesh),
+        each layer a cell-centred scalar (a 1D channel's single row of cells is a strip
+        centred on y = 0)."""
+        _, isz = self._int()
+        nc, nn = self.nx * self.ny, (self.nx + 1) * (self.ny + 1)
         lines = ['<?xml version="1.0" ?>', '<Xdmf Version="3.0">', '<Domain>',
                  '<Grid Name="flood" GridType="Uniform">',
-                 f'<Topology TopologyType="3DCoRectMesh" Dimensions="1 {self.ny} {self.nx}"/>',
-                 '<Geometry GeometryType="ORIGIN_DXDYDZ">',
-                 f'<DataItem Dimensions="3" NumberType="Float" Precision="8" Format="XML">'
-                 f'0.0 {self.y0 + h!r} {self.x0 + h!r}</DataItem>',
-                 f'<DataItem Dimensions="3" NumberType="Float" Precision="8" Format="XML">'
-                 f'1.0 {self.cell!r} {self.cell!r}</DataItem>',
-                 '</Geometry>']
+                 f'<Topology TopologyType="Quadrilateral" NumberOfElements="{nc}">',
+                 f'<DataItem Dimensions="{nc} 4" NumberType="Int" Precision="{isz}" '
+                 f'Format="HDF">{mesh}:/quad</DataItem>', '</Topology>',
+                 '<Geometry GeometryType="XY">',
+                 f'<DataItem Dimensions="{nn} 2" NumberType="Float" Precision="8" '
+                 f'Format="HDF">{mesh}:/xy</DataItem>', '</Geometry>']
         for name in names:
-            lines += [f'<Attribute Name="{name}" AttributeType="Scalar" Center="Node">',
-                      f'<DataItem Dimensions="1 {self.ny} {self.nx}" NumberType="Float" '
-                      f'Precision="8" Format="HDF">{h5name}:/{name}</DataItem>', '</Attribute>']
+            lines += [f'<Attribute Name="{name}" AttributeType="Scalar" Center="Cell">',
+                      f'<DataItem Dimensions="{nc}" NumberType="Float" Precision="8" '
+                      f'Format="HDF">{mesh}:/cells/{name}</DataItem>', '</Attribute>']
         lines += ['</Grid>', '</Domain>', '</Xdmf>', '']
         with atomic_path(path) as tmp:
             Path(tmp).write_text("\n".join(lines))
@@ -348,3 +471,23 @@ class FloodMap:
         a = read("wet_duration", self.ca, self.cb)
         if a is not None:
             self.wet_duration[own] = a
+
+
+def grid_shape(case):
+    """(nx, ny, cell) of the case's flood-map raster, from the headers only (FloodMap's grid:
+    the DEM's own cells over the domain, or output.flood_cell / twice the spacing from the
+    domain's corner): what the memory and disk checks count before anything is allocated."""
+    d = case.domain
+    dem = _dem_grid(case) if not case.output.flood_cell else None
+    if dem is not None:
+        x_lo, y_lo, cell, _ = dem
+    else:
+        cell = case.output.flood_cell or 2.0 * case.particles.spacing
+        x_lo, y_lo = d.x[0], (d.y[0] if case.case.dim == 2 else None)
+    x0 = x_lo + cell * np.floor((d.x[0] - x_lo) / cell + 1e-9)
+    nx = max(1, int(np.ceil((d.x[1] - x0) / cell - 1e-9)))
+    ny = 1
+    if case.case.dim == 2:
+        y0 = y_lo + cell * np.floor((d.y[0] - y_lo) / cell + 1e-9)
+        ny = max(1, int(np.ceil((d.y[1] - y0) / cell - 1e-9)))
+    return nx, ny, cell

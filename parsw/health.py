@@ -5,7 +5,13 @@ step with a RunFault naming the step, the time, the particle and the likely caus
 writes a diagnostic snapshot (fault.h5) and exits with status 3.
 
 Every check is collective: each rank finds its own worst particle, the ranks agree on one, and
-all raise the same RunFault, so no rank is left waiting in a collective."""
+all raise the same RunFault, so no rank is left waiting in a collective.
+
+Any other exception raised inside the time loop (the physics, the boundaries, redistribution)
+becomes a RunFault too (`error_fault`), with the exception named and a diagnosis. One raised on
+every rank alike (after a collective reduction: a redistribution that found no wet node) is
+`collective`, and the ranks write fault.h5 together; one raised on one rank only is not: that
+rank writes its own particles and ends every rank (MPI Abort), as no collective can be reached."""
 import numpy as np
 
 CHECKED = ("x", "y", "vx", "vy", "depth", "hsml", "alpha", "volume", "mxx", "mxy", "myy")
@@ -20,6 +26,13 @@ CAUSES = {
     "dt": "the time step collapsed: a particle is very fast for its smoothing length (a thin "
           "front with too little viscosity, [viscosity] alpha; a particle trapped against a wall); "
           "lowering [run] dt_min only lets it crawl on",
+    "redistribution": "redistribution found no lattice node to put water on: the water inside "
+                      "the domain is thinner than [particles] wet_depth at every node, or its "
+                      "Shepard sums are below [redistribution] shepard_min (a film spread thinner "
+                      "than the lattice resolves); a finer spacing, a lower wet_depth, or "
+                      "[redistribution] every = 0",
+    "error": "an error in the solver itself, not in the case's physics: please report it with "
+             "the case file and fault.h5",
     "newton": "the Newton-Raphson depth solve did not converge: particles packed far closer than "
               "the lattice (an impact), or [numerics] depth_tol too tight",
 }
@@ -28,9 +41,10 @@ CAUSES = {
 class RunFault(RuntimeError):
     """The run cannot go on; the message says where, at which particle, and why (likely)."""
 
-    def __init__(self, message, step, t):
+    def __init__(self, message, step, t, collective=True):
         super().__init__(message)
         self.step, self.t = step, t
+        self.collective = collective     # raised on every rank alike (fault.h5 written together)
 
 
 def describe(p, i):
@@ -100,3 +114,16 @@ def newton_fault(message, step, t):
     """The RunFault of a depth solve that did not converge (raised on every rank)."""
     return RunFault(f"step {step}, t = {t:.6g} s: {message}. Likely cause: {CAUSES['newton']}.",
                     step, t)
+
+
+def error_fault(exc, step, t, p, cause="error", collective=False):
+    """The RunFault of an exception `exc` raised inside the time loop at `step` (t: the time the
+    step was to reach), naming it, the owned particles of this rank (p) and the likely cause
+    (a CAUSES key). collective: `exc` was raised on every rank alike."""
+    where = "no particle on this rank"
+    if p is not None and p.n:
+        i = int(np.argmax(np.where(np.isfinite(p.depth), p.depth, np.inf)))
+        where = f"{p.n} particles on this rank, the deepest {describe(p, i)}"
+    text = str(exc) or "(no message)"
+    return RunFault(f"step {step}, t = {t:.6g} s: {type(exc).__name__}: {text} ({where}). "
+                    f"Likely cause: {CAUSES[cause]}.", step, t, collective)

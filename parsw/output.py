@@ -1,6 +1,6 @@
-"""What a run writes while it runs: snapshots, checkpoints, gauges and the flood map, on the
-schedule of the case's [output] section. A run-loop hook (Simulation.run): called after every
-step, and asking for steps that end exactly at snapshot and checkpoint times."""
+"""What a run writes while it runs: snapshots, checkpoints, gauges, cross sections and the flood
+map, on the schedule of the case's [output] section. A run-loop hook (Simulation.run): called
+after every step, and asking for steps that end exactly at snapshot and checkpoint times."""
 import time
 from pathlib import Path
 
@@ -10,6 +10,7 @@ from parsw.floodmap import FloodMap
 from parsw.gauges import Gauges
 from parsw.io.checkpoint import write_checkpoint
 from parsw.io.snapshots import Snapshots
+from parsw.sections import Sections
 
 TOL = 1e-9
 
@@ -33,6 +34,7 @@ class Output:
         self.keep = o.checkpoint_keep
         self.snapshots = Snapshots(out, comm, case_text, parallel) if self.snap_every > 0 else None
         self.gauges = Gauges(case, bed, bed_points)
+        self.sections = Sections(case)
         self.flood = FloodMap(case, comm, edges, axis=axis) if o.flood_map else None
         self.next_snap = 0.0
         self.next_ckpt = self.ckpt_every
@@ -65,6 +67,7 @@ class Output:
             self.flood.update(p, None if self.bed is None else self.bed(p.x, p.y), sim.t, dt,
                               self.comm)
         self.gauges.sample(sim)
+        self.sections.update(sim, dt)
         if self.snapshots is not None and sim.t >= self.next_snap - TOL * max(1.0, self.next_snap):
             self._snapshot(sim)
             while self.next_snap <= sim.t + TOL * max(1.0, sim.t):
@@ -85,8 +88,12 @@ class Output:
         g = self.gauges.state()
         arrays["gauge_times"] = g["times"]
         arrays["gauge_values"] = g["values"]
+        c = self.sections.state()
+        arrays.update(section_times=c["times"], section_values=c["values"],
+                      section_volume=c["volume"], section_q_last=c["q_last"])
         sched = dict(next_snap=self.next_snap, next_ckpt=self.next_ckpt,
-                     gauge_next=g["next_t"], checkpoints=[str(p) for p in self.checkpoints],
+                     gauge_next=g["next_t"], section_next=c["next_t"],
+                     checkpoints=[str(p) for p in self.checkpoints],
                      series=self.snapshots.state() if self.snapshots is not None else [])
         return dict(arrays=arrays, blocks=blocks, schedule=sched)
 
@@ -125,6 +132,11 @@ class Output:
         a = ck["output"]
         self.gauges.restore(dict(times=a.get("gauge_times", []), values=a.get("gauge_values", []),
                                  next_t=s["gauge_next"]))
+        self.sections.restore(dict(times=a.get("section_times", []),
+                                   values=a.get("section_values", []),
+                                   volume=a.get("section_volume", []),
+                                   q_last=a.get("section_q_last", []),
+                                   next_t=s.get("section_next", 0.0)))
         if self.flood is not None and "flood_max_depth" in ck.get("output_layers", ()):
             import h5py                 # each rank reads its own columns of each layer
             with h5py.File(ck["path"], "r") as f:
@@ -145,5 +157,5 @@ class Output:
             paths.append(self.out / "snapshots.xdmf")
         flood = self.flood.write(self.out) if self.flood is not None else []  # collective
         if self.comm.Get_rank() == 0:
-            paths += self.gauges.write(self.out) + flood
+            paths += self.gauges.write(self.out) + self.sections.write(self.out) + flood
         return paths

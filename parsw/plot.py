@@ -133,7 +133,8 @@ PARTICLE_FIELDS = {
 
 def plot_flood(png, flood_h5, field="max_depth"):
     """PNG of one layer of flood.h5 (max_depth, max_eta, max_speed, max_depth_speed,
-    arrival_time, wet_duration) on its raster, in metres, NODATA blank, with a colour bar.
+    arrival_time, wet_duration, hazard_aidr, hazard_rating, hazard_rating_class: floodmap.LAYERS)
+    on its raster, in metres, NODATA blank, with a colour bar (in the layer's unit).
     Returns False without matplotlib; raises ValueError naming the layers for an unknown one."""
     import h5py
     plt = pyplot()

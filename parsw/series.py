@@ -1,6 +1,8 @@
 """Time series of boundary values: a constant, inline pairs `[[t, value], ...]`, or a file of two
 columns (CSV or whitespace separated, `#` comments and one non-numeric header line allowed),
-linearly interpolated in time.
+linearly interpolated in time (piecewise-linear between the samples, held constant outside them).
+A discharge series means its interpolant: the volume it lets in over [a, b] is the interpolant's
+exact integral (the trapezoid rule on the samples), `Series.integral`.
 
 `read_series(value, base, what)` checks and builds one; SeriesError says what is wrong, naming
 `what` (the case key) and, for a file, the file and line, without echoing its content."""
@@ -38,6 +40,19 @@ class Series:
         if self.constant:
             return float(self.v[0])
         return float(np.interp(t, self.t, self.v))
+
+    def integral(self, a, b):
+        """The exact integral of the interpolant over [a, b] (a <= b): trapezoids between the
+        samples inside, the end values held constant outside them (as __call__ reads it)."""
+        a, b = float(a), float(b)
+        if b <= a:
+            return 0.0
+        if self.constant:
+            return float(self.v[0]) * (b - a)
+        inner = self.t[(self.t > a) & (self.t < b)]
+        knots = np.concatenate([[a], inner, [b]])
+        vals = np.interp(knots, self.t, self.v)
+        return float(np.sum(0.5 * (vals[1:] + vals[:-1]) * np.diff(knots)))
 
 
 def _number(x):

@@ -334,11 +334,21 @@ class Simulation:
         bnd = self.domain.boundaries
         if bnd.buffers:
             local = min(local, bnd.cfl_time(nm.gravity))
-        return nm.cfl * self.domain.min(local)
+        dt = self.domain.min(local)
+        # no water anywhere yet (a dry start whose sides bring none at this time, as a
+        # hydrograph starting at 0): the step the sides will need for the most water they bring
+        # over the rest of the run (their own wave speed over the spacing); inf when none will
+        # come (the run then steps to its next stop)
+        self.dry_step = not np.isfinite(dt)
+        if self.dry_step and bnd.buffers:
+            dt = bnd.coming_time(self.t, self.case.run.t_end, nm.gravity)
+        return nm.cfl * dt
 
     def check_step(self, dt):
         """Stop every rank (health.RunFault) if the CFL step fell below run.dt_min (default
-        1e-4 of the first step of this process)."""
+        1e-4 of the first step of this process, the first with water to limit it)."""
+        if getattr(self, "dry_step", False):      # no water: no step to collapse
+            return
         if self.dt_first is None:
             self.dt_first = dt
             dm = self.case.run.dt_min
@@ -365,7 +375,8 @@ class Simulation:
         carried = self._carry(p, acc)
         if dom.boundaries.buffers:              # water entering and leaving through the sides
             carried, created, v_in, v_out = dom.boundaries.exchange(
-                carried, dt, dom.rank, dom.size, dom.edges, self.next_gid, dom.comm, dom.axis)
+                carried, dt, dom.rank, dom.size, dom.edges, self.next_gid, dom.comm, dom.axis,
+                time=self.t)
             self.next_gid += created
             self.ledger["inflow"] += v_in
             self.ledger["outflow"] += v_out
@@ -379,7 +390,15 @@ class Simulation:
         self.particle_steps += self.n_global
         redist = self.redistribution.enabled and self.redistribution.due(self.step, p)
         if redist:
-            p = self.redistribution(p)
+            # no water left inside the domain (it all ran out through open sides): nothing to
+            # remap, the water past the sides runs on as it is (collective: redist is global)
+            redist = dom.any(bool(p.n) and not dom.boundaries.past_open(p.x, p.y).all())
+        if redist:
+            try:
+                p = self.redistribution(p)
+            except RuntimeError as e:        # no wet node: raised on every rank (after a sum)
+                raise health.error_fault(e, self.step, self.t, p, cause="redistribution",
+                                         collective=True) from None
             self.n_global = self.redistribution.last["particles_after"]
             self.next_gid = self.n_global                 # new ids 0 .. n - 1
             dom.boundaries.realign()                      # buffers continue the new lattice
@@ -455,6 +474,12 @@ class Simulation:
                 self.advance(dt)
             except DepthSolveError as e:         # raised on every rank (collective test)
                 raise health.newton_fault(str(e), self.step + 1, self.t + dt) from None
+            except health.RunFault:
+                raise
+            except Exception as e:               # any other failure inside the step: a RunFault
+                # (collective on one rank; on several, only the rank that raised knows of it)
+                raise health.error_fault(e, self.step + 1, self.t + dt, self.state,
+                                         collective=self.domain.size == 1) from e
             health.check_state(self.state, self.domain.comm, self.step, self.t)
             for h in hooks:
                 h(self, dt)

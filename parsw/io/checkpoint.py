@@ -11,10 +11,17 @@ A checkpoint is one HDF5 file written by all ranks (io/parallel_h5.py), whole or
   attrs: time, step, case (the case file's text), n_ranks, format, schedule (JSON), water (JSON:
          the buffer sides' state, the next global id, the volume ledger), work_pending (1: the
          strips move by work after the next step), axis (the strips': a restart keeps it)
+         inputs (JSON: "[section] key" -> file and SHA-256 of every input file the case names:
+         [bed] dem, [friction] manning_map, the boundary sides' series files, any other key
+         whose value is a file relative to the case file), digest (the SHA-256 of all the other
+         attributes, io/parallel_h5.attrs_digest)
 Every dataset carries the CRC-32 of each rank's block (io/parallel_h5.py). A restart refuses a
-file whose data does not match them, or that breaks an invariant (a non-finite or non-positive
-field where it must be positive, duplicate global ids, counts that do not add up), naming the
-dataset.
+file whose data or attributes do not match their digests, that breaks an invariant (a non-finite
+or non-positive field where it must be positive, duplicate global ids, counts that do not add
+up, a time or step that is not finite and >= 0), or whose input files changed since (same names,
+other contents), naming the dataset, attribute or file. Files of the older formats (1: no
+digests, 2: the datasets' digests only) are read as they are, but a file whose datasets or
+attributes carry digests cannot claim a format without them.
 Restarted at the same rank count, each rank takes back its own block in its own order, so the
 run continues bit for bit. At another rank count each rank reads an equal share of the rows and the particles
 are re-partitioned by reductions and one exchange (no rank reads the whole file; same physics,
@@ -25,11 +32,13 @@ from pathlib import Path
 
 import numpy as np
 
-from parsw.io.parallel_h5 import verify, write_blocks
+from parsw.io.parallel_h5 import attrs_digest, verify, write_blocks
 from parsw.particles import FIELDS
 
-FORMAT = "parsw-checkpoint-2"          # 2: digests on every dataset
-OLD_FORMATS = ("parsw-checkpoint-1",)  # read without digests (their invariants are checked)
+FORMAT = "parsw-checkpoint-3"          # 3: the attributes and the input files digested too
+FORMAT_2 = "parsw-checkpoint-2"        # digests on every dataset, none on the attributes
+FORMAT_1 = "parsw-checkpoint-1"        # no digests (their invariants are checked)
+OLD_FORMATS = (FORMAT_2, FORMAT_1)
 POSITIVE = ("volume", "depth", "hsml", "alpha", "hsml_coef")
 
 
@@ -54,11 +63,67 @@ def write_checkpoint(path, sim, case_text, output_state, parallel=None):
     counts = np.array(comm.allgather(p.n), dtype=np.int64)
     extra = {"ranks/counts": counts, "ranks/edges": np.asarray(sim.domain.edges, dtype=float)}
     extra.update({f"output/{k}": np.asarray(v) for k, v in output_state.get("arrays", {}).items()})
+    # rank 0 reads the input files (one digest per file, kept while the file is unchanged)
+    inputs = comm.bcast(json.dumps(input_digests(sim.case)) if comm.Get_rank() == 0 else None,
+                        root=0)
     attrs = dict(time=sim.t, step=sim.step, case=case_text, n_ranks=comm.Get_size(), format=FORMAT,
                  schedule=json.dumps(output_state.get("schedule", {})),
                  water=json.dumps(sim.water_state()),
-                 work_pending=int(sim.work_pending), axis=int(sim.domain.axis))
+                 work_pending=int(sim.work_pending), axis=int(sim.domain.axis), inputs=inputs)
+    attrs["digest"] = attrs_digest(attrs)
     write_blocks(path, comm, blocks, attrs=attrs, extra=extra, parallel=parallel)
+
+
+def input_files(case):
+    """[(label "[section] key", path)] of every file the case names: the schema's keys whose
+    value is a file relative to the case file ([bed] dem, [friction] manning_map, [measured]
+    gauges, ...) with the .prj beside an ESRI grid, and the boundary sides' series given as file
+    names."""
+    from parsw.boundaries import SIDE_KEYS
+    from parsw.checks import beside_case
+    from parsw.config import SCHEMA
+    out = []
+    for section, table in SCHEMA.items():
+        values = getattr(case, section, None)
+        for key, (_, _, meaning) in table.items():
+            v = getattr(values, key, None)
+            if "relative to the case file" in meaning and isinstance(v, str) and v:
+                f = beside_case(case.path, v)
+                out.append((f"[{section}] {key}", f))
+                if f.suffix.lower() == ".asc" and f.with_suffix(".prj").is_file():
+                    # an ESRI grid's CRS beside it (the flood map's rasters take the DEM's)
+                    out.append((f"[{section}] {key} (its .prj)", f.with_suffix(".prj")))
+    for side, sub in sorted(case.boundary.items()):
+        keys = SIDE_KEYS[getattr(case.domain, side)]
+        for key, v in sorted(sub.items()):
+            if keys[key][1] and isinstance(v, str):       # a series given as a file name
+                out.append((f"[boundary.{side}] {key}", beside_case(case.path, v)))
+    return out
+
+
+_DIGESTS = {}        # (path, inode, size, mtime) -> SHA-256: each file read once while unchanged
+
+
+def file_digest(path):
+    """SHA-256 (hex) of a file's contents, or None where it cannot be read."""
+    import hashlib
+    try:
+        st = Path(path).stat()
+        key = (str(Path(path).resolve()), st.st_ino, st.st_size, st.st_mtime_ns)
+        if key not in _DIGESTS:
+            h = hashlib.sha256()
+            with open(path, "rb") as f:
+                while chunk := f.read(1 << 20):
+                    h.update(chunk)
+            _DIGESTS[key] = h.hexdigest()
+        return _DIGESTS[key]
+    except OSError:
+        return None
+
+
+def input_digests(case):
+    """{label: {"file": path, "sha256": digest}} of the case's input files (input_files)."""
+    return {label: dict(file=str(p), sha256=file_digest(p)) for label, p in input_files(case)}
 
 
 def _differences(case, text):
@@ -115,6 +180,7 @@ def check_checkpoint(path, case, comm=None):
     diff = _differences(case, str(attrs.get("case", "")))
     if diff:
         raise CheckpointError(f"{path}: made for another case: " + "; ".join(diff))
+    agree(lambda: _check_inputs(path, attrs, case) if rank == 0 else None)   # rank 0 reads them
     return attrs
 
 
@@ -122,13 +188,14 @@ def _check_layout(path, case):
     """The checkpoint's attributes, after checking its format, datasets and their lengths (no
     data read)."""
     import h5py
-    if not path.is_file():
+    if not path.exists():
         raise CheckpointError(f"{path}: no such checkpoint file")
+    if not path.is_file():
+        raise CheckpointError(f"{path}: not a regular file (expected a checkpoint file)")
     with h5py.File(path, "r") as f:
         attrs = {k: f.attrs[k] for k in f.attrs}
-        if attrs.get("format") != FORMAT and attrs.get("format") not in OLD_FORMATS:
-            raise CheckpointError(f"{path}: not a parsw checkpoint (format attribute "
-                                  f"{attrs.get('format')!r}, expected {FORMAT!r})")
+        _check_format(path, f, attrs)
+        _check_attributes(path, attrs)
         missing = [k for k in FIELDS if _dataset(f, k) not in f]
         missing += [k for k in ("stage/ax", "stage/ay", "ranks/counts", "ranks/edges") if k not in f]
         if case.numerics.kernel_shape == "elliptic" and "stage/grad" not in f:
@@ -152,15 +219,87 @@ def _check_layout(path, case):
     return attrs
 
 
+def _check_format(path, f, attrs):
+    """The format attribute: the current one with its attributes' digest matching, or an older
+    one that the file's contents do not contradict (no digests where that format had none)."""
+    import h5py
+    fmt = attrs.get("format")
+    if fmt != FORMAT and fmt not in OLD_FORMATS:
+        raise CheckpointError(f"{path}: not a parsw checkpoint (format attribute {fmt!r}, "
+                              f"expected {FORMAT!r})")
+    if fmt == FORMAT:
+        if "digest" not in attrs or "inputs" not in attrs:
+            raise CheckpointError(f"{path}: damaged checkpoint: no digest of its attributes "
+                                  f"(expected the attributes 'digest' and 'inputs' of {FORMAT!r})")
+        if str(attrs["digest"]) != attrs_digest(attrs):
+            raise CheckpointError(f"{path}: damaged checkpoint: its attributes do not match their "
+                                  "digest (an attribute changed after the file was written)")
+        return
+    if "digest" in attrs or "inputs" in attrs:
+        raise CheckpointError(f"{path}: damaged checkpoint: format attribute {fmt!r}, but its "
+                              f"attributes carry the digests of {FORMAT!r}")
+    if fmt == FORMAT_1:
+        digested = []
+        f.visititems(lambda name, obj: digested.append(name) if isinstance(obj, h5py.Dataset)
+                     and "crc32" in obj.attrs else None)
+        if digested:
+            raise CheckpointError(f"{path}: damaged checkpoint: format attribute {fmt!r} (no "
+                                  f"digests), but its datasets carry digests ({digested[0]}, ...)")
+
+
+def _check_attributes(path, attrs):
+    """time, step, n_ranks and the JSON attributes: values a run can continue from."""
+    def bad(name, expected):
+        return CheckpointError(f"{path}: damaged checkpoint: attribute {name} = "
+                               f"{attrs.get(name)!r}; expected {expected}")
+    for name in ("time", "step", "n_ranks", "schedule"):
+        if name not in attrs:
+            raise CheckpointError(f"{path}: incompatible checkpoint: no attribute {name}")
+    t = np.asarray(attrs["time"])
+    if t.shape != () or t.dtype.kind not in "fiu" or not (np.isfinite(t) and t >= 0):
+        raise bad("time", "a finite time >= 0 [s]")
+    for name, lo in (("step", 0), ("n_ranks", 1)):
+        v = np.asarray(attrs[name])
+        if v.shape != () or v.dtype.kind not in "iu" or int(v) < lo:
+            raise bad(name, f"an integer >= {lo}")
+    for name in ("schedule", "water", "inputs"):
+        if name in attrs:
+            try:
+                json.loads(str(attrs[name]))
+            except ValueError:
+                raise bad(name, "a JSON document") from None
+
+
+def _check_inputs(path, attrs, case):
+    """The input files the checkpoint's run read: each one the case still names must have the
+    same contents (a DEM, Manning map or hydrograph edited under the same name would change the
+    run it continues)."""
+    if "inputs" not in attrs:
+        return                              # older formats recorded none
+    then = json.loads(str(attrs["inputs"]))
+    for label, now in input_digests(case).items():
+        was = then.get(label) if isinstance(then, dict) else None
+        if not isinstance(was, dict) or was.get("sha256") is None:
+            continue                        # not named then: the case comparison reports it
+        if now["sha256"] is None:
+            raise CheckpointError(f"{path}: {label} = {now['file']}: the input file cannot be "
+                                  "read; expected the file the checkpoint's run read")
+        if now["sha256"] != was["sha256"]:
+            raise CheckpointError(f"{path}: made from other input files: {label} = {now['file']} "
+                                  "changed since the checkpoint was written (other contents "
+                                  "under the same name); expected the file the checkpoint's run "
+                                  "read, or a run from the start")
+
+
 def _check_share(path, attrs, rank, size):
-    """This rank's share: the digests of the blocks b with b % size == rank (format 2), and the
+    """This rank's share: the digests of the blocks b with b % size == rank (formats 2, 3), and the
     invariants of the rows n rank / size .. n (rank + 1) / size; returns those rows' ids."""
     import h5py
     counts = attrs["_counts"]
     n = int(counts.sum())
     lo, hi = n * rank // size, n * (rank + 1) // size
     with h5py.File(path, "r") as f:
-        if attrs.get("format") == FORMAT:
+        if attrs.get("format") in (FORMAT, FORMAT_2):
             bad, missing = verify(f, counts, (rank, size))
             if missing:
                 raise CheckpointError(f"{path}: damaged checkpoint: no digest on "

@@ -1,15 +1,19 @@
 """One run per output folder: `parsw run` holds `<out>/.parsw.lock` while it runs, created
 atomically with the holder's pid, host and start time already in it (written to a private file
-first, then hard-linked to the lock name, which fails if the name exists), so a second run never
-reads a lock that exists but is still empty. A second run into a
+first, created exclusively under an unpredictable name with no symbolic link followed, then
+hard-linked to the lock name, which fails if the name exists, a planted link included), so a
+second run never reads a lock that exists but is still empty. A second run into a
 held folder is refused, naming the holder; a lock left by a run that is gone (its pid no longer
 alive on this host) is taken over with a notice."""
 import json
 import os
 import socket
+import stat
 import sys
 import time
 from pathlib import Path
+
+from parsw.io.atomic import NOFOLLOW, create_exclusive
 
 NAME = ".parsw.lock"
 
@@ -38,8 +42,9 @@ class OutputLock:
     def acquire(self):
         me = dict(pid=os.getpid(), host=socket.gethostname(),
                   start=time.strftime("%Y-%m-%d %H:%M:%S %Z"))
-        tmp = self.path.with_name(f"{NAME}.{me['host']}.{me['pid']}")
-        tmp.write_text(json.dumps(me))
+        fd, tmp = create_exclusive(self.path.parent, f"{NAME}.")
+        with os.fdopen(fd, "w") as f:
+            f.write(json.dumps(me))
         try:
             for _ in range(2):
                 try:
@@ -72,13 +77,21 @@ class OutputLock:
         except FileExistsError:
             raise
         except OSError:
-            fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+            fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY | NOFOLLOW, 0o644)
             with os.fdopen(fd, "w") as f:
                 f.write(tmp.read_text())
 
     def _holder(self):
+        """The holder's record, or None where the lock cannot be read as one (a symbolic link, a
+        FIFO or anything but a small regular file is not read)."""
         try:
-            return json.loads(self.path.read_text())
+            fd = os.open(self.path, os.O_RDONLY | NOFOLLOW | getattr(os, "O_NONBLOCK", 0))
+            try:
+                if not stat.S_ISREG(os.fstat(fd).st_mode):
+                    return None
+                return json.loads(os.read(fd, 65536).decode())
+            finally:
+                os.close(fd)
         except (OSError, ValueError):
             return None
 

@@ -11,7 +11,7 @@ Every dataset carries a `crc32` attribute: the CRC-32 of each rank's block of ro
 order), or of the whole array for datasets written by rank 0 alone (a dataset whose ranks' blocks
 are not the particle counts, e.g. raster columns, also carries its per-rank row counts in
 `rows`); `verify` recomputes them, so a file damaged after it was written is found (checkpoint
-restarts refuse it)."""
+restarts refuse it); `attrs_digest` is the digest of a file's attributes (checkpoints carry it)."""
 import os
 import sys
 import zlib
@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from parsw.io.atomic import TEMPORARY
+from parsw.io.atomic import TEMPORARY, CollectiveOSError, open_for_writing, temporary_beside
 
 _noticed = False
 
@@ -56,9 +56,7 @@ def write_blocks(path, comm, blocks, attrs=None, extra=None, parallel=None, data
     first = next(iter(blocks))
     offset = offsets[first]
     uneven = {name for name in blocks if not np.array_equal(split[name], split[first])}
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}") if rank == 0 else None
-    tmp = comm.bcast(str(tmp) if tmp is not None else None, root=0)
-    TEMPORARY.add(tmp)
+    tmp = _temporary(comm, path)
     # one rank alone writes without mpio: the in-memory image survives a full disk (_write_alone)
     use_mpio = (has_mpio() if parallel is None else parallel) and size > 1
     # the digests of every rank's blocks, known to all ranks (attribute writes are collective)
@@ -128,9 +126,7 @@ def write_columns(path, comm, blocks, first, total, attrs=None, dataset_attrs=No
     import h5py
     path = Path(path)
     rank, size = comm.Get_rank(), comm.Get_size()
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}") if rank == 0 else None
-    tmp = comm.bcast(str(tmp) if tmp is not None else None, root=0)
-    TEMPORARY.add(tmp)
+    tmp = _temporary(comm, path)
     use_mpio = (has_mpio() if parallel is None else parallel) and size > 1
     need = _room(comm, tmp, [blocks], len(blocks))
     err = None
@@ -196,9 +192,28 @@ def _room(comm, tmp, block_sets, n_datasets):
             pass                        # no statvfs: the write itself reports
     err = comm.bcast(err, root=0)
     if err:
+        if comm.Get_rank() == 0 and os.path.lexists(tmp):
+            os.unlink(tmp)
         TEMPORARY.discard(tmp)
-        raise OSError(err)
+        raise CollectiveOSError(err)
     return need
+
+
+def _temporary(comm, path):
+    """Collective: the temporary file beside `path` that the write goes to, created by rank 0
+    under an unpredictable name (io/atomic.py) and known to every rank; CollectiveOSError on
+    every rank where it cannot be created."""
+    tmp, err = None, None
+    if comm.Get_rank() == 0:
+        try:
+            tmp = temporary_beside(path)
+        except OSError as e:
+            err = f"{path}: could not be written: {e.strerror or e}"
+    tmp, err = comm.bcast((tmp, err), root=0)
+    if err:
+        raise CollectiveOSError(err)
+    TEMPORARY.add(tmp)
+    return tmp
 
 
 def _write_alone(tmp, fill, size):
@@ -222,7 +237,7 @@ def _write_alone(tmp, fill, size):
     except Exception as e:              # noqa: BLE001 - reported on every rank by _settle
         return f"{type(e).__name__}: {e}"
     try:
-        with open(tmp, "wb") as out:
+        with open_for_writing(tmp) as out:     # the exclusively created file, no link followed
             out.write(image)
             out.flush()
             os.fsync(out.fileno())
@@ -244,9 +259,10 @@ def _settle(comm, err, tmp, path):
     temporary file removed and OSError raised on every rank, else it takes the final name."""
     errs = [e for e in comm.allgather(err) if e]
     if errs:
-        if comm.Get_rank() == 0 and os.path.exists(tmp):
+        if comm.Get_rank() == 0 and os.path.lexists(tmp):
             os.unlink(tmp)
-        raise OSError(f"{path}: could not be written: {errs[0]}")
+        TEMPORARY.discard(tmp)
+        raise CollectiveOSError(f"{path}: could not be written: {errs[0]}")
     if comm.Get_rank() == 0:
         os.replace(tmp, path)
     TEMPORARY.discard(tmp)
@@ -309,3 +325,26 @@ def verify(f, counts, share=(0, 1)):
 
     f.visititems(visit)
     return bad, missing
+
+
+def attrs_digest(attrs, skip=("digest",)):
+    """SHA-256 (hex) of a file's attributes (name -> value; the names in `skip` left out), the
+    same for the values as written (Python or numpy scalars, strings) and as h5py reads them
+    back: each value by its kind (text; integers; floats by their exact hexadecimal form) and
+    shape, names sorted."""
+    import hashlib
+    import json
+
+    def canonical(v):
+        if isinstance(v, bytes):
+            return ["s", v.decode("utf-8", "surrogateescape")]
+        if isinstance(v, str):
+            return ["s", v]
+        a = np.asarray(v)
+        if a.dtype.kind == "f":
+            return ["f", list(a.shape), [float(x).hex() for x in a.ravel()]]
+        if a.dtype.kind in "iub":
+            return ["i", list(a.shape), [int(x) for x in a.ravel()]]
+        return ["o", list(a.shape), [str(x) for x in a.ravel()]]
+    doc = {k: canonical(v) for k, v in attrs.items() if k not in skip}
+    return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()

@@ -10,6 +10,13 @@ from parsw.io.atomic import atomic_path
 NODATA = -9999.0
 
 
+def plain(v):
+    """A number as text that reads back exactly in any tool: repr(float(v)), so that a numpy
+    scalar (whose repr under numpy 2 is `np.float64(...)`) is written as a plain number. Used
+    for every number parsw writes into a file header, an XDMF index or an override string."""
+    return repr(float(v))
+
+
 class RasterError(ValueError):
     """A raster file cannot be read; the message names the file and what was expected."""
 
@@ -18,8 +25,9 @@ def read_raster(path, what=None):
     """(z, x0, y0, cell) of an ESRI ASCII grid (.asc, any other suffix) or a GeoTIFF (.tif,
     .tiff; needs rasterio). Raises RasterError naming the file (and `what` it is: "DEM", ...)."""
     path = Path(path)
-    if not path.is_file():
-        raise RasterError(f"{path}: no such {what + ' ' if what else ''}file")
+    if not path.is_file():        # a FIFO or a device is refused unopened: reading may not end
+        raise RasterError(f"{path}: " + ("not a regular file; expected a " if path.exists()
+                                          else "no such ") + f"{what + ' ' if what else ''}file")
     if path.suffix.lower() in (".tif", ".tiff"):
         return _read_geotiff(path)
     return _read_esri_ascii(path)
@@ -29,8 +37,9 @@ def raster_header(path, what=None):
     """(nx, ny, x0, y0, cell) of a raster file without its values (x0, y0: the centre of cell
     [0, 0]). Raises RasterError naming the file."""
     path = Path(path)
-    if not path.is_file():
-        raise RasterError(f"{path}: no such {what + ' ' if what else ''}file")
+    if not path.is_file():        # a FIFO or a device is refused unopened: reading may not end
+        raise RasterError(f"{path}: " + ("not a regular file; expected a " if path.exists()
+                                          else "no such ") + f"{what + ' ' if what else ''}file")
     if path.suffix.lower() in (".tif", ".tiff"):
         try:
             import rasterio
@@ -259,8 +268,8 @@ def write_esri_ascii(path, a, x0, y0, cell):
 def write_esri_ascii_rows(path, nx, ny, rows, x0, y0, cell):
     """write_esri_ascii of a raster given by bands of rows: rows(i0, i1) returns rows i0 .. i1 - 1
     counted from the top, as an (i1 - i0, nx) array (a large raster is never held whole)."""
-    header = (f"ncols {nx}\nnrows {ny}\nxllcorner {x0!r}\nyllcorner {y0!r}\ncellsize {cell!r}\n"
-              f"NODATA_value {NODATA:g}\n")
+    header = (f"ncols {int(nx)}\nnrows {int(ny)}\nxllcorner {plain(x0)}\nyllcorner {plain(y0)}\n"
+              f"cellsize {plain(cell)}\nNODATA_value {NODATA:g}\n")
     step = max(1, BAND // max(nx, 1))
     with atomic_path(path) as tmp:
         with open(tmp, "w") as f:
@@ -296,6 +305,95 @@ def write_geotiff_rows(path, nx, ny, rows, x0, y0, cell, crs_wkt=None):
                 band = np.asarray(rows(i0, i1), dtype=float)
                 dst.write(np.where(np.isfinite(band), band, NODATA).astype(np.float32), 1,
                           window=Window(0, i0, nx, i1 - i0))
+
+
+def raster_crs(path):
+    """The CRS of a raster file as WKT, or None where it carries none: a GeoTIFF's own CRS (its
+    GeoKeys, read with rasterio, as ESRI WKT 1, the form a .prj holds), else the text of the .prj
+    beside the file (path with the suffix .prj), as GIS tools read an ESRI ASCII grid's."""
+    return _crs_source(path)[0]
+
+
+def _crs_source(path):
+    """(raster_crs(path), where it came from: "its GeoTIFF tags" or the .prj's name; None)."""
+    path = Path(path)
+    if path.suffix.lower() in (".tif", ".tiff"):
+        try:
+            import rasterio
+        except ImportError:
+            raise RasterError(f"{path}: a GeoTIFF needs rasterio (pip install rasterio), "
+                              "or convert it to an ESRI ASCII grid") from None
+        try:
+            with rasterio.open(path) as src:
+                crs = src.crs
+        except rasterio.errors.RasterioError as e:
+            raise RasterError(f"{path}: not a readable GeoTIFF ({e})") from None
+        if crs is not None:
+            try:
+                return crs.to_wkt(version="WKT1_ESRI"), "its GeoTIFF tags"
+            except Exception:             # a CRS without an ESRI form: GDAL's own WKT
+                return crs.to_wkt(), "its GeoTIFF tags"
+    prj = path.with_suffix(".prj")
+    if prj.is_file():
+        try:
+            text = prj.read_text().strip()
+        except (OSError, UnicodeDecodeError) as e:
+            raise RasterError(f"{prj}: the projection file beside {path.name} cannot be read "
+                              f"({getattr(e, 'strerror', None) or type(e).__name__})") from None
+        return (text, prj.name) if text else (None, None)
+    return None, None
+
+
+def _normalised(wkt):
+    """WKT text compared without regard to white space or letter case."""
+    return "".join(wkt.split()).upper()
+
+
+def same_crs(a, b):
+    """Whether two CRSs given as WKT (ESRI or OGC, or anything rasterio's CRS takes) are the
+    same: rasterio's CRS equality where rasterio is installed (the same CRS in either WKT form
+    compares equal), else the texts compared without white space and letter case."""
+    try:
+        from rasterio.crs import CRS
+    except ImportError:
+        return _normalised(a) == _normalised(b)
+    try:
+        return CRS.from_user_input(a) == CRS.from_user_input(b)
+    except Exception:                     # one that GDAL cannot parse: its text decides
+        return _normalised(a) == _normalised(b)
+
+
+def crs_name(wkt):
+    """A short name of a CRS given as WKT, for messages: its EPSG code where rasterio finds one,
+    else the first quoted name in the text."""
+    try:
+        from rasterio.crs import CRS
+        epsg = CRS.from_user_input(wkt).to_epsg()
+        if epsg:
+            return f"EPSG:{epsg}"
+    except Exception:
+        pass
+    head = wkt.split('"')
+    return f'"{head[1]}"' if len(head) > 2 else wkt[:60]
+
+
+def crs_conflict(rasters):
+    """Of rasters [(what, path)] (the DEM, the Manning map, ...), a message naming the first two
+    whose CRSs (raster_crs: a GeoTIFF's own, or the .prj beside the file) differ, or None where
+    all those that carry a CRS carry the same one (a raster without one takes the case's
+    coordinates as they are)."""
+    known = []
+    for what, path in rasters:
+        wkt, src = _crs_source(path)
+        if wkt is None:
+            continue
+        for w0, p0, k0, s0 in known:
+            if not same_crs(k0, wkt):
+                return (f"the {w0} {p0} is in {crs_name(k0)} ({s0}) and the {what} {path} in "
+                        f"{crs_name(wkt)} ({src}); expected the case's rasters in one CRS "
+                        "(reproject one onto the other's, e.g. gdalwarp -t_srs)")
+        known.append((what, path, wkt, src))
+    return None
 
 
 def read_esri_ascii(path):

@@ -13,6 +13,7 @@ import numpy as np
 
 from parsw.io.atomic import atomic_path
 from parsw.io.parallel_h5 import block_offset, write_blocks
+from parsw.io.raster import plain
 
 # name -> (meaning, unit): the attributes listed in the XDMF files
 SCALARS = {
@@ -92,7 +93,7 @@ def _grid(t, file, n, timed=True):
         return (f'<DataItem Dimensions="{dims}" NumberType="{"Int" if ds in ("rank", "gid", "vertex") else "Float"}" '
                 f'Precision="8" Format="HDF">{file}:/particles/{ds}</DataItem>')
     lines = [f'<Grid Name="particles" GridType="Uniform">',
-             *([f'<Time Value="{t!r}"/>'] if timed else []),
+             *([f'<Time Value="{plain(t)}"/>'] if timed else []),
              f'<Topology TopologyType="Polyvertex" NumberOfElements="{n}" NodesPerElement="1">',
              item("vertex", f"{n} 1"), '</Topology>',
              '<Geometry GeometryType="XYZ">', item("xyz", f"{n} 3"), '</Geometry>',

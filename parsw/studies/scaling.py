@@ -62,7 +62,9 @@ def main(argv=None):
         for p in ranks:
             extra = list(sets)
             if mode == "weak":
-                extra.append(f"particles.spacing={case.particles.spacing * p ** (-1.0 / case.case.dim)!r}")
+                from parsw.io.raster import plain   # a plain number, also for a numpy scalar
+                extra.append("particles.spacing="
+                             + plain(case.particles.spacing * p ** (-1.0 / case.case.dim)))
             s = _run(args.mpirun, p, args.case, out / f"{mode}_{p}", extra, args.steps)
             t = s["wall_per_step_s"]
             if base is None:

@@ -300,7 +300,8 @@ def main(argv=None):
     rows = []
     for name, sets in configs:
         for dx in args.spacing:
-            c = config.with_overrides(cases[name], [f"particles.spacing={dx!r}"])
+            from parsw.io.raster import plain       # a plain number, also for a numpy scalar
+            c = config.with_overrides(cases[name], [f"particles.spacing={plain(dx)}"])
             row = run_one(c, comm, kind)
             if row is not None:
                 row = dict(config=name, **row)

@@ -164,7 +164,7 @@ def test_flood_map_speed_hazard_and_arrival(full_run):
     assert np.all(hz[np.isfinite(hz)] <= (d * sp)[np.isfinite(hz)] * (1 + 1e-5) + 1e-6)
     with h5py.File(out / "flood.h5") as f:
         assert set(f) == {"max_depth", "max_eta", "max_speed", "max_depth_speed", "arrival_time",
-                          "wet_duration"}
+                          "wet_duration", "hazard_aidr", "hazard_rating", "hazard_rating_class"}
         assert f["arrival_time"].attrs["unit"] == "s"
 
 
@@ -207,7 +207,7 @@ def vtk_read(path):
 
 def test_xdmf_indexes_open_in_vtk(full_run):
     # snapshots.xdmf (a time series), final.xdmf and flood.xdmf open in VTK's XDMF reader with
-    # their fields and sizes; flood.xdmf: an image whose points are the raster's cell centres
+    # their fields and sizes; flood.xdmf: the raster's cells as quadrilaterals, a layer per cell
     from vtkmodules.util.numpy_support import vtk_to_numpy
     case, out = full_run
     final, _ = read_state(out / "final.h5")
@@ -223,17 +223,16 @@ def test_xdmf_indexes_open_in_vtk(full_run):
             gid = vtk_to_numpy(pd.GetArray("gid"))
             assert np.array_equal(np.sort(gid), np.sort(final["gid"]))
     o = vtk_read(out / "flood.xdmf")
-    assert o.GetClassName() == "vtkImageData"
+    assert o.GetClassName() == "vtkUnstructuredGrid"
     with h5py.File(out / "flood.h5") as f:
         ny, nx = f["max_depth"].shape
         x0, y0, cell = f.attrs["x0"], f.attrs["y0"], f.attrs["cell"]
-        assert o.GetDimensions() == (nx, ny, 1) and (nx, ny) == (100, 3)
-        assert o.GetBounds() == pytest.approx((x0 + cell / 2, x0 + (nx - 0.5) * cell,
-                                               y0 + cell / 2, y0 + (ny - 0.5) * cell, 0, 0))
-        pd = o.GetPointData()
-        assert {pd.GetArrayName(i) for i in range(pd.GetNumberOfArrays())} == set(f)
-        for name in f:                # x fastest: the (ny, nx) dataset in C order
-            assert np.array_equal(vtk_to_numpy(pd.GetArray(name)), f[name][...].ravel(),
+        assert o.GetNumberOfCells() == nx * ny and (nx, ny) == (100, 3)
+        assert o.GetBounds() == pytest.approx((x0, x0 + nx * cell, y0, y0 + ny * cell, 0, 0))
+        cd = o.GetCellData()
+        assert {cd.GetArrayName(i) for i in range(cd.GetNumberOfArrays())} == set(f)
+        for name in f:                # cell j nx + i: the (ny, nx) dataset in C order
+            assert np.array_equal(vtk_to_numpy(cd.GetArray(name)), f[name][...].ravel(),
                                   equal_nan=True), name
 
 

@@ -85,3 +85,16 @@ def test_a_wave_series_may_end_before_the_run_and_y_sides_is_a_shorthand():
     assert (c2.domain.y_lo, c2.domain.y_hi) == ("wall", "outflow")
     back = config.from_dict(__import__("tomllib").loads(config.to_toml(case)), "/tmp/case.toml")
     assert back.boundary == case.boundary
+
+
+def test_the_integral_is_the_interpolants_exact_trapezoid_sum():
+    s = read_series([[0.0, 0.0], [2.0, 4.0], [4.0, 4.0], [6.0, 0.0]])
+    assert s.integral(0.0, 6.0) == 16.0                  # 4 + 8 + 4: trapezoids between samples
+    assert s.integral(1.0, 3.0) == pytest.approx(7.0, rel=1e-15)     # (2 + 4) / 2 + 4 across a sample
+    assert s.integral(0.5, 0.75) == pytest.approx(0.25 * 1.25, rel=1e-15)  # within one interval
+    assert s.integral(6.0, 8.0) == 0.0 and s.integral(-1.0, 0.0) == 0.0    # held at its ends
+    assert s.integral(3.0, 3.0) == 0.0
+    cuts = np.linspace(0.0, 6.0, 38)
+    pieces = sum(s.integral(a, b) for a, b in zip(cuts[:-1], cuts[1:]))
+    assert pieces == pytest.approx(16.0, rel=1e-14)      # step by step: the same integral
+    assert read_series(2.5).integral(1.0, 3.0) == 5.0
