@@ -14,6 +14,17 @@ GeoTIFF when rasterio is installed. b is bicubic-free and simple: bilinear in th
 gradient is bilinear in the central-difference gradients of the grid, so the bed-slope force is
 continuous; the Hessian is the bilinear difference of those (piecewise constant).
 
+NODATA cells of a DEM (dem_nodata) are filled in every tile as it is read: along its row, linear
+between the nearest data cells either side (the nearest one's value past the row's last data
+cell); a row without any data cell, linear along its column between the nearest rows that have
+data (the nearest one's past the last). With [bed] nodata = "wall" (the default) the NODATA cells
+are moreover outside the model: the outlines of their cells (footprints.cell_outlines, from
+their runs along the rows) are obstacles (nodata_walls), so that no particle is ever in them and
+the fill is only seen by the bilinear stencils next to them.
+Raised buildings ([buildings] mode = "raised", Lift): the cells whose centres lie inside a
+footprint are raised by its height in every tile as it is read, so that the bed, its slopes and
+the well-balancing all see the buildings.
+
 Bed.at(x, y) returns (b, bx, by, bxx, bxy, byy) as arrays. A flat bed (no shapes, no DEM) is
 `Bed.flat` and costs nothing: the physics skips every bed term."""
 from pathlib import Path
@@ -183,13 +194,13 @@ class Raster:
                      np.ascontiguousarray(y, dtype=float).ravel(), flat)
 
 
-def _once(cache, path, make):
+def _once(cache, path, make, extra=None):
     """make(path), kept in `cache` (one entry) while the file is unchanged (same resolved path,
-    modification time and size): a DEM is read once per process."""
+    modification time and size; and the same `extra`): a DEM is read once per process."""
     path = Path(path)
     try:
         st = path.stat()
-        key = (str(path.resolve()), st.st_mtime_ns, st.st_size)
+        key = (str(path.resolve()), st.st_mtime_ns, st.st_size, extra)
     except OSError:
         key = None
     if key is not None and key in cache:
@@ -217,9 +228,145 @@ def _read_dem(path):
         z, x0, y0, cell = read_raster(path, "DEM")
     except RasterError as e:
         raise BedError(str(e)) from None
-    if not np.all(np.isfinite(z)):
-        raise BedError(f"{path}: the DEM has NODATA (or non-finite) cells; fill them first")
+    if np.any(np.isinf(z)):
+        raise BedError(f"{path}: the DEM has non-finite cells; expected numbers or NODATA")
+    if np.isnan(z).any():
+        dem_nodata(path).fill(z, 0, 0)
     return Raster(z, x0, y0, cell, str(path))
+
+
+class Nodata:
+    """The NODATA cells of a DEM (module docstring): `count`, their fill values by row
+    {iy: (ix, values)}, and the runs along the rows merged into rectangles (ix0, ix1, iy0, iy1)
+    of cells (ix0 .. ix1 - 1, iy0 .. iy1 - 1)."""
+
+    def __init__(self, header, fills, rects):
+        self.nx, self.ny, self.x0, self.y0, self.cell = header
+        self.fills = fills
+        self.rects = rects
+        self.count = sum(ix.size for ix, _ in fills.values())
+
+    def fill(self, z, ix0, iy0):
+        """Fill, in place, the NODATA cells of the tile z = DEM[ix0:, iy0:]."""
+        nx, ny = z.shape
+        for iy in range(iy0, iy0 + ny):
+            got = self.fills.get(iy)
+            if got is None:
+                continue
+            ix, vals = got
+            m = (ix >= ix0) & (ix < ix0 + nx)
+            z[ix[m] - ix0, iy - iy0] = vals[m]
+
+    def polygons(self):
+        """The rectangles of NODATA cells as counter-clockwise polygons [(4, 2) arrays]."""
+        h = 0.5 * self.cell
+        out = []
+        for a, b, c, d in self.rects:
+            x0, x1 = self.x0 + a * self.cell - h, self.x0 + (b - 1) * self.cell + h
+            y0, y1 = self.y0 + c * self.cell - h, self.y0 + (d - 1) * self.cell + h
+            out.append(np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]]))
+        return out
+
+
+_NODATA = {}         # (path, mtime, size) -> Nodata
+
+
+def dem_nodata(path):
+    """The Nodata of a DEM file, from one pass through it a band of rows at a time (never whole),
+    read once per process while the file is unchanged. Raises BedError naming the file when every
+    cell is NODATA."""
+    return _once(_NODATA, path, _scan_nodata)
+
+
+def _scan_nodata(path):
+    from parsw.io.raster import BAND, RasterError, raster_header, read_raster_window
+    try:
+        header = raster_header(path, "DEM")
+        nx, ny = header[0], header[1]
+        fills, rects, open_runs = {}, [], {}
+        prev, pending = None, []          # (iy, filled row) of the last row with data; empty rows
+        step = max(1, BAND // max(nx, 1))
+        ix_all = np.arange(nx)
+        for b0 in range(0, ny, step):
+            band = read_raster_window(path, 0, nx, b0, min(b0 + step, ny))
+            for j in range(band.shape[1]):
+                iy, row = b0 + j, band[:, j]
+                hole = np.isnan(row)
+                runs = {}
+                if hole.any():
+                    edges = np.flatnonzero(np.diff(np.concatenate([[0], hole.astype(int), [0]])))
+                    runs = {(int(a), int(b)): None for a, b in zip(edges[::2], edges[1::2])}
+                for run in list(open_runs):         # runs not repeated in this row end
+                    if run not in runs:
+                        rects.append((run[0], run[1], open_runs.pop(run), iy))
+                for run in runs:
+                    open_runs.setdefault(run, iy)
+                if hole.all():
+                    pending.append(iy)
+                    continue
+                if hole.any():
+                    ix = ix_all[hole]
+                    vals = np.interp(ix, ix_all[~hole], row[~hole])
+                    fills[iy] = (ix, vals)
+                    row = row.copy()
+                    row[hole] = vals
+                for k in pending:                   # empty rows below: along the columns
+                    w = 0.0 if prev is None else (k - prev[0]) / (iy - prev[0])
+                    fills[k] = (ix_all, row if prev is None else (1 - w) * prev[1] + w * row)
+                pending = []
+                prev = (iy, row)
+    except RasterError as e:
+        raise BedError(str(e)) from None
+    if prev is None:
+        raise BedError(f"{path}: every cell of the DEM is NODATA; expected a DEM with data")
+    for k in pending:
+        fills[k] = (ix_all, prev[1])
+    for run, start in open_runs.items():
+        rects.append((run[0], run[1], start, ny))
+    return Nodata(header, fills, rects)
+
+
+class Lift:
+    """Footprints raised by a height ([buildings] mode = "raised"): the DEM cells whose centres
+    lie inside a footprint get +height. key: what a DemRaster made with it is cached by."""
+
+    def __init__(self, height, polygons):
+        self.height = float(height)
+        self.polygons = [np.asarray(v, dtype=float) for v in polygons]
+        self.box = [(v[:, 0].min(), v[:, 0].max(), v[:, 1].min(), v[:, 1].max())
+                    for v in self.polygons]
+        import hashlib
+        h = hashlib.sha256(repr(self.height).encode())
+        for v in self.polygons:
+            h.update(np.ascontiguousarray(v).tobytes())
+        self.key = h.hexdigest()
+
+    def apply(self, z, x0, y0, cell, cy):
+        """Raise, in place, the cells of the tile z (centre of [0, 0] at (x0, y0)) whose centres
+        lie inside a footprint (each cell once, also where footprints overlap)."""
+        from parsw.obstacles import inside_polygon
+        nx, ny = z.shape
+        up = np.zeros(z.shape, dtype=bool)
+        for v, (bx0, bx1, by0, by1) in zip(self.polygons, self.box):
+            a = max(int(np.ceil((bx0 - x0) / cell)), 0)
+            b = min(int(np.floor((bx1 - x0) / cell)) + 1, nx)
+            c = max(int(np.ceil((by0 - y0) / cy)), 0)
+            d = min(int(np.floor((by1 - y0) / cy)) + 1, ny)
+            if a >= b or c >= d:
+                continue
+            X, Y = np.meshgrid(x0 + np.arange(a, b) * cell, y0 + np.arange(c, d) * cy,
+                               indexing="ij")
+            up[a:b, c:d] |= inside_polygon(v, X, Y)
+        z[up] += self.height
+
+
+def lift_of(case):
+    """The Lift of a case's raised buildings, or None."""
+    fp = getattr(case, "footprints", None)
+    b = getattr(case, "buildings", None)
+    if not fp or b is None or b.mode != "raised":
+        return None
+    return Lift(b.height, list(fp.values()))
 
 
 class DemRaster:
@@ -232,9 +379,11 @@ class DemRaster:
     PAD = 4              # cells added around the points a tile is read for
     KEEP = 8             # tiles kept besides the held columns (the oldest dropped first)
 
-    def __init__(self, path):
+    def __init__(self, path, lift=None):
+        """lift: raised buildings (Lift) or None."""
         from parsw.io.raster import RasterError, raster_header
         self.path = Path(path)
+        self.lift = lift
         try:
             self.nx, self.ny, self.x0, self.y0, self.cell = raster_header(self.path, "DEM")
         except RasterError as e:
@@ -267,8 +416,13 @@ class DemRaster:
     def _read(self, ix0, ix1, iy0, iy1):
         from parsw.io.raster import read_raster_window
         z = read_raster_window(self.path, ix0, ix1, iy0, iy1)
+        if np.isnan(z).any():
+            dem_nodata(self.path).fill(z, ix0, iy0)
         if not np.all(np.isfinite(z)):
-            raise BedError(f"{self.path}: the DEM has NODATA (or non-finite) cells; fill them first")
+            raise BedError(f"{self.path}: the DEM has non-finite cells; expected numbers or NODATA")
+        if self.lift is not None:
+            self.lift.apply(z, self.x0 + ix0 * self.cell, self.y0 + iy0 * self.cy, self.cell,
+                            self.cy)
         self.cells_read += z.size
         r = Raster(z, self.x0 + ix0 * self.cell, self.y0 + iy0 * self.cy, self.cell, self.source,
                    self.cy)
@@ -342,28 +496,78 @@ class DemRaster:
         return sum(r.z.size for _, r, _ in tiles)
 
 
+_CHECKED = {}        # (path, mtime, size) -> check_dem's answer
+
+
 def check_dem(path):
-    """The DemRaster of a DEM file after one pass through it a band of rows at a time (never
-    whole): a readable header, as many numbers as it says, every cell finite. Raises BedError
-    naming the file."""
-    from parsw.io.raster import RasterError, check_finite
+    """check_dem_once, once per process while the file is unchanged."""
+    return _once(_CHECKED, path, _check_dem)
+
+
+def _check_dem(path):
+    """(the DemRaster of a DEM file, its NODATA cells: Nodata or None) after one pass through it
+    a band of rows at a time (never whole): a readable header, as many numbers as it says, every
+    cell finite or NODATA (a second pass where there are NODATA cells: dem_nodata). Raises
+    BedError naming the file."""
+    from parsw.io.raster import RasterError, scan
     src = DemRaster(path)
     try:
-        finite = check_finite(Path(path), "DEM")
+        found = scan(Path(path), "DEM")
     except RasterError as e:
         raise BedError(str(e)) from None
-    if not finite:
-        raise BedError(f"{path}: the DEM has NODATA (or non-finite) cells; fill them first")
-    return src
+    if found["infinite"]:
+        raise BedError(f"{path}: the DEM has non-finite cells (other than NODATA); expected "
+                       "numbers, or NODATA where there is no data")
+    return src, (dem_nodata(path) if found["nodata"] else None)
 
 
-_SOURCES = {}        # (path, mtime, size) -> DemRaster
+def nodata_everywhere(nodata, box):
+    """Whether every DEM cell whose centre lies in the box (x0, x1, y0, y1; y ignored where
+    None: a 1D case's first row) is NODATA (True also where no centre lies in it)."""
+    x0, x1, y0, y1 = box
+    c = nodata.cell
+    ia = max(int(np.ceil((x0 - nodata.x0) / c)), 0)
+    ib = min(int(np.floor((x1 - nodata.x0) / c)) + 1, nodata.nx)
+    if y0 is None:
+        ja, jb = 0, 1
+    else:
+        ja = max(int(np.ceil((y0 - nodata.y0) / c)), 0)
+        jb = min(int(np.floor((y1 - nodata.y0) / c)) + 1, nodata.ny)
+    if ia >= ib or ja >= jb:
+        return True
+    holes = 0
+    for a, b, r0, r1 in nodata.rects:
+        holes += max(0, min(b, ib) - max(a, ia)) * max(0, min(r1, jb) - max(r0, ja))
+    return holes >= (ib - ia) * (jb - ja)
 
 
-def dem_source(path):
+def nodata_walls(nodata, box):
+    """The NODATA cells as obstacle polygons: the outlines of the cells within two cells of the
+    box (x0, x1, y0, y1) (footprints.cell_outlines), [(k, 2) vertex arrays]."""
+    from parsw.footprints import cell_outlines
+    x0, x1, y0, y1 = box
+    c = nodata.cell
+    ia, ib = np.floor((x0 - nodata.x0) / c + 0.5) - 2, np.floor((x1 - nodata.x0) / c + 0.5) + 3
+    ja, jb = np.floor((y0 - nodata.y0) / c + 0.5) - 2, np.floor((y1 - nodata.y0) / c + 0.5) + 3
+    rows = {}
+    for a, b, r0, r1 in nodata.rects:
+        a, b = int(max(a, ia)), int(min(b, ib))
+        if a >= b:
+            continue
+        for j in range(int(max(r0, ja)), int(min(r1, jb))):
+            rows.setdefault(j, []).append((a, b))
+    return [np.column_stack([nodata.x0 + (v[:, 0] - 0.5) * c, nodata.y0 + (v[:, 1] - 0.5) * c])
+            for v in cell_outlines(rows)]
+
+
+_SOURCES = {}        # lift key -> {(path, mtime, size, lift key) -> DemRaster}
+
+
+def dem_source(path, lift=None):
     """The process's DemRaster of a DEM file (shared by every Bed of the run, so that a hold
-    made by the set-up or the strips serves them all)."""
-    return _once(_SOURCES, path, DemRaster)
+    made by the set-up or the strips serves them all), with raised buildings (Lift) or not."""
+    key = None if lift is None else lift.key
+    return _once(_SOURCES.setdefault(key, {}), path, lambda p: DemRaster(p, lift), key)
 
 
 def hold_dem(case, lo, hi, axis=0):
@@ -371,7 +575,7 @@ def hold_dem(case, lo, hi, axis=0):
     set-up block)."""
     if case.bed.dem:
         from parsw.checks import beside_case
-        dem_source(beside_case(case.path, case.bed.dem)).hold(lo, hi, axis)
+        dem_source(beside_case(case.path, case.bed.dem), lift_of(case)).hold(lo, hi, axis)
 
 
 class Bed:
@@ -415,5 +619,5 @@ def bed_of(case):
     raster = None
     if b.dem:
         from parsw.checks import beside_case
-        raster = dem_source(beside_case(case.path, b.dem))
+        raster = dem_source(beside_case(case.path, b.dem), lift_of(case))
     return Bed(dim, shapes, raster)

@@ -335,24 +335,33 @@ class BufferSide(Side):
                                                                 initial=np.inf))
         return self.l0 / (3.0 * np.sqrt(self.g * h)) if h > self.wet else np.inf
 
-    def due(self, t, dt):
-        """The volume the side's series lets in over [t, t + dt] (None: what the rows carry)."""
+    def due(self, a, b):
+        """The volume the side's series lets in over [a, b] (None: what the rows carry)."""
         return None
 
-    def carry(self, come):
-        """Give the lattice rows entering this step (come: dict of Boundaries.exchange, the
-        same on every rank) the volume due (self.owed), shared in proportion to their own
-        volumes, each scaled by no less than CARRY[0] and no more than CARRY[1] (a particle far
-        lighter or heavier than its neighbours would disturb the depth it carries); what they
-        do not carry (also a deficit: rows that entered with more than was due) waits for the
-        next rows. Fluid that left and comes back (`own`) keeps its own volume."""
+    def carry(self, come, t, dt):
+        """Give the lattice rows entering over the step [t, t + dt] (come: dict of
+        Boundaries.exchange, the same on every rank) the volume due up to the latest time one
+        of them crossed the side (t + dt - s / v_n, s its distance inside), shared in
+        proportion to their own volumes: rows crossing one row spacing apart then each carry
+        the series' integral over the time between them, however the steps fall. Each is
+        scaled by no less than CARRY[0] and no more than CARRY[1] (a particle far lighter or
+        heavier than its neighbours would disturb the depth it carries); what they do not
+        carry (also a deficit: rows that entered with more than was due) and the volume due
+        after that crossing wait for the next rows (self.owed). Fluid that left and comes back
+        (`own`) keeps its own volume."""
         rows = ~come["own"]
         nominal = float(come["m"][rows].sum())
         if nominal <= 0.0:
+            self.owed += self.due(t, t + dt)
             return
-        f = min(max(self.owed / nominal, CARRY[0]), CARRY[1])
+        vn = self.vn[come["c"][rows]]
+        latest = t + dt - float(np.min(come["s"][rows] / np.where(vn > 0.0, vn, np.inf)))
+        latest = min(max(latest, t), t + dt)
+        owed = self.owed + self.due(t, latest)
+        f = min(max(owed / nominal, CARRY[0]), CARRY[1])
         come["m"] = np.where(rows, come["m"] * f, come["m"])
-        self.owed -= f * nominal
+        self.owed = owed - f * nominal + self.due(latest, t + dt)
 
     # the Riemann-invariant pieces, per column (arrays)
     @staticmethod
@@ -533,9 +542,9 @@ class Inflow(BufferSide):
     kind = "inflow"
     surface = False
 
-    def due(self, t, dt):
-        """The exact integral of the discharge's interpolant over [t, t + dt] (series.py)."""
-        return max(self.params["discharge"].integral(t, t + dt), 0.0)
+    def due(self, a, b):
+        """The exact integral of the discharge's interpolant over [a, b] (series.py)."""
+        return max(self.params["discharge"].integral(a, b), 0.0)
 
     def coming_time(self, t, t_end):
         """At each sample time of the discharge (and depth) over [t, t_end]: the unit discharge
@@ -562,10 +571,17 @@ class Inflow(BufferSide):
             v = q / total if total > 0.0 else 0.0
             return h, np.full(hi.size, v), np.zeros(hi.size)
         sg2 = 2.0 * np.sqrt(self.g)
+        # the discharge enters where the interior is wet (a dry inlet: over every column): a
+        # column dry inside the side (a bank above the water) carries no invariant in, and
+        # R- = 0 there would give it the depth V^2 / 4 g of a dam-break front however high
+        # its bed, a film on the banks standing above the water beside it
+        takes = (hi > 0.0) & ~self.blocked
+        if not takes.any():
+            takes = ~self.blocked          # (config refuses a side blocked whole)
 
         def depths(v):
             r = np.sqrt(hi) + (v - vi) / sg2
-            return np.where(r > 0.0, r * r, 0.0)
+            return np.where(takes & (r > 0.0), r * r, 0.0)
 
         def flux(v):
             return float((depths(v) * v * w).sum())
@@ -822,6 +838,11 @@ class Boundaries:
                                                    + np.abs(s.vt[wet])))))
         return t
 
+    def in_transit(self):
+        """The volume the buffer sides owe the fluid (BufferSide.carry): let in by their series,
+        not yet carried by a particle (the same on every rank)."""
+        return float(sum(s.owed for s in self.buffers))
+
     def coming_time(self, t, t_end, g):
         """The smallest BufferSide.coming_time: the step for the water the sides will bring
         over [t, t_end] when no water limits it yet (inf: none will come)."""
@@ -861,7 +882,10 @@ class Boundaries:
         py = np.concatenate([b for _, b in pts])
         if self._probe_bed is None:        # the probe lines and the bed under them are fixed
             self._probe_bed = (bed_points or bed_at)(px, py)
-        h, u, v, e = interpolate_global(self.case, comm, p, px, py, eta, self._probe_bed)
+        # the surface past the water's edge no higher than the water's own (sampling.py): a
+        # column beyond a shoreline on a rising bank reads dry, not the kernel's tail as depth
+        h, u, v, e = interpolate_global(self.case, comm, p, px, py, eta, self._probe_bed,
+                                        capped=True)
         states, k = [], 0
         for s in sides:
             n = s.tang.size
@@ -890,7 +914,7 @@ class Boundaries:
         particles of the rank that owns their place (booked as volume in; global ids from
         next_gid on in side and buffer order, the same whatever the strips; strip_axis: the
         axis the strips are cut along). A side whose series fixes the volume let in (an
-        inflow's discharge: BufferSide.due over [time, time + dt], the step's) gives its
+        inflow's discharge: BufferSide.due over the step [time, time + dt]) gives its
         entering rows exactly that volume, any not yet carried waiting for the next rows
         (BufferSide.carry). Returns (fields, particles created over all ranks, volume in,
         volume out) (the volumes this rank's)."""
@@ -917,10 +941,8 @@ class Boundaries:
         new, n_created = [], 0
         for s, lv in zip(sides, lefts):
             come = s.advance(dt, dict(s=lv[:, 0], t=lv[:, 1], m=lv[:, 2], h=lv[:, 3], l=lv[:, 4]))
-            due = s.due(time, dt) if time is not None else None
-            if due is not None:
-                s.owed += due
-                s.carry(come)
+            if time is not None and s.due(time, time) is not None:
+                s.carry(come, time, dt)
             n = come["s"].size
             if n == 0:
                 continue

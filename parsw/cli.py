@@ -298,6 +298,21 @@ def dry_run(case, comm):
     bed = ("flat (no bed term)" if not (b.shapes or b.dem) else
            ", ".join(filter(None, [f"{len(b.shapes)} shape(s)" if b.shapes else "",
                                    f"DEM {b.dem}" if b.dem else ""])))
+    if b.dem:                                   # its NODATA cells and what is done with them
+        from parsw.bathymetry import dem_nodata
+        from parsw.checks import beside_case
+        from parsw.io.raster import scan
+        dem = beside_case(case.path, b.dem)
+        if scan(dem, "DEM")["nodata"]:
+            walls = sum(1 for k in case.derived if k.startswith("nodata:"))
+            bed += (f" ({dem_nodata(dem).count} NODATA cells: " + (
+                f"walls ({walls} obstacles)" if b.nodata == "wall" else
+                "filled along their rows, then columns") + ")")
+    fp = case.footprints
+    if fp:
+        bed += (f"; {len(fp)} building(s) from footprint files, " + (
+            "solid (obstacles)" if case.buildings.mode == "solid" else
+            f"raised {case.buildings.height:g} m"))
     level = rest_level(case)
     wb = ("not needed" if not (b.shapes or b.dem) else "off ([bed] well_balanced = false)"
           if not b.well_balanced else f"on (still water at {level:g} m)" if level is not None
@@ -562,7 +577,7 @@ def _finish(case, out, comm, sim, output, n, ledger, volume0, volume1, written, 
     and the summary lines. Only scenes with an exact solution to compare with (their errors)
     read the final state back whole, on rank 0; the picture reads at most plot.MAX_POINTS."""
     from parsw.io.state import read_state, write_json, write_profile_csv
-    from parsw.plot import plot_dam_break, plot_snapshot
+    from parsw.plot import plot_dam_break, plot_flood, plot_snapshot
     from parsw.scenes import scene_of
     state = out / "final.h5"
     scene = scene_of(case)
@@ -590,6 +605,8 @@ def _finish(case, out, comm, sim, output, n, ledger, volume0, volume1, written, 
                    volume_change=change, well_balancing=sim.well_balancing,
                    volume_ledger=ledger, **output.sections.summary(), **memory,
                    **errors)
+    if output.gauges:
+        summary["points"] = output.gauges.points()
     write_json(out / "run.json", summary)
     print(f"{case.case.name}: {n} particles, {sim.step} steps to t = {sim.t:.3f} s on "
           f"{comm.Get_size()} rank(s): setup {t1 - t0:.2f} s, run {t2 - t1:.2f} s "
@@ -607,6 +624,10 @@ def _finish(case, out, comm, sim, output, n, ledger, volume0, volume1, written, 
         f"; ledger: in {ledger['inflow']:.6g}, out {ledger['outflow']:.6g}, stored "
         f"{ledger['stored']:.6g} m^(d+1), balance {ledger['balance']:.1e}"
         if ledger["inflow"] or ledger["outflow"] else ""))
+    flood_h5 = out / "flood.h5"
+    flood_png = out / "flood_max_depth.png"
+    flood_pictured = (case.bed.dem is not None and case.case.dim == 2 and flood_h5 in written
+                      and plot_flood(flood_png, flood_h5, "max_depth"))
     print(f"state:   {state.resolve()}")
     if prof is not None:
         print(f"profile: {(out / 'profile.csv').resolve()}")
@@ -614,4 +635,20 @@ def _finish(case, out, comm, sim, output, n, ledger, volume0, volume1, written, 
     for p in written:
         print(f"output:  {Path(p).resolve()}")
     print(f"picture: {png.resolve()}" if pictured else "picture: none (matplotlib is not installed)")
+    if output.gauges:
+        _print_points(summary["points"])
+    if flood_pictured:
+        print(f"flood map: {flood_png.resolve()}")
     return 0
+
+
+def _print_points(points):
+    """The points' peaks (run.json "points"), one line each; '-' where never wet."""
+    def cell(v, fmt):
+        return f"{'-':>9s}" if v is None else format(v, fmt)
+    print(f"{'point':12s} {'peak stage':>10s} {'at':>9s} {'peak depth':>10s} {'at':>9s} "
+          f"{'peak speed':>10s} {'at':>9s}  [m, s, m, s, m/s, s]")
+    for name, r in points.items():
+        print(f"{name[:12]:12s} " + " ".join(
+            f"{cell(r[f'peak_{q}'], '10.4f'):>10s} {cell(r[f't_peak_{q}'], '9.3f'):>9s}"
+            for q in ("stage", "depth", "speed")))

@@ -16,6 +16,8 @@ from parsw.checks import (REQUIRED, between, boolean, choice, finite, int_in, no
                           polygon, positive, SAFE, beside_case, safe_name, string, table_list,
                           zone)
 from parsw.boundaries import BUFFER_KINDS, SIDE_KEYS, SIDE_KINDS
+from parsw.rain import polygon_list, series_value
+from parsw.sources import source_check
 from parsw.forms import FORMS
 from parsw.kernels.smoothing import KERNEL_IDS
 from parsw.scenes import SCENES
@@ -24,6 +26,13 @@ from parsw import sections as _sections
 
 class CaseError(ValueError):
     """A case file is wrong; the message names the file, the key and what was expected."""
+
+
+def _string_list(v):
+    return isinstance(v, list) and len(v) > 0 and all(isinstance(t, str) and t for t in v)
+
+
+_string_list.expected = "a non-empty list of file names or glob patterns [\"...\", ...]"
 
 
 SIDES = tuple(SIDE_KINDS)
@@ -64,6 +73,10 @@ SCHEMA = {
                      "refuse the case, or clamp (the edge cells' values extend outwards)"),
         "terrain_following": (boolean, False, "the steep-bed acceleration (docs/physics.md 3) with the bed "
                               "curvature"),
+        "nodata": (choice("wall", "fill"), "wall", "the DEM's NODATA cells: \"wall\" (outside "
+                   "the model: obstacles, no water in them ever; 2D) or \"fill\" (the bed there "
+                   "filled along its row, linear between the nearest data cells, else along its "
+                   "column; parsw/bathymetry.py)"),
     },
     "particles": {
         "spacing": (positive, REQUIRED, "initial lattice spacing dx [m]"),
@@ -133,6 +146,20 @@ SCHEMA = {
         "dry_depth": (positive, None, "shorthand: sets both [particles] wet_depth and [friction] "
                       "depth_floor (where they are not set themselves) [m]"),
     },
+    "buildings": {
+        "files": (_string_list, None, "building footprint files (2D): paths or glob patterns "
+                  "(\"data/houses/*.csv\"), beside the case file; CSV: one polygon of x,y rows "
+                  "(a header line allowed); GeoJSON: Polygons / MultiPolygons "
+                  "(parsw/footprints.py)"),
+        "folder": (string, None, "a folder of footprint files (every .csv, .geojson, .json in "
+                   "it), beside the case file"),
+        "mode": (choice("solid", "raised"), "solid", "\"solid\": the footprints are obstacles "
+                 "(as [obstacles]; overlapping or touching ones united); \"raised\": the DEM "
+                 "cells whose centres lie inside a footprint are raised by height (needs [bed] "
+                 "dem)"),
+        "height": (positive, 3.0, "raised buildings: how far the bed is raised inside the "
+                   "footprints [m]"),
+    },
     "run": {
         "t_end": (positive, REQUIRED, "simulated time [s]"),
         "max_steps": (int_in(1, 10**12), 10**9, "step limit"),
@@ -165,6 +192,21 @@ SCHEMA = {
         "check_every": (int_in(1, 10**9), 10, "steps between disorder checks"),
         "shepard_min": (positive, 0.5, "front detection: a lattice node is wet where the Shepard "
                         "sum of the particles there is at least this"),
+    },
+    "rain": {
+        "rate": (series_value, None, "rain intensity [mm/h] over the whole domain (or the "
+                 "polygons): a number, [[t, rate], ...] or a two-column file relative to the case "
+                 "file, linear in time (parsw/rain.py); default: no rain"),
+        "polygons": (polygon_list, None, "the rain falls only inside these simple polygons "
+                     "[[[x, y], ...], ...] [m] (2D); default: the whole domain"),
+        "raster": (string, None, "rain intensity per cell [mm/h], constant in time: an ESRI ASCII "
+                   "grid (or GeoTIFF) relative to the case file, the holding cell's value, "
+                   "NODATA no rain (instead of rate)"),
+        "infiltration": (nonneg, 0.0, "infiltration rate [mm/h] taken from the wet ground (the "
+                         "particles, never below a film of new_depth) and from the rain held on "
+                         "dry ground"),
+        "new_depth": (positive, None, "depth [m] of a particle made where the rain held on a dry "
+                      "lattice node reaches it (at least [particles] wet_depth, the default)"),
     },
     "measured": {
         "gauges": (string, None, "measured gauge record (columns Time G1 G2 ..., as the NTHMP files) "
@@ -206,7 +248,14 @@ FREE_SECTIONS = {
     "obstacles": (polygon, "solid polygon [[x, y], [x, y], [x, y], ...] (at least 3 vertices, "
                   "2D only) [m]: a building or wall inside the domain"),
     # a table inside [friction] (raw["friction"]["zones"]), not a section of its own
+    "sources": (source_check, "a discharge into the domain: {center = [x, y] (1D: x), radius = r} "
+                "(a disc; 1D: the interval x +- r) or {polygon = [[x, y], ...]}, with discharge = "
+                "Q [m^3/s] (1D: m^2/s), a number, [[t, Q], ...] or a file relative to the case "
+                "file, and optionally new_depth [m], the depth of the particles it makes on dry "
+                "ground (default [particles] wet_depth) (parsw/sources.py)"),
     "friction.zones": (zone, "a zone of its own Manning n [s m^-1/3] over a simple polygon "
+                       "(polygon = [[x, y], ...]) or the polygons of a file (file = \"roads.csv\": "
+                       "CSV x,y rows or GeoJSON, beside the case file) "
                        "[[x, y], ...] [m] (2D only; it may overhang the domain): over [friction] "
                        "manning and manning_map; where zones overlap the last one listed wins"),
 }
@@ -238,15 +287,24 @@ class _CaseMethods:
         """The case as TOML-like tables (every key, defaults filled in)."""
         raw = {s: dataclasses.asdict(getattr(self, s)) for s in SCHEMA if getattr(self, s) is not None}
         raw["gauges"] = {k: list(v) for k, v in self.gauges.items()}
-        raw["obstacles"] = {k: [list(p) for p in v] for k, v in self.obstacles.items()}
+        raw["obstacles"] = {k: [list(p) for p in v] for k, v in self.obstacles.items()
+                            if k not in self.derived}
         if self.sections:
             raw["sections"] = {k: v[0][0] if self.case.dim == 1 else [list(p) for p in v]
                                for k, v in self.sections.items()}
         if self.boundary:
             raw["boundary"] = {k: dict(v) for k, v in self.boundary.items()}
+        if self.sources:
+            raw["sources"] = {k: dict(v) for k, v in self.sources.items()}
         if self.friction_zones:
-            raw["friction"]["zones"] = {k: {"n": n, "polygon": [list(p) for p in v]}
-                                        for k, (n, v) in self.friction_zones.items()}
+            zones = {}
+            for k, (n, v) in self.friction_zones.items():
+                if k in self.zone_files:          # the polygons of a file: the file's key
+                    name, file = self.zone_files[k]
+                    zones[name] = {"n": n, "file": file}
+                else:
+                    zones[k] = {"n": n, "polygon": [list(p) for p in v]}
+            raw["friction"]["zones"] = zones
         return raw
 
 
@@ -255,7 +313,14 @@ Case = dataclasses.make_dataclass(
     + [("gauges", dict), ("obstacles", dict, dataclasses.field(default_factory=dict)),
        ("boundary", dict, dataclasses.field(default_factory=dict)),
        ("friction_zones", dict, dataclasses.field(default_factory=dict)),
+       # read from files: friction zone -> (its name in the case, its file); the united building
+       # footprints {name: ((x, y), ...)}; the names of the obstacles the case did not write
+       # (solid buildings, NODATA walls)
+       ("zone_files", dict, dataclasses.field(default_factory=dict)),
+       ("footprints", dict, dataclasses.field(default_factory=dict)),
+       ("derived", frozenset, dataclasses.field(default_factory=frozenset)),
        ("sections", dict, dataclasses.field(default_factory=dict)),
+       ("sources", dict, dataclasses.field(default_factory=dict)),
        # the tables as the file wrote them (defaults not filled in): --set edits these and the
        # case is validated anew, so an override is the key written in the file
        ("source", object, dataclasses.field(default=None, compare=False, repr=False))],
@@ -319,7 +384,10 @@ def from_dict(raw, path="<case>", source=None):
     values["obstacles"] = _obstacles(raw.get("obstacles", {}), path, values["case"].dim)
     values["sections"] = _section_lines(raw.get("sections", {}), path, values["case"].dim)
     values["boundary"] = _boundary(raw.get("boundary", {}), path, values)
-    values["friction_zones"] = _friction_zones(zones, path, values["case"].dim)
+    values["sources"] = _sources(raw.get("sources", {}), path, values["case"].dim)
+    values["friction_zones"], values["zone_files"] = _friction_zones(zones, path,
+                                                                     values["case"].dim)
+    _derived_obstacles(values, path)
     if values["case"].name is None:         # the file's name, made safe for a folder name
         stem = "".join(ch if ch in SAFE else "_" for ch in Path(path).stem).lstrip(".-") or "case"
         values["case"] = dataclasses.replace(values["case"], name=stem[:64])
@@ -428,16 +496,20 @@ def _area(pts):
 
 # the keys of a [friction.zones] entry: key -> (check, meaning)
 ZONE_KEYS = {"n": (nonneg, "the zone's Manning n [s m^-1/3]"),
-             "polygon": (polygon, "the zone's outline [m], a simple polygon")}
+             "polygon": (polygon, "the zone's outline [m], a simple polygon"),
+             "file": (string, "a polygon file beside the case file (CSV x,y rows, or GeoJSON: "
+                      "every polygon in it gets n)")}
 
 
 def _friction_zones(table, path, dim):
-    """{name: (n, ((x, y), ...))} of [friction.zones] name = {n = ..., polygon = [[x, y], ...]}."""
+    """({name: (n, ((x, y), ...))} of [friction.zones] name = {n = ..., polygon = [[x, y], ...]}
+    or {n = ..., file = "..."} (a file of k > 1 polygons gives the zones name[0] .. name[k-1]),
+    {zone: (name, file)} of the zones read from files)."""
     if not isinstance(table, dict):
         raise _err(path, "[friction.zones]", "expected a table of name = {n = ..., polygon = "
-                   "[[x, y], [x, y], [x, y], ...]}")
+                   "[[x, y], [x, y], [x, y], ...]} or {n = ..., file = \"zone.csv\"}")
     check, meaning = FREE_SECTIONS["friction.zones"]
-    out = {}
+    out, files = {}, {}
     for name, v in table.items():
         where = f"[friction.zones] {name}"
         if dim != 2:
@@ -449,16 +521,222 @@ def _friction_zones(table, path, dim):
             if key not in ZONE_KEYS:
                 raise _err(path, f"{where}.{key}", f"unknown key of a zone; expected "
                            f"{', '.join(ZONE_KEYS)}")
+        if ("polygon" in v) == ("file" in v):
+            raise _err(path, where, "expected one of polygon = [[x, y], ...] or file = "
+                       "\"zone.csv\" (CSV x,y rows, or GeoJSON)")
         for key, (kcheck, kmeaning) in ZONE_KEYS.items():
+            if key not in v and key != "n":
+                continue
             if key not in v:
                 raise _err(path, f"{where}.{key}", f"missing; expected {kcheck.expected} "
                            f"({kmeaning})")
             if not kcheck(v[key]):
                 raise _err(path, f"{where}.{key} = {v[key]!r}", f"expected {kcheck.expected} "
                            f"({kmeaning})")
-        out[name] = (float(v["n"]), _simple_polygon(v["polygon"], path,
-                                                    f"{where}.polygon = {v['polygon']!r}"))
+        if "polygon" in v:
+            out[name] = (float(v["n"]), _simple_polygon(v["polygon"], path,
+                                                        f"{where}.polygon = {v['polygon']!r}"))
+            continue
+        from parsw.footprints import FootprintError, read_polygons
+        try:
+            polys = read_polygons(beside_case(path, v["file"]))
+        except FootprintError as e:
+            raise _err(path, f"{where}.file = {v['file']!r}", str(e)) from None
+        for k, poly in enumerate(polys):
+            zone_name = name if len(polys) == 1 else f"{name}[{k}]"
+            out[zone_name] = (float(v["n"]), tuple((float(a), float(b)) for a, b in poly))
+            files[zone_name] = (name, v["file"])
+    return out, files
+
+
+def _footprint_files(b, path):
+    """The footprint files of [buildings] (files patterns, and a folder's polygon files)."""
+    from parsw.footprints import files_of, folder_files
+    out = []
+    if b.files:
+        out += files_of(Path(path).parent, b.files)
+    if b.folder:
+        for f in folder_files(beside_case(path, b.folder)):
+            if f not in out:
+                out.append(f)
     return out
+
+
+def _derived_obstacles(values, path):
+    """The obstacles a case does not write itself, joined to values["obstacles"] (their names in
+    values["derived"]): the united building footprints of [buildings] (solid; all of them in
+    values["footprints"]) and the NODATA cells of the DEM ([bed] nodata = "wall")."""
+    import numpy as np
+    from parsw.footprints import FootprintError, read_polygons, union
+    dim = values["case"].dim
+    b = values["buildings"]
+    d = values["domain"]
+    box = None
+    if dim == 2 and d.y is not None:
+        box = (d.x[0], d.x[1], d.y[0], d.y[1])
+    extra, footprints = {}, {}
+    if b.files or b.folder:
+        where = "[buildings] " + (f"files = {b.files!r}" if b.files else
+                                  f"folder = {b.folder!r}")
+        if dim != 2:
+            raise _err(path, where, "buildings need a 2D case (dim = 2)")
+        if b.mode == "raised" and not values["bed"].dem:
+            raise _err(path, '[buildings] mode = "raised"', "raised buildings raise the DEM's "
+                       "cells; expected a [bed] dem (or mode = \"solid\")")
+        try:
+            names, polys = [], []
+            for f in _footprint_files(b, path):
+                got = read_polygons(f)
+                for k, v in enumerate(got):
+                    names.append(Path(f).stem + (f"[{k}]" if len(got) > 1 else ""))
+                    polys.append(v)
+        except FootprintError as e:
+            raise _err(path, where, str(e)) from None
+        if box is not None:
+            inside = [k for k, v in enumerate(polys)
+                      if v[:, 0].max() > box[0] and v[:, 0].min() < box[1]
+                      and v[:, 1].max() > box[2] and v[:, 1].min() < box[3]]
+            if not inside:
+                raise _err(path, where, f"all {len(polys)} footprints lie outside the domain x "
+                           f"{d.x}, y {d.y}; expected footprints in the domain's coordinates")
+            names, polys = [names[k] for k in inside], [polys[k] for k in inside]
+        for v, members in union(polys):
+            name = "buildings:" + names[members[0]] if members else "buildings:"
+            if len(members) > 1:
+                name += f"+{len(members) - 1}"
+            while name in footprints:
+                name += "'"
+            footprints[name] = tuple((float(x), float(y)) for x, y in v)
+        if b.mode == "solid":
+            extra.update(footprints)
+    bed = values["bed"]
+    if bed.dem:
+        from parsw.bathymetry import BedError, check_dem, nodata_walls
+        try:
+            _, nodata = check_dem(beside_case(path, bed.dem))   # read through once, in bands
+        except BedError as e:
+            raise _err(path, f"[bed] dem = {bed.dem!r}", str(e)) from None
+        from parsw.bathymetry import nodata_everywhere
+        if nodata is not None and nodata_everywhere(nodata, box or (d.x[0], d.x[1], None, None)):
+            raise _err(path, f"[bed] dem = {bed.dem!r}", "the DEM's NODATA cells cover the whole "
+                       "domain (every cell centre in it); expected data over part of it at least")
+        if nodata is not None and bed.nodata == "wall":
+            if dim != 2:
+                raise _err(path, f"[bed] dem = {bed.dem!r}", f"the DEM has {nodata.count} NODATA "
+                           "cells, and a 1D case cannot wall them off; expected [bed] nodata = "
+                           "\"fill\" (or a DEM without NODATA)")
+            if box is not None:
+                walls = nodata_walls(nodata, box)
+                for k, v in enumerate(walls):
+                    extra[f"nodata:{k}"] = tuple((float(x), float(y)) for x, y in v)
+                if walls:
+                    from parsw.obstacles import Obstacles
+                    n = 300
+                    gx = box[0] + (np.arange(n) + 0.5) * (box[1] - box[0]) / n
+                    gy = box[2] + (np.arange(n) + 0.5) * (box[3] - box[2]) / n
+                    X, Y = np.meshgrid(gx, gy, indexing="ij")
+                    walled = Obstacles({k: v for k, v in extra.items() if k.startswith("nodata:")})
+                    if not walled.clear(X.ravel(), Y.ravel(), 0.0).any():
+                        raise _err(path, f"[bed] dem = {bed.dem!r}", "the DEM's NODATA cells "
+                                   "cover the whole domain; expected data over part of it at least")
+    values["footprints"] = footprints
+    values["derived"] = frozenset(extra)
+    values["obstacles"] = {**values["obstacles"], **extra}
+
+
+# the keys of a [sources.<name>] table: key -> (check, meaning)
+SOURCE_KEYS = {"center": (point, "the disc's centre [m] ([x, y]; 1D: x)"),
+               "radius": (positive, "the disc's radius [m] (1D: half the interval)"),
+               "polygon": (polygon, "the source's outline [m], a simple closed polygon (2D)"),
+               "discharge": (series_value, "Q [m^3/s] (1D: m^2/s) >= 0: a number, [[t, Q], ...] "
+                             "or a file name"),
+               "new_depth": (positive, "depth [m] of the particles made on dry ground")}
+
+
+def _sources(table, path, dim):
+    """{name: {center: [x, y], radius} or {polygon: [[x, y], ...]}, with discharge (the raw
+    value; read in _check_sources) and new_depth} of the [sources.<name>] tables."""
+    if not isinstance(table, dict):
+        raise _err(path, "[sources]", f"expected tables [sources.<name>]: {source_check.expected}")
+    out = {}
+    for name, v in table.items():
+        where = f"[sources.{name}]"
+        if not isinstance(v, dict):
+            raise _err(path, f"{where} = {v!r}", f"expected {source_check.expected}")
+        for key in v:
+            if key not in SOURCE_KEYS:
+                raise _err(path, f"{where} {key}", f"unknown key of a source; expected one of "
+                           f"{', '.join(SOURCE_KEYS)}")
+        for key, value in v.items():
+            check, meaning = SOURCE_KEYS[key]
+            if not check(value):
+                expected = check.expected if key != "radius" else "a radius > 0"
+                raise _err(path, f"{where} {key} = {value!r}", f"expected {expected} ({meaning})")
+        if "discharge" not in v:
+            raise _err(path, f"{where} discharge", f"missing; expected "
+                       f"{SOURCE_KEYS['discharge'][1]}")
+        disc = "center" in v or "radius" in v
+        if disc == ("polygon" in v):
+            raise _err(path, where, "expected either center and radius (a disc) or polygon")
+        spec = {"discharge": v["discharge"]}
+        if "new_depth" in v:
+            spec["new_depth"] = float(v["new_depth"])
+        if disc:
+            for key in ("center", "radius"):
+                if key not in v:
+                    raise _err(path, f"{where} {key}", f"missing; expected {SOURCE_KEYS[key][1]}")
+            c = [float(v["center"])] if finite(v["center"]) else [float(t) for t in v["center"]]
+            if len(c) != dim:
+                raise _err(path, f"{where} center = {v['center']!r}",
+                           "expected [x, y] (2D)" if dim == 2 else "expected x (1D)")
+            spec["center"] = [c[0], c[1]] if dim == 2 else c[0]
+            spec["radius"] = float(v["radius"])
+        else:
+            if dim != 2:
+                raise _err(path, f"{where} polygon", "a polygon source needs a 2D case (dim = 2); "
+                           "a 1D source is center = x, radius = r")
+            pts = [[float(a), float(b)] for a, b in v["polygon"]]
+            if len(pts) > 3 and pts[0] == pts[-1]:
+                pts = pts[:-1]            # closed by repeating the first vertex
+            if len({tuple(q) for q in pts}) < 3:
+                raise _err(path, f"{where} polygon = {v['polygon']!r}", "expected a closed "
+                           "polygon of at least 3 distinct vertices")
+            spec["polygon"] = [list(q) for q in _simple_polygon(pts, path,
+                                                               f"{where} polygon = {v['polygon']!r}")]
+        out[name] = spec
+    return out
+
+
+def _check_sources(c):
+    """Sources inside the domain, over lattice nodes, with a discharge >= 0 over the run."""
+    from parsw.series import SeriesError, check_covers, read_series
+    from parsw.sources import NODES_MIN, area_of, in_area, zone_nodes
+    p = c.path
+    x0, x1 = c.domain.x
+    y0, y1 = c.domain.y if c.case.dim == 2 else (0.0, 0.0)
+    for name, spec in c.sources.items():
+        where = f"[sources.{name}]"
+        key = f"{where} polygon" if "polygon" in spec else f"{where} center, radius"
+        (lx, ly), (hx, hy) = area_of(spec, c.case.dim)
+        if lx < x0 or hx > x1 or ly < y0 or hy > y1:
+            raise _err(p, key, f"the source reaches outside the domain (x {x0:g} .. {x1:g}" +
+                       (f", y {y0:g} .. {y1:g}" if c.case.dim == 2 else "") +
+                       "); expected a source inside the domain")
+        x, _ = zone_nodes(c, lambda a, b: in_area(spec, a, b, c.case.dim))
+        need = NODES_MIN[c.case.dim]
+        if x.size < need:
+            raise _err(p, key, f"the source holds {x.size} lattice node(s) (spacing "
+                       f"{c.particles.spacing:g} m) clear of the obstacles; expected an area that "
+                       f"holds at least {need} (a particle and its neighbours: fewer particles "
+                       "cannot spread the water)")
+        try:
+            s = read_series(spec["discharge"], Path(p).parent, f"{where} discharge")
+            check_covers(s, c.run.t_end, f"{where} discharge")
+            if np.min(s.v) < 0.0:
+                raise SeriesError(f"{where} discharge: a negative rate ({np.min(s.v):g}); "
+                                  "expected values >= 0")
+        except SeriesError as e:
+            raise CaseError(f"{p}: {e}") from None
 
 
 def _boundary(table, path, values):
@@ -612,13 +890,18 @@ def _check_consistency(c):
     if c.bed.dem:
         dem = beside_case(p, c.bed.dem)
         try:
-            raster = check_dem(dem)      # read through once, a band at a time
+            raster, _ = check_dem(dem)      # read through once, a band at a time
         except BedError as e:
             raise _err(p, f"[bed] dem = {c.bed.dem!r}", str(e)) from None
         _check_dem_covers(c, raster)
     _check_friction(c)
     _check_raster_format(c)
     _check_obstacles(c)
+    _check_sources(c)
+    from parsw.rain import check_rain
+    check_rain(c, lambda where, msg: _err(p, where, msg))
+    for k, poly in enumerate(c.rain.polygons or []):
+        _simple_polygon(poly, p, f"[rain] polygons[{k}]")
     _check_names(c)
     _check_size(c)
     _check_output_counts(c)
@@ -692,13 +975,17 @@ def _check_friction(c):
                 raise _err(c.path, where, str(e)) from None
             if clash is not None:
                 raise _err(c.path, f"[bed] dem = {c.bed.dem!r} and {where}", clash)
+    reach = {}                          # a zone (all polygons of its file) -> reaches in
     for name, (n, pts) in c.friction_zones.items():
         x0, x1 = c.domain.x
         y0, y1 = c.domain.y
-        if _area(_clip_to_box(pts, x0, x1, y0, y1)) <= 0.0:
-            raise _err(c.path, f"[friction.zones] {name}", f"the zone lies outside the domain x "
-                       f"{c.domain.x}, y {c.domain.y}; expected one that reaches into it (it may "
-                       "overhang the sides)")
+        zone = c.zone_files.get(name, (name, None))
+        reach[zone] = reach.get(zone, False) or _area(_clip_to_box(pts, x0, x1, y0, y1)) > 0.0
+    for (name, file), ok in reach.items():
+        if not ok:
+            raise _err(c.path, f"[friction.zones] {name}" + (f".file = {file!r}" if file else ""),
+                       f"the zone lies outside the domain x {c.domain.x}, y {c.domain.y}; "
+                       "expected one that reaches into it (it may overhang the sides)")
 
 
 def _clip_to_box(pts, x0, x1, y0, y1):
@@ -749,6 +1036,8 @@ def _check_obstacles(c):
     x0, x1 = c.domain.x
     y0, y1 = c.domain.y
     for name, pts in c.obstacles.items():
+        if name in c.derived:           # footprints and NODATA walls: checked where derived
+            continue
         where = f"[obstacles] {name}"
         n = len(pts)
         xs, ys = [q[0] for q in pts], [q[1] for q in pts]

@@ -31,6 +31,9 @@ CAUSES = {
                       "Shepard sums are below [redistribution] shepard_min (a film spread thinner "
                       "than the lattice resolves); a finer spacing, a lower wet_depth, or "
                       "[redistribution] every = 0",
+    "decomposition": "the ranks' strips cannot serve the flow as it is now (a strip narrower "
+                     "than the kernel supports reaching into it, as when all the water is in one "
+                     "corner of the domain); run on fewer ranks",
     "error": "an error in the solver itself, not in the case's physics: please report it with "
              "the case file and fault.h5",
     "newton": "the Newton-Raphson depth solve did not converge: particles packed far closer than "

@@ -19,12 +19,12 @@ def inside_polygon(v, x, y):
     orientation; also what parsw/friction.py uses for its zones)."""
     inside = np.zeros(x.shape, dtype=bool)
     xj, yj = v[-1]
-    for xi, yi in v:
-        cross = (yi > y) != (yj > y)
-        with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for xi, yi in v:
+            cross = (yi > y) != (yj > y)
             xc = (xj - xi) * (y - yi) / (yj - yi) + xi
-        inside ^= cross & (x < xc)
-        xj, yj = xi, yi
+            inside ^= cross & (x < xc)
+            xj, yj = xi, yi
     return inside
 
 
@@ -37,18 +37,26 @@ def mirror(line, x, y):
 
 
 class Obstacles:
-    """Polygons given as {name: [[x, y], ...]} (at least 3 vertices each, any orientation)."""
+    """Polygons given as {name: [[x, y], ...]} (at least 3 vertices each, any orientation).
+
+    Every query looks at a polygon's edges only for the points inside its bounding box grown by
+    the query's reach (the points sorted by x once per query where there are many polygons), so
+    that a town of buildings costs about what the points near them cost, not points x edges."""
+
+    SORT_FROM = 8        # polygons from which the points are sorted by x to find each box's
 
     def __init__(self, polygons):
         self.names = list(polygons)
         self.polygons = []
         edges = []
+        self.first = []                      # index of each polygon's first edge
         for k, (name, verts) in enumerate(polygons.items()):
             v = np.asarray(verts, dtype=float)
             area = 0.5 * np.sum(v[:, 0] * np.roll(v[:, 1], -1) - np.roll(v[:, 0], -1) * v[:, 1])
             if area < 0:                     # counter-clockwise: outward normal (dy, -dx) / L
                 v = v[::-1]
             self.polygons.append(v)
+            self.first.append(len(edges))
             a, b = v, np.roll(v, -1, axis=0)
             d = b - a
             length = np.hypot(d[:, 0], d[:, 1])
@@ -56,65 +64,156 @@ class Obstacles:
             for i in range(v.shape[0]):
                 edges.append((a[i, 0], a[i, 1], b[i, 0], b[i, 1], n[i, 0], n[i, 1], length[i], k))
         self.edges = np.array(edges).reshape(-1, 8)
+        self.first.append(len(edges))
+        self.box = np.array([[v[:, 0].min(), v[:, 0].max(), v[:, 1].min(), v[:, 1].max()]
+                             for v in self.polygons]).reshape(-1, 4)
 
     def __bool__(self):
         return bool(self.polygons)
 
+    def _near_box(self, x, y, reach):
+        """[(k, indices of the points within `reach` of polygon k's bounding box)] for the
+        polygons with any such point."""
+        out = []
+        if x.size == 0:
+            return out
+        if len(self.polygons) >= self.SORT_FROM:
+            order = np.argsort(x, kind="stable")
+            xs = x[order]
+            for k, (x0, x1, y0, y1) in enumerate(self.box):
+                a, b = np.searchsorted(xs, [x0 - reach, x1 + reach])
+                if a == b:
+                    continue
+                idx = order[a:b]
+                yy = y[idx]
+                idx = np.sort(idx[(yy >= y0 - reach) & (yy <= y1 + reach)])
+                if idx.size:
+                    out.append((k, idx))
+            return out
+        for k, (x0, x1, y0, y1) in enumerate(self.box):
+            idx = np.flatnonzero((x >= x0 - reach) & (x <= x1 + reach) & (y >= y0 - reach)
+                                 & (y <= y1 + reach))
+            if idx.size:
+                out.append((k, idx))
+        return out
+
     def near(self, axis, at, width):
         """Whether any obstacle comes within `width` of the line {axis coordinate = at}."""
-        return any(v[:, axis].min() - width < at < v[:, axis].max() + width
-                   for v in self.polygons)
+        lo, hi = self.box[:, 2 * axis], self.box[:, 2 * axis + 1]
+        return bool(np.any((lo - width < at) & (at < hi + width)))
 
     def inside(self, x, y):
         """Points inside any obstacle."""
         x = np.asarray(x, dtype=float)
         y = np.asarray(y, dtype=float)
         out = np.zeros(x.shape, dtype=bool)
-        for v in self.polygons:
-            out |= inside_polygon(v, x, y)
+        fx, fy, flat = x.ravel(), y.ravel(), out.reshape(-1)
+        for k, idx in self._near_box(fx, fy, 0.0):
+            flat[idx] |= inside_polygon(self.polygons[k], fx[idx], fy[idx])
         return out
 
     def image_groups(self, x, y, width):
         """[(line, src)] for the mirror images: line = (ax, ay, nx, ny) of an edge, src the
         indices of the points within `width` in front of the edge whose image across it lies
         inside that edge's polygon (and of those inside the polygon within `width` behind the
-        edge: a particle that crossed during an RK stage is mirrored back, as at a wall)."""
+        edge: a particle that crossed during an RK stage is mirrored back, as at a wall).
+        In the order of the edges."""
         groups = []
-        for ax, ay, bx, by, nx, ny, length, k in self.edges:
-            d = (x - ax) * nx + (y - ay) * ny
-            tx, ty = (bx - ax) / length, (by - ay) / length
-            s = (x - ax) * tx + (y - ay) * ty
-            near = np.flatnonzero((np.abs(d) < width) & (s > -width) & (s < length + width))
-            if near.size == 0:
+        # a point within width of an edge's line and of its span is within sqrt(2) width of
+        # the edge's bounding box
+        for k, cand in self._near_box(x, y, 1.5 * width):
+            found = []                                   # (edges, points) near them
+            for eidx, pts in self._blocks(k, cand, x, y, 1.5 * width):
+                e = self.edges[eidx]
+                ax, ay, bx, by, nx, ny, length = (e[:, i] for i in range(7))
+                cx, cy = x[pts][:, None], y[pts][:, None]       # (points, edges)
+                d = (cx - ax) * nx + (cy - ay) * ny
+                s = ((cx - ax) * (bx - ax) + (cy - ay) * (by - ay)) / length
+                j, at = np.nonzero(((np.abs(d) < width) & (s > -width)
+                                    & (s < length + width)).T)
+                if j.size:
+                    found.append((eidx[j], pts[at], d[at, j]))
+            if not found:
                 continue
-            ix, iy = mirror((ax, ay, nx, ny), x[near], y[near])
-            poly = self.polygons[int(k)]
-            # in front of the edge with the image behind it, or (mid-step) the other way round
-            keep = np.where(d[near] > 0.0, inside_polygon(poly, ix, iy),
-                            inside_polygon(poly, x[near], y[near]))
-            src = near[keep]
-            if src.size:
-                groups.append(((ax, ay, nx, ny), src))
+            edge = np.concatenate([f[0] for f in found])
+            src = np.concatenate([f[1] for f in found])
+            dd = np.concatenate([f[2] for f in found])
+            # in front of the edge with the image behind it, or (mid-step) the other way round:
+            # one point-in-polygon test for all the polygon's edges
+            e = self.edges[edge]
+            px, py = x[src], y[src]
+            ix, iy = px - 2.0 * dd * e[:, 4], py - 2.0 * dd * e[:, 5]
+            keep = inside_polygon(self.polygons[k], np.where(dd > 0.0, ix, px),
+                                  np.where(dd > 0.0, iy, py))
+            edge, src = edge[keep], src[keep]
+            order = np.argsort(edge, kind="stable")      # by edge, each edge's points in order
+            edge, src = edge[order], src[order]
+            cut = np.flatnonzero(np.diff(edge)) + 1
+            for j, part in zip(edge[np.concatenate([[0], cut])] if edge.size else [],
+                               np.split(src, cut)):
+                ax, ay, _, _, nx, ny, _, _ = self.edges[j]
+                groups.append(((ax, ay, nx, ny), np.sort(part)))
         return groups
+
+    BLOCK = 1 << 18      # (points x edges) of one array operation at most
+
+    def _blocks(self, k, cand, x, y, reach):
+        """(edge indices, point indices) covering the edges of polygon k and the points `cand`
+        within `reach` of them: all at once where that is small, else edge by edge, each with
+        the points within `reach` of its own bounding box (the points sorted by x once)."""
+        e0, e1 = self.first[k], self.first[k + 1]
+        if (e1 - e0) * cand.size <= self.BLOCK:
+            yield np.arange(e0, e1), cand
+            return
+        order = np.argsort(x[cand], kind="stable")
+        pts = cand[order]
+        xs, ys = x[pts], y[pts]
+        for j in range(e0, e1):
+            ax, ay, bx, by = self.edges[j, :4]
+            a, b = np.searchsorted(xs, [min(ax, bx) - reach, max(ax, bx) + reach])
+            if a == b:
+                continue
+            yy = ys[a:b]
+            near = pts[a:b][(yy >= min(ay, by) - reach) & (yy <= max(ay, by) + reach)]
+            if near.size:
+                yield np.array([j]), np.sort(near)
 
     def clear(self, x, y, gap):
         """Points outside every obstacle and at least `gap` from its edges (where a lattice
         node may carry water)."""
-        _, dist, _ = self.nearest_edge(x, y)
+        _, dist, _ = self.nearest_edge(x, y, reach=gap)
         return ~self.inside(x, y) & (dist >= gap)
 
-    def nearest_edge(self, x, y):
+    def nearest_edge(self, x, y, reach=np.inf):
         """(index of the nearest edge, distance to it, signed distance to its line) for each
-        point."""
+        point; with a finite `reach`, only the edges of the polygons whose bounding box is within
+        `reach` of the point are looked at (a point farther from all of them: distance inf)."""
+        x = np.asarray(x, dtype=float)
+        y = np.asarray(y, dtype=float)
         best = np.full(x.shape, np.inf)
         which = np.zeros(x.shape, dtype=np.int64)
-        for e, (ax, ay, bx, by, nx, ny, length, k) in enumerate(self.edges):
+        if np.isfinite(reach):
+            parts = self._near_box(x, y, reach)
+            blocks = ((k, b) for k, idx in parts for b in self._blocks(k, idx, x, y, reach))
+        else:                       # every edge: in blocks of edges that fit BLOCK
+            every = np.arange(x.size)
+            step = max(1, self.BLOCK // max(x.size, 1))
+            blocks = ((k, (np.arange(a, min(a + step, self.first[k + 1])), every))
+                      for k in range(len(self.polygons))
+                      for a in range(self.first[k], self.first[k + 1], step))
+        for _, (eidx, idx) in blocks:
+            e = self.edges[eidx]
+            ax, ay, bx, by, length = e[:, 0], e[:, 1], e[:, 2], e[:, 3], e[:, 6]
+            px, py = x[idx][:, None], y[idx][:, None]            # (points, edges)
             tx, ty = (bx - ax) / length, (by - ay) / length
-            s = np.clip((x - ax) * tx + (y - ay) * ty, 0.0, length)
-            dist = np.hypot(x - ax - s * tx, y - ay - s * ty)
-            closer = dist < best
-            best = np.where(closer, dist, best)
-            which = np.where(closer, e, which)
+            s = np.clip((px - ax) * tx + (py - ay) * ty, 0.0, length)
+            dist = np.hypot(px - ax - s * tx, py - ay - s * ty)
+            j = np.argmin(dist, axis=1)                          # the first of equal ones
+            dj = dist[np.arange(j.size), j]
+            b = best[idx]
+            closer = dj < b                                      # (earlier edges win ties)
+            best[idx] = np.where(closer, dj, b)
+            which[idx] = np.where(closer, eidx[j], which[idx])
         e = self.edges[which]
         return which, best, (x - e[:, 0]) * e[:, 4] + (y - e[:, 1]) * e[:, 5]
 
@@ -124,8 +223,12 @@ class Obstacles:
         outward. Returns how many were moved."""
         if x.size == 0:
             return 0
-        which, dist, d = self.nearest_edge(x, y)
-        bad = np.flatnonzero(((dist < gap) & (d < gap)) | self.inside(x, y))
+        which, dist, d = self.nearest_edge(x, y, reach=gap)
+        into = self.inside(x, y)
+        if into.any():                       # the nearest edge of all, as for a deep point
+            w, di, dd = self.nearest_edge(x[into], y[into])
+            which[into], dist[into], d[into] = w, di, dd
+        bad = np.flatnonzero(((dist < gap) & (d < gap)) | into)
         if bad.size == 0:
             return 0
         e = self.edges[which[bad]]

@@ -88,6 +88,7 @@ class Output:
         g = self.gauges.state()
         arrays["gauge_times"] = g["times"]
         arrays["gauge_values"] = g["values"]
+        arrays["gauge_peaks"] = g["peaks"]
         c = self.sections.state()
         arrays.update(section_times=c["times"], section_values=c["values"],
                       section_volume=c["volume"], section_q_last=c["q_last"])
@@ -131,7 +132,7 @@ class Output:
             self.snapshots.restore(s["series"])
         a = ck["output"]
         self.gauges.restore(dict(times=a.get("gauge_times", []), values=a.get("gauge_values", []),
-                                 next_t=s["gauge_next"]))
+                                 next_t=s["gauge_next"], peaks=a.get("gauge_peaks")))
         self.sections.restore(dict(times=a.get("section_times", []),
                                    values=a.get("section_values", []),
                                    volume=a.get("section_volume", []),
@@ -157,5 +158,6 @@ class Output:
             paths.append(self.out / "snapshots.xdmf")
         flood = self.flood.write(self.out) if self.flood is not None else []  # collective
         if self.comm.Get_rank() == 0:
-            paths += self.gauges.write(self.out) + self.sections.write(self.out) + flood
+            paths += (self.gauges.write(self.out) + self.gauges.write_points(self.out)
+                      + self.sections.write(self.out) + flood)
         return paths

@@ -57,10 +57,13 @@ def interpolate(case, parts, px, py):
     return finish(local_sums(case, parts, px, py))
 
 
-def interpolate_global(case, comm, parts, px, py, eta=None, bed_points=None):
+def interpolate_global(case, comm, parts, px, py, eta=None, bed_points=None, capped=False):
     """Depth and velocity at points from the particles of all ranks (collective). With the
     particles' surface elevations `eta`, also the surface at the points: Shepard-interpolated
-    (sum w eta W / S, smooth across sloping beds) where S >= 1/2, else bed + depth."""
+    (sum w eta W / S, smooth across sloping beds) where S >= 1/2, else bed + depth. With
+    `capped`, past the water's edge (S < 1/2) the lower of the two: beyond a shoreline on a
+    rising bank the kernel's tail puts bed + depth above the water's own surface, which a
+    boundary reading the interior there would impose as water standing above the lake."""
     from parsw.parallel.mpi import MPI
     sums = local_sums(case, parts, px, py, eta)
     total = np.empty_like(sums)
@@ -70,5 +73,7 @@ def interpolate_global(case, comm, parts, px, py, eta=None, bed_points=None):
         return h, u, v
     s = total[:, 1]
     b = np.zeros_like(h) if bed_points is None else bed_points
-    e = np.where(s >= 0.5, total[:, 4] / np.where(s > 0, s, 1.0), b + h)
+    shepard = total[:, 4] / np.where(s > 0, s, 1.0)
+    edge = np.minimum(b + h, np.where(s > 0, shepard, np.inf)) if capped else b + h
+    e = np.where(s >= 0.5, shepard, edge)
     return h, u, v, e

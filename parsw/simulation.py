@@ -8,13 +8,14 @@ from parsw.boundaries import boundaries_of
 from parsw.integrator import INTEGRATORS
 from parsw.kernels.cfl import NO_RATE, min_cfl_time, viscous_signal
 from parsw.lattice import Window, axes, column_index, row_index
-from parsw.parallel.domain import Domain
+from parsw.parallel.domain import DecompositionError, Domain
 from parsw.parallel.initial import strip_particles
 from parsw.parallel.strips import owner_of
 from parsw.particles import FIELDS, Particles
 from parsw.physics import SKIN, DepthSolveError, ShallowWater
 from parsw.redistribution import Redistribution
 from parsw.scenes import rest_level, rest_particles
+from parsw.sources import feeds_of
 
 
 def make_domain(case, comm=None, edges=None, axis=0):
@@ -39,6 +40,10 @@ DEPTH_RATE = 0.25
 RATE_FLOOR = 0.1
 
 
+# the volume ledger's entries of sources and rain (a sum over ranks each)
+FEED_BOOKS = dict(sources=0.0, rain=0.0, infiltration=0.0)
+
+
 def peak_rss_mb():
     """This process's peak resident memory so far [MB] (getrusage: kB on Linux)."""
     import resource
@@ -59,6 +64,7 @@ class Simulation:
         self.wall = 0.0
         self.rebalances = 0
         self.dt_first = self.dt_min = None      # the first CFL step of this process, run.dt_min
+        self.dry_step = False                   # the last step had no water to limit it
         from parsw.parallel.mpi import MPI
         comm = MPI.COMM_WORLD.Dup() if comm is None else comm
         given = edges is not None
@@ -67,6 +73,10 @@ class Simulation:
                 axis = {"y": 1}.get(case.parallel.axis, 0)
             mine, edges, _, axis = strip_particles(case, comm, edges, axis)
             self.t, self.step = 0.0, 0
+            if not given and comm.allreduce(mine.n) == 0:
+                # a dry start: no water to share the strips by (they would close up on a
+                # side); equal shares of the domain until the water that comes in moves them
+                edges, given = None, True
         else:                      # the strips keep the axis of the run continued
             mine = Particles(**restart["fields"])
             self.t, self.step = restart["time"], restart["step"]
@@ -113,6 +123,7 @@ class Simulation:
                 # ... and the conservative forms' residual at rest removed
                 self.residual_max = self.balance_forces(level)
         self.well_balancing = self._balancing_state(level)
+        self.feeds = feeds_of(case)     # sources and rain inside the domain (None: none)
         if restart is not None:
             self.state = mine               # this rank's own block, in its own order
             self.acc = (restart["ax"], restart["ay"])
@@ -129,6 +140,12 @@ class Simulation:
         # each entry a sum over ranks: the global initial volume on rank 0 only
         self.ledger = dict(initial=v0 if self.domain.rank == 0 else 0.0, inflow=0.0,
                            outflow=0.0, remapped=0.0)
+        if self.feeds is not None:
+            self.ledger.update(FEED_BOOKS)
+        if self.domain.boundaries.buffers:
+            # the sides read the interior from solved depths, as after every step (the
+            # lattice's nominal depths over the corrected bed are not the lake's surface)
+            self.physics.solve(self.state)
         self.update_buffers()
         self.acc = self.physics.evaluate(self.state)      # depth at t = 0, k1 of the first step
         self.particle_steps = 0       # sum over steps of the particle count (it changes at
@@ -146,9 +163,12 @@ class Simulation:
     def water_state(self):
         """What a checkpoint carries of the water through the sides (collective): the buffer
         sides' state, the next global id, the volume ledger as global sums."""
-        led = self.volume_ledger()
-        return dict(sides=self.domain.boundaries.state(), next_gid=int(self.next_gid),
-                    ledger={k: led[k] for k in ("initial", "inflow", "outflow", "remapped")})
+        led = self.volume_ledger(raw=True)
+        out = dict(sides=self.domain.boundaries.state(), next_gid=int(self.next_gid),
+                   ledger={k: led[k] for k in self.ledger})
+        if self.feeds is not None:     # the water held on dry ground, node by node
+            out["feeds"] = self.feeds.state()
+        return out
 
     def _restore_water(self, restart):
         w = restart.get("water")
@@ -158,29 +178,55 @@ class Simulation:
             self.next_gid = int(self.next_gid)
             v = self.total("volume")
             self.ledger = dict(initial=v if root else 0.0, inflow=0.0, outflow=0.0, remapped=0.0)
+            if self.feeds is not None:
+                self.ledger.update(FEED_BOOKS)
             self.update_buffers()
             return
         self.domain.boundaries.restore(w["sides"])
         self.next_gid = int(w["next_gid"])
         self.ledger = {k: (float(v) if root else 0.0) for k, v in w["ledger"].items()}
+        if self.feeds is not None:
+            for k, v in FEED_BOOKS.items():
+                self.ledger.setdefault(k, v)
+            self.feeds.restore(w.get("feeds", {}))
 
-    def volume_ledger(self):
+    def volume_ledger(self, raw=False):
         """Collective: the water volume stored now, what entered and left through the sides and
         what redistribution changed, and the balance stored - (initial + in - out + remapped)
-        relative to initial + in."""
+        relative to initial + in. The inflow is what an inflow's series let in, the exact
+        integral of its discharge: what the particles that entered carry and what is in transit
+        (the volume due that the next buffer rows are to carry in, BufferSide.carry), which
+        counts with the stored water in the balance (raw: the particles' part alone, the
+        entries a checkpoint carries, without in_transit or the balance). With sources or rain (parsw/sources.py) also the volume they
+        brought (sources, rain), the volume infiltrated and the volume held on dry ground not
+        yet in a particle (held), the balance then stored + held - (initial + in - out +
+        remapped + sources + rain - infiltration) relative to initial + in + sources + rain."""
         led = self.ledger
-        loc = np.array([float(self.state.volume.sum()), led["initial"], led["inflow"],
-                        led["outflow"], led["remapped"]])
+        keys = list(led)
+        held = self.feeds.held() if self.feeds is not None and self.domain.rank == 0 else 0.0
+        loc = np.array([float(self.state.volume.sum()), held] + [led[k] for k in keys])
         if self.domain.size > 1:
             from parsw.parallel.mpi import MPI
             tot = np.empty_like(loc)
             self.domain.comm.Allreduce(loc, tot, op=MPI.SUM)
         else:
             tot = loc
-        stored, initial, vin, vout, remap = (float(v) for v in tot)
-        scale = max(abs(initial) + abs(vin), 1e-300)
-        return dict(stored=stored, initial=initial, inflow=vin, outflow=vout, remapped=remap,
-                    balance=(stored - (initial + vin - vout + remap)) / scale)
+        stored, held = float(tot[0]), float(tot[1])
+        out = dict(stored=stored, **{k: float(v) for k, v in zip(keys, tot[2:])})
+        if raw:
+            return out
+        # the same on every rank (the sides' state is global): not summed
+        transit = self.domain.boundaries.in_transit()
+        out["inflow"] += transit
+        out["in_transit"] = transit
+        initial, vin, vout, remap = (out[k] for k in ("initial", "inflow", "outflow", "remapped"))
+        if self.feeds is None:
+            scale = max(abs(initial) + abs(vin), 1e-300)
+            return dict(out, balance=(stored + transit - (initial + vin - vout + remap)) / scale)
+        src, rain, lost = out["sources"], out["rain"], out["infiltration"]
+        scale = max(abs(initial) + abs(vin) + abs(src) + abs(rain), 1e-300)
+        return dict(out, held=held, balance=(stored + held + transit - (
+            initial + vin - vout + remap + src + rain - lost)) / scale)
 
     def _balancing_state(self, level):
         """What well-balancing does in this run (printed at the start, in run.json)."""
@@ -334,6 +380,8 @@ class Simulation:
         bnd = self.domain.boundaries
         if bnd.buffers:
             local = min(local, bnd.cfl_time(nm.gravity))
+        if self.feeds is not None and p.n:     # the water sources and rain give, per step
+            local = min(local, self.feeds.rate_time(DEPTH_RATE))
         dt = self.domain.min(local)
         # no water anywhere yet (a dry start whose sides bring none at this time, as a
         # hydrograph starting at 0): the step the sides will need for the most water they bring
@@ -342,12 +390,15 @@ class Simulation:
         self.dry_step = not np.isfinite(dt)
         if self.dry_step and bnd.buffers:
             dt = bnd.coming_time(self.t, self.case.run.t_end, nm.gravity)
+        if self.dry_step and self.feeds is not None:
+            # sources and rain on dry ground: no node gets more than a new particle's volume
+            dt = min(dt, self.feeds.coming_time(self.t, self.case.run.t_end))
         return nm.cfl * dt
 
     def check_step(self, dt):
         """Stop every rank (health.RunFault) if the CFL step fell below run.dt_min (default
         1e-4 of the first step of this process, the first with water to limit it)."""
-        if getattr(self, "dry_step", False):      # no water: no step to collapse
+        if self.dry_step:                  # no water: no step to collapse (dt is global)
             return
         if self.dt_first is None:
             self.dt_first = dt
@@ -380,6 +431,14 @@ class Simulation:
             self.next_gid += created
             self.ledger["inflow"] += v_in
             self.ledger["outflow"] += v_out
+        if self.feeds is not None:              # sources and rain inside the domain
+            carried, created, booked = self.feeds.apply(
+                carried, self.t, dt, dom.rank, dom.size, dom.edges, self.next_gid, dom.comm,
+                dom.axis)
+            self.next_gid += created
+            self.n_global += created
+            for k, v in booked.items():
+                self.ledger[k] += v
         carried = dom.migrate(carried, dom.along(carried["x"], carried["y"]))
         p = Particles.from_dict(carried)
         ph.dlnh = carried.get("_dlnh")
@@ -476,6 +535,9 @@ class Simulation:
                 raise health.newton_fault(str(e), self.step + 1, self.t + dt) from None
             except health.RunFault:
                 raise
+            except DecompositionError as e:      # raised on every rank (after an allgather)
+                raise health.error_fault(e, self.step + 1, self.t + dt, self.state,
+                                         cause="decomposition", collective=True) from None
             except Exception as e:               # any other failure inside the step: a RunFault
                 # (collective on one rank; on several, only the rank that raised knows of it)
                 raise health.error_fault(e, self.step + 1, self.t + dt, self.state,

@@ -27,6 +27,7 @@ run continues bit for bit. At another rank count each rank reads an equal share 
 are re-partitioned by reductions and one exchange (no rank reads the whole file; same physics,
 summation order differs at round-off)."""
 import json
+import os
 import tomllib
 from pathlib import Path
 
@@ -98,6 +99,19 @@ def input_files(case):
         for key, v in sorted(sub.items()):
             if keys[key][1] and isinstance(v, str):       # a series given as a file name
                 out.append((f"[boundary.{side}] {key}", beside_case(case.path, v)))
+    for name, spec in sorted(getattr(case, "sources", {}).items()):
+        if isinstance(spec.get("discharge"), str):          # a source's series file
+            out.append((f"[sources.{name}] discharge", beside_case(case.path, spec["discharge"])))
+    seen = set()
+    for _, (name, v) in sorted(getattr(case, "zone_files", {}).items()):
+        if name not in seen:                              # a zone file of several polygons
+            seen.add(name)
+            out.append((f"[friction.zones] {name}", beside_case(case.path, v)))
+    b = getattr(case, "buildings", None)
+    if b is not None and (b.files or b.folder):
+        from parsw.config import _footprint_files
+        for f in _footprint_files(b, case.path):
+            out.append((f"[buildings] {os.path.relpath(f, Path(case.path).parent)}", Path(f)))
     return out
 
 

@@ -129,8 +129,13 @@ def check_not_empty(case, n):
 
 
 def _brings_water(case):
-    """Whether a side lets water in (inflow, stage, wave): then the domain may start dry."""
+    """Whether a side lets water in (inflow, stage, wave), or a source or rain does
+    (parsw/sources.py): then the domain may start dry."""
     d = case.domain
+    rain = getattr(case, "rain", None)
+    if getattr(case, "sources", None) or getattr(rain, "rate", None) is not None \
+            or getattr(rain, "raster", None) is not None:
+        return True
     return any(k in ("inflow", "stage", "wave") for k in (d.x_lo, d.x_hi, d.y_lo, d.y_hi))
 
 

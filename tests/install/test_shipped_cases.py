@@ -19,7 +19,8 @@ SHIPPED = sorted(p.name for p in CASES.glob("*.toml"))
 # (spacing factor, fraction of t_end): coarse enough for seconds per case, long enough that
 # every side, source and output of the case acts at least once
 REDUCED = {"monai.toml": (2.0, 0.1), "valley_2d.toml": (3.0, 0.1),
-           "conical_island.toml": (2.5, 0.15), "thacker_1d.toml": (2.0, 0.1)}
+           "conical_island.toml": (2.5, 0.15), "thacker_1d.toml": (2.0, 0.1),
+           "merewether.toml": (3.0, 0.03)}
 
 
 @pytest.mark.parametrize("name", SHIPPED)

@@ -106,8 +106,7 @@ def test_dem_errors_name_the_file(tmp_path):
         read_dem(p)
     write_asc(p, np.ones((3, 3)), 0, 0, 1.0, nodata=-9999)
     p.write_text(p.read_text().replace("1 1 1\n", "1 -9999 1\n", 1))
-    with pytest.raises(BedError, match="bad.asc.*NODATA"):
-        read_dem(p)
+    assert read_dem(p).z[1, 2] == 1.0           # NODATA filled along its row (test_dem_nodata.py)
     with pytest.raises(BedError, match="no such DEM"):
         read_dem(tmp_path / "nope.asc")
     tif = tmp_path / "x.tif"
@@ -138,8 +137,8 @@ def test_geotiff_reads_as_the_same_raster_as_the_ascii_grid(tmp_path):
         holed = z.T[::-1].copy()
         holed[3, 4] = -9999.0
         dst.write(holed, 1)
-    with pytest.raises(BedError, match="dem.tif.*NODATA"):
-        read_dem(tif)
+    filled = read_dem(tif).z                    # NODATA filled along its row (test_dem_nodata.py)
+    assert filled[4, 3] == pytest.approx(0.5 * (z[3, 3] + z[5, 3]), rel=1e-12)
     bad = tmp_path / "bad.tif"
     bad.write_bytes(b"II*\x00garbage")
     with pytest.raises(BedError, match="bad.tif.*not a readable GeoTIFF"):

@@ -172,3 +172,20 @@ def test_files_of_the_older_formats_are_still_read(ckpt_run, tmp_path):
                      if isinstance(o, h5py.Dataset) and "crc32" in o.attrs else None)
     assert float(check_checkpoint(one, c)["time"]) > 0
     assert json.loads(str(h5py.File(good)["/"].attrs["inputs"]))["[bed] dem"]["sha256"]
+
+
+def test_zone_and_footprint_files_are_inputs(tmp_path):
+    """A friction zone read from a file and the building footprints are inputs like the DEM: a
+    restart after one changed under its name is refused."""
+    from types import SimpleNamespace as NS
+    (tmp_path / "houses").mkdir()
+    for k in range(2):
+        (tmp_path / "houses" / f"h{k}.csv").write_text("0,0\n1,0\n1,1\n")
+    case = NS(path=str(tmp_path / "c.toml"), boundary={}, domain=NS(),
+              zone_files={"road[0]": ("road", "roads.geojson"),
+                          "road[1]": ("road", "roads.geojson")},
+              buildings=NS(files=["houses/*.csv"], folder=None))
+    got = {label: str(p) for label, p in input_files(case)}
+    assert got == {"[friction.zones] road": str(tmp_path / "roads.geojson"),
+                   "[buildings] houses/h0.csv": str(tmp_path / "houses" / "h0.csv"),
+                   "[buildings] houses/h1.csv": str(tmp_path / "houses" / "h1.csv")}, got

@@ -127,6 +127,38 @@ def test_still_water_stays_still_through_a_buffer_side_over_a_slope(kind, values
     assert led["inflow"] == 0.0 and led["outflow"] == 0.0
 
 
+@pytest.mark.parametrize("kind,values", [
+    ("inflow", {"discharge": 0.0}),
+    ("stage", {"stage": 1.5}),
+])
+def test_a_still_lake_stays_still_against_a_buffer_side_across_sloping_banks(kind, values):
+    # the valley of cases/valley_2d.toml, shortened: a floor at b = 1 between banks rising 1:2
+    # (shorelines at x = +-3 m), against a side that lets no water in: its buffer must continue
+    # the lake from the first step on and stay dry on the banks above it
+    raw = {"case": {"dim": 2, "scene": "lake", "name": "banks"},
+           "domain": {"x": [-6.0, 6.0], "y": [0.0, 6.0], "x_lo": "wall", "x_hi": "wall",
+                      "y_lo": kind, "y_hi": "wall"},
+           "boundary": {"y_lo": values}, "lake": {"eta": 1.5},
+           "bed": {"shapes": [{"type": "plane", "z0": 0.0, "slope": [-0.5, 0.0]},
+                              {"type": "ramp", "x0": -2.0, "slope": 0.5},
+                              {"type": "ramp", "x0": 2.0, "slope": 0.5}]},
+           "particles": {"spacing": 0.3}, "run": {"t_end": 16.0}}
+    sim = Simulation(config.from_dict(raw, "/tmp/banks.toml"))
+    side = sim.domain.boundaries.y_lo
+    above = side.b > 1.5                      # the columns on the banks above the lake
+    top = 0.0
+    for t in np.arange(1.0, 16.5, 1.0):
+        sim.run(t_end=float(t))
+        p = sim.state
+        top = max(top, float(np.hypot(p.vx, p.vy).max()))
+        assert not side.h[above].any()
+    assert sim.step > 150
+    # the same lake between four walls keeps round-off currents; c = 2.2 m/s on the floor
+    assert top < 1e-8, top
+    led = sim.volume_ledger()
+    assert led["inflow"] == 0.0 and led["outflow"] == 0.0
+
+
 def _solitary(kind, length, t_end, values=None, comm=None):
     """(depth at x = 1 .. 28 m (271 points) at t_end, the Simulation) of a solitary wave
     (H/d = 0.1) leaving through x_hi of `kind`, run on `comm` (default: a 1-rank run)."""

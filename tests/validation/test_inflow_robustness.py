@@ -221,24 +221,50 @@ def _sloping_channel(t_end, spacing):
     return config.from_dict(raw, "/tmp/hydro.toml")
 
 
-def test_the_volume_let_in_and_the_volume_due_sum_to_the_series_integral():
+def test_the_volume_let_in_is_the_series_integral_with_what_is_in_transit():
     """Every step the inflow owes the exact integral of the interpolant over the step; the rows
-    that enter carry it and what they do not yet carry waits: booked + waiting = the integral,
-    to round-off, and what waits is less than a row's volume (h dx, h < 0.5 m)."""
+    that enter carry it and what they do not yet carry waits in transit: the ledger's inflow
+    (particles + in transit) is the integral to round-off, what waits is less than a row's volume
+    (h dx, h < 0.5 m), and the balance, with it counted as stored, closes."""
     sim = Simulation(_sloping_channel(6.0, 0.5)).run()
     exact = _trapezoid(HYDROGRAPH, 6.0)
-    waiting = sim.domain.boundaries.x_lo.owed
     led = sim.volume_ledger()
-    assert led["inflow"] + waiting == pytest.approx(exact, rel=1e-13)
-    assert abs(waiting) < 0.5 * 0.5
+    assert led["inflow"] == pytest.approx(exact, rel=1e-13)
+    assert led["in_transit"] == sim.domain.boundaries.x_lo.owed
+    assert abs(led["in_transit"]) < 0.5 * 0.5
+    assert abs(led["balance"]) < 1e-12
+    raw = sim.volume_ledger(raw=True)                # the particles' part alone
+    assert raw["inflow"] + led["in_transit"] == pytest.approx(exact, rel=1e-13)
 
 
 @pytest.mark.slow
 def test_the_water_let_in_is_the_hydrographs_integral():
     """The whole hydrograph (18 m^2 by the trapezoid rule) into a dry sloping channel: the
-    ledger books it to 0.1 % (short of it by what the next buffer row is still to carry in, a
-    row of the shallow water at the end of the falling limb)."""
+    ledger books it to round-off; the particles that entered carry all of it but what waits in
+    the buffer rows that stopped when the discharge fell to 0 (under a row, h dx), and the
+    balance closes."""
     sim = Simulation(_sloping_channel(30.0, 0.25)).run()
     led = sim.volume_ledger()
-    assert led["inflow"] == pytest.approx(_trapezoid(HYDROGRAPH, 30.0), rel=1e-3)
+    exact = _trapezoid(HYDROGRAPH, 30.0)
+    assert led["inflow"] == pytest.approx(exact, rel=1e-12)
+    assert led["inflow"] - led["in_transit"] == pytest.approx(exact, rel=3e-3)
+    assert 0.0 <= led["in_transit"] < 0.5 * 0.25
     assert abs(led["balance"]) < 1e-12
+
+
+@pytest.mark.mpi(min_size=2)
+def test_a_dry_start_on_several_ranks_fills_like_one_rank():
+    """With no water to share the strips by, a dry start cuts the domain in equal shares (not
+    strips closed up on the inflow side, where the first particles' supports reached past the
+    empty end strip): the run goes through and equals the 1-rank run."""
+    from parsw.parallel.mpi import MPI
+    case = config.from_dict(_dry_channel(1, 0.5, 1.0), "/tmp/dry1d.toml")
+    par = Simulation(case, comm=MPI.COMM_WORLD.Dup()).run()
+    ser = Simulation(case, comm=MPI.COMM_SELF.Dup()).run()
+    assert par.step == ser.step and par.count() == ser.count() > 0
+    lp, ls = par.volume_ledger(), ser.volume_ledger()
+    assert lp["inflow"] == pytest.approx(0.5, rel=1e-13) == ls["inflow"]
+    gp, gs = par.gather(), ser.gather()
+    if MPI.COMM_WORLD.rank == 0:
+        for k in ("x", "vx", "depth"):
+            assert np.max(np.abs(gp[k] - gs[k])) < 1e-10 * max(1.0, np.max(np.abs(gs[k]))), k
