@@ -2,15 +2,13 @@
 strips' edges and inside them, equal the 1-rank run's (each rank its particles' share of the
 readings, one sum over the ranks), and a restart at N ranks continues them bit for bit."""
 import json
-import tempfile
-from pathlib import Path
 
 import numpy as np
 import pytest
 from mpi4py import MPI
 
-from parsw.cli import run_case
 from parsw.gauges import POINT_COLUMNS, read_points_csv
+from tests.mpi.three_runs import three_runs
 
 pytestmark = [pytest.mark.mpi(min_size=2), pytest.mark.slow]
 COMM = MPI.COMM_WORLD
@@ -48,18 +46,7 @@ dry = [1900.0, 10.0]
 
 @pytest.fixture(scope="module")
 def runs():
-    d = tempfile.mkdtemp(prefix="parsw-mpi-") if COMM.rank == 0 else None
-    d = Path(COMM.bcast(d, root=0))
-    if COMM.rank == 0:
-        (d / "case.toml").write_text(CASE)
-    COMM.Barrier()
-    assert run_case(d / "case.toml", d / "par", comm=COMM, quiet=True) == 0
-    ckpt = sorted((d / "par" / "checkpoints").glob("ckpt_*.h5"))[0]      # t = 6 s
-    assert run_case(d / "case.toml", d / "res", comm=COMM, restart_path=ckpt, quiet=True) == 0
-    if COMM.rank == 0:
-        assert run_case(d / "case.toml", d / "ser", comm=MPI.COMM_SELF, quiet=True) == 0
-    COMM.Barrier()
-    return d
+    return three_runs(CASE, COMM)      # restarted from t = 6 s
 
 
 def test_points_equal_one_rank(runs):

@@ -3,8 +3,6 @@
 break whose lines straddle the strips, both follow Ritter's solution, and a restart at N ranks
 continues them bit for bit."""
 import json
-import tempfile
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,8 +10,8 @@ from mpi4py import MPI
 
 from parsw import config
 from parsw.analytic import ritter
-from parsw.cli import run_case
 from parsw.sections import read_sections_csv, sample_points
+from tests.mpi.three_runs import three_runs
 
 pytestmark = [pytest.mark.mpi(min_size=2), pytest.mark.slow]
 COMM = MPI.COMM_WORLD
@@ -51,18 +49,7 @@ slant = [[1050.0, 50.0], [950.0, 0.0]]
 
 @pytest.fixture(scope="module")
 def runs():
-    d = tempfile.mkdtemp(prefix="parsw-mpi-") if COMM.rank == 0 else None
-    d = Path(COMM.bcast(d, root=0))
-    if COMM.rank == 0:
-        (d / "case.toml").write_text(CASE)
-    COMM.Barrier()
-    assert run_case(d / "case.toml", d / "par", comm=COMM, quiet=True) == 0
-    ckpt = sorted((d / "par" / "checkpoints").glob("ckpt_*.h5"))[0]      # t = 6 s
-    assert run_case(d / "case.toml", d / "res", comm=COMM, restart_path=ckpt, quiet=True) == 0
-    if COMM.rank == 0:
-        assert run_case(d / "case.toml", d / "ser", comm=MPI.COMM_SELF, quiet=True) == 0
-    COMM.Barrier()
-    return d
+    return three_runs(CASE, COMM)      # restarted from t = 6 s
 
 
 def ritter_discharge(pts, t, dx):
