@@ -281,6 +281,7 @@ def dry_run(case, comm):
     from parsw.config import (BYTES_PER_NODE, BYTES_PER_PARTICLE, flood_bytes_per_cell,
                               flood_cells, lattice_nodes)
     from parsw.parallel.initial import line_counts, strip_axis
+    from parsw.needs import describe
     from parsw.scenes import EmptyScene, check_not_empty, rest_level
     try:               # counted column by column over the ranks: no rank makes them all
         columns, rows = line_counts(case, comm)
@@ -328,6 +329,7 @@ def dry_run(case, comm):
         f"momentum: {nm.momentum}; kernel {nm.kernel}, {nm.kernel_shape}; {nm.integrator} at CFL "
         f"{nm.cfl:g}",
         f"viscosity: alpha {v.alpha:g}, beta {v.beta:g}, switch {v.switch}",
+        *([describe(case.chosen)] if case.chosen else []),
         f"bed: {bed}; well-balancing {wb}; terrain-following {b.terrain_following}",
         f"friction: " + (", ".join(filter(None, [
             f"Manning n = {fr.manning:g}" + (" elsewhere" if fr.manning_map or case.friction_zones
@@ -468,6 +470,9 @@ def _run(case, out, comm, restart_path, quiet):
         return _fail(comm, problem)
     bed = sim.physics.bed_at if sim.physics.has_bed else None
     wb = sim.well_balancing
+    if comm.Get_rank() == 0 and case.chosen and restart is None:
+        from parsw.needs import describe
+        print(describe(case.chosen), flush=True)
     if comm.Get_rank() == 0 and wb["state"] != "not needed":
         extra = (f", {wb['how']}: largest bed correction {wb['largest_bed_correction_m']:.3g} m"
                  if wb["state"] == "on" else f": {wb['reason']}")

@@ -18,6 +18,7 @@ from parsw.checks import (REQUIRED, between, boolean, choice, finite, int_in, no
 from parsw.boundaries import BUFFER_KINDS, SIDE_KEYS, SIDE_KINDS
 from parsw.rain import polygon_list, series_value
 from parsw.sources import source_check
+from parsw import needs
 from parsw.forms import FORMS
 from parsw.kernels.smoothing import KERNEL_IDS
 from parsw.scenes import SCENES
@@ -102,6 +103,11 @@ SCHEMA = {
         "kernel_shape": (choice("circular", "elliptic"), None,
                          "circular kernel, or elliptic (2D: shape follows the flow's stretching); "
                          "default elliptic for a 2D dam break, circular otherwise"),
+        "shock_onset": (nonneg, 0.02, "hybrid form: the sensor (the larger of the Froude "
+                        "number and l max(-div v, 0) / c) below which a particle takes the "
+                        "eta-gradient form alone"),
+        "shock_full": (positive, 0.1, "hybrid form: the sensor from which a particle takes "
+                       "Vila's conservative form alone"),
         "axis_ratio_max": (positive, 4.0, "largest axis ratio of the elliptic kernel (paper: 3..5)"),
         "integrator": (choice("rk4", "leapfrog"), "leapfrog", "time stepping: leapfrog "
                        "(kick-drift-kick, one depth solve + force per step) or rk4 (the paper's, four)"),
@@ -323,7 +329,10 @@ Case = dataclasses.make_dataclass(
        ("sources", dict, dataclasses.field(default_factory=dict)),
        # the tables as the file wrote them (defaults not filled in): --set edits these and the
        # case is validated anew, so an override is the key written in the file
-       ("source", object, dataclasses.field(default=None, compare=False, repr=False))],
+       ("source", object, dataclasses.field(default=None, compare=False, repr=False)),
+       # the settings parsw/needs.py chose for keys the file left unset: {"section.key":
+       # (value, why)}
+       ("chosen", dict, dataclasses.field(default_factory=dict, compare=False, repr=False))],
     bases=(_CaseMethods,), frozen=True)
 Case.__doc__ = _CaseMethods.__doc__
 
@@ -379,7 +388,7 @@ def from_dict(raw, path="<case>", source=None):
             else:
                 sec[key] = default
         values[section] = SECTIONS[section](**sec)
-    _resolve_defaults(values, raw)
+    chosen = _resolve_defaults(values, raw)
     values["gauges"] = _gauges(raw.get("gauges", {}), path, values["case"].dim)
     values["obstacles"] = _obstacles(raw.get("obstacles", {}), path, values["case"].dim)
     values["sections"] = _section_lines(raw.get("sections", {}), path, values["case"].dim)
@@ -391,7 +400,7 @@ def from_dict(raw, path="<case>", source=None):
     if values["case"].name is None:         # the file's name, made safe for a folder name
         stem = "".join(ch if ch in SAFE else "_" for ch in Path(path).stem).lstrip(".-") or "case"
         values["case"] = dataclasses.replace(values["case"], name=stem[:64])
-    case = Case(path=str(path), source=source, **values)
+    case = Case(path=str(path), source=source, chosen=chosen, **values)
     _check_consistency(case)
     return case
 
@@ -419,13 +428,14 @@ def _resolve_defaults(values, raw):
         section, name = key.split(".")
         if getattr(values[section], name) is None:
             _set(values, section, **{name: value})
-    fallback = {"numerics.momentum": "variational",
-                "numerics.kernel_shape": "circular", "redistribution.every": 0,
-                "particles.hsml_max_factor": 200.0 if values["case"].dim == 1 else 20.0}
-    for key, value in fallback.items():
-        section, name = key.split(".")
+    chosen = {}
+    for section, name, value, why in needs.choose(values, raw):
         if getattr(values[section], name) is None:
             _set(values, section, **{name: value})
+            chosen[f"{section}.{name}"] = (value, why)
+    if values["particles"].hsml_max_factor is None:
+        _set(values, "particles", hsml_max_factor=200.0 if values["case"].dim == 1 else 20.0)
+    return chosen
 
 
 class _Proto:
@@ -859,6 +869,11 @@ def _check_consistency(c):
     if not x1 > x0:
         raise _err(p, f"[domain] x = {c.domain.x}", "expected lo < hi (an empty domain)")
     dx = c.particles.spacing
+    nm = c.numerics
+    if not nm.shock_full > nm.shock_onset:
+        raise _err(p, f"[numerics] shock_full = {nm.shock_full}", f"expected more than "
+                   f"shock_onset = {nm.shock_onset} (the hybrid form's ramp from the "
+                   "eta-gradient form to Vila's)")
     if (c.domain.x_lo == "periodic") != (c.domain.x_hi == "periodic"):
         raise _err(p, f"[domain] x_lo = {c.domain.x_lo!r}, x_hi = {c.domain.x_hi!r}",
                    "expected both periodic or neither (a periodic pair of ends)")

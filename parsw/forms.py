@@ -18,17 +18,23 @@ An entry says:
     ghost_b        ... and of the ghosts (gathered after the renormalisation sweep)
     reconstruct    it needs the velocity and depth gradients of owned particles and ghosts (a
                    MUSCL reconstruction: momentum.renormalise_dh computes them with B)
+    hybrid         a blend by a shock sensor theta in [0, 1] of the owned particles (Local.shock:
+                   ShallowWater.shock): (1 - theta) times the eta-gradient form, theta times the
+                   conservative Vila form with -g grad b; theta = 0 (the eta-gradient form alone)
+                   wherever the flow is not compressed sharply, the rest state included
 """
 from collections import namedtuple
 from dataclasses import dataclass
 from typing import Callable
 
+import numpy as np
+
 from parsw.kernels.momentum import accel_eta, accel_variational, accel_vila, accel_vila_muscl
 
-Local = namedtuple("Local", "x y vx vy vol depth alpha eta b grad dh")
+Local = namedtuple("Local", "x y vx vy vol depth alpha eta b grad dh shock")
 Local.__doc__ = """Local (owned + ghost) arrays of one evaluation; eta, b, grad (the velocity
 gradient) and dh (the depth gradient) are None unless the form needs them (surface, ghost_b,
-reconstruct)."""
+reconstruct); shock (the owned particles' sensor theta) is None unless the form is hybrid."""
 
 
 @dataclass(frozen=True)
@@ -40,15 +46,26 @@ class MomentumForm:
     renormalised: bool = False
     ghost_b: bool = False
     reconstruct: bool = False
+    hybrid: bool = False
 
-    def bed_terms(self, p, bed, ax, ay, g, terrain):
+    def bed_terms(self, p, bed, ax, ay, g, terrain, shock=None):
         """Add the bed to the accelerations in place. On entry ax, ay are the internal forces
-        (-g grad eta for a surface form, bed included). bed: (b, bx, by, bxx, bxy, byy) at the
+        (-g grad eta for a surface form, bed included; for the hybrid form the share 1 - shock
+        of the particle's force has the bed in it). bed: (b, bx, by, bxx, bxy, byy) at the
         owned particles. Terrain-following (physics.md 3): a = -[(g + v.K v - t.grad b) /
         (1 + |grad b|^2)] grad b - t with t the internal force without the bed."""
         _, bx, by, bxx, bxy, byy = bed
+        if self.hybrid:
+            w = 1.0 - shock              # the share of the force that has -g grad b in it
+            if terrain:
+                ax += w * g * bx
+                ay += w * g * by
+            else:
+                ax -= shock * g * bx
+                ay -= shock * g * by
+                return
         if terrain:
-            if self.surface:             # internal part: -g grad eta + g grad b = -g grad h
+            if self.surface and not self.hybrid:   # internal part: -g grad eta + g grad b = -g grad h
                 ax += g * bx
                 ay += g * by
             vkv = p.vx * (bxx * p.vx + bxy * p.vy) + p.vy * (bxy * p.vx + byy * p.vy)
@@ -63,8 +80,29 @@ class MomentumForm:
     def residual_balance(self):
         """Whether well-balancing also subtracts the rest state's residual force (the
         conservative forms: their summation-depth force and the analytic -g grad b do not cancel
-        exactly)."""
-        return not self.surface
+        exactly; the hybrid form: its conservative share, removed in proportion theta)."""
+        return not self.surface or self.hybrid
+
+
+def _eta(loc, b, sl, sup, grid, num, n, ax, ay, rate):
+    return accel_eta(loc.x, loc.y, loc.vx, loc.vy, loc.vol, loc.depth, loc.eta, b, sl, sup, grid,
+                     num, n, ax, ay, rate)
+
+
+def _hybrid(loc, b, sl, sup, grid, num, n, ax, ay, rate):
+    """a = (1 - theta) a_eta + theta a_vila: the eta-gradient sweep for every owned particle,
+    the Vila sweep only for the pairs of those with theta > 0 (none: no second sweep)."""
+    pairs = _eta(loc, b, sl, sup, grid, num, n, ax, ay, rate)
+    theta = loc.shock
+    active = theta > 0.0
+    if active.any():
+        vax = np.empty(n)
+        vay = np.empty(n)
+        accel_vila(loc.x, loc.y, loc.vx, loc.vy, loc.vol, loc.depth, loc.b, sl, sup, grid, num,
+                   n, active, vax, vay, np.empty(n))
+        ax += theta * (vax - ax)
+        ay += theta * (vay - ay)
+    return pairs
 
 
 def _variational(loc, b, sl, sup, grid, num, n, ax, ay, rate):
@@ -74,12 +112,7 @@ def _variational(loc, b, sl, sup, grid, num, n, ax, ay, rate):
 
 def _vila(loc, b, sl, sup, grid, num, n, ax, ay, rate):
     return accel_vila(loc.x, loc.y, loc.vx, loc.vy, loc.vol, loc.depth, loc.b, sl, sup, grid, num,
-                      n, ax, ay, rate)
-
-
-def _eta(loc, b, sl, sup, grid, num, n, ax, ay, rate):
-    return accel_eta(loc.x, loc.y, loc.vx, loc.vy, loc.vol, loc.depth, loc.eta, b, sl, sup, grid,
-                     num, n, ax, ay, rate)
+                      n, np.ones(n, np.bool_), ax, ay, rate)
 
 
 def _vila_muscl(loc, b, sl, sup, grid, num, n, ax, ay, rate):
@@ -98,4 +131,8 @@ FORMS = {f.name: f for f in [
                  "states at each pair's midpoint: conservative, second order where smooth "
                  "(2D Ritter: 0.071 % against 0.108 % at dx 5 m for ~30 % more time)",
                  _vila_muscl, renormalised=True, ghost_b=True, reconstruct=True),
+    MomentumForm("hybrid", "the eta-gradient form, blended into Vila's conservative form with "
+                 "-g grad b where a shock sensor sees a bore or a jump: exactly still at rest, "
+                 "conservative across shocks", _hybrid, surface=True, renormalised=True,
+                 ghost_b=True, hybrid=True),
 ]}

@@ -60,6 +60,7 @@ class ShallowWater:
         self.has_bed = not self.bed.flat          # a flat bed costs nothing: no bed term at all
         self.friction = friction_of(case)         # one n (uniform) costs nothing: the scalar kernel
         self.residual = None       # rest-state acceleration rasters (Simulation.balance_forces)
+        self.all_shock = False     # the hybrid form as Vila's alone (its rest-state residual)
         self.terrain = self.has_bed and case.bed.terrain_following
         self.aniso = case.numerics.kernel_shape == "elliptic"
         self.grad = None          # velocity gradient of the owned particles (elliptic kernel)
@@ -117,6 +118,20 @@ class ShallowWater:
         c = np.sqrt(self.g * p.depth)
         s = np.maximum(compression, 0.0) * p.hsml / (c * v.switch_scale + 1e-300)
         return np.minimum(1.0, np.maximum(s, v.switch_min))
+
+    def shock(self, p, compression):
+        """The hybrid form's sensor theta in [0, 1] of the owned particles: the larger of the
+        Froude number |v| / c and the compression across a support against the wave speed,
+        l max(-div v, 0) / c, ramped linearly from 0 at [numerics] shock_onset to 1 at
+        shock_full. The Froude number says where the momentum flux h |v|^2 matters beside the
+        hydrostatic force g h^2 / 2 (their ratio 2 Fr^2): there momentum must be conserved (a
+        transcritical flow's jump holds only then); the compression sees a bore or a jump
+        (about its wave speed over a few smoothing lengths: 0.3 - 1) where the water is slow.
+        Water at rest has both 0 exactly, so the rest state sees only the eta-gradient form."""
+        nm = self.case.numerics
+        c = np.sqrt(self.g * p.depth) + 1e-300
+        sigma = np.maximum(np.hypot(p.vx, p.vy), np.maximum(compression, 0.0) * p.hsml) / c
+        return np.clip((sigma - nm.shock_onset) / (nm.shock_full - nm.shock_onset), 0.0, 1.0)
 
     def guess(self, p, dt):
         """First depths for the solve: the continuity equation over the dt since the last
@@ -261,9 +276,9 @@ class ShallowWater:
                 dh = np.empty((p.n, 2))
                 renormalise_dh(xl, yl, vx, vy, ml, hl, sup, grid, num, p.n, b, grad, dh)
             else:
-                grad = np.empty((p.n if (self.aniso or switch) else 0, 4))
-                renormalise(xl, yl, vx, vy, ml, hl, sup, grid, num, p.n, self.aniso or switch, b,
-                            grad)
+                want = self.aniso or switch or form.hybrid
+                grad = np.empty((p.n if want else 0, 4))
+                renormalise(xl, yl, vx, vy, ml, hl, sup, grid, num, p.n, want, b, grad)
             if self.aniso:
                 self.grad = grad
         t2 = time.perf_counter()
@@ -296,14 +311,21 @@ class ShallowWater:
             t3 = time.perf_counter()
             ghost_s += t3 - t2                 # the ghosts' B is ghost work
             t2 = t3
-        loc = Local(xl, yl, vx, vy, ml, hl, al, el, bl, gl, dhl)
+        theta = None
+        if form.hybrid:
+            theta = (np.ones(p.n) if self.all_shock else
+                     self.shock(p, -(grad[:, 0] + grad[:, 3])))
+        loc = Local(xl, yl, vx, vy, ml, hl, al, el, bl, gl, dhl, theta)
         npairs = form.sweep(loc, b, sl, sup, grid, num, p.n, ax, ay, rate)
         self.dlnh = self.dim * rate / p.alpha
         if self.has_bed:
-            form.bed_terms(p, bed, ax, ay, self.g, self.terrain)
+            form.bed_terms(p, bed, ax, ay, self.g, self.terrain, theta)
         if self.residual is not None:      # well-balancing: minus the rest state's residual
-            ax -= self.residual[0].value(p.x, p.y)
-            ay -= self.residual[1].value(p.x, p.y)
+            rx, ry = self.residual[0].value(p.x, p.y), self.residual[1].value(p.x, p.y)
+            if theta is not None:          # (of the hybrid form's conservative share)
+                rx, ry = theta * rx, theta * ry
+            ax -= rx
+            ay -= ry
         st["ghost_s"] += ghost_s
         st["renorm_s"] += renorm_s
         st["force_s"] += time.perf_counter() - t2

@@ -332,8 +332,13 @@ class Simulation:
         Returns the largest |residual| [m/s^2]."""
         def install(rasters):
             self.physics.residual = rasters
-        return self._rest_raster(level, self.physics.evaluate, "well-balancing residual",
-                                 install).largest
+        ph = self.physics
+        ph.all_shock = ph.form.hybrid      # the hybrid form: the residual of its Vila share
+        try:
+            return self._rest_raster(level, ph.evaluate, "well-balancing residual",
+                                     install).largest
+        finally:
+            ph.all_shock = False
 
     def balance_bed(self, level):
         """Well-balancing of still water at surface `level` (physics.md 5): the summation depth

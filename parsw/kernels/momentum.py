@@ -294,10 +294,14 @@ def renormalise(x, y, vx, vy, vol, depth, sup, grid, num, n_owned, want_grad, ou
 
 
 @njit
-def accel_vila(x, y, vx, vy, vol, depth, bmat, vswitch, sup, grid, num, n_owned, out_ax, out_ay,
-               out_rate):
+def accel_vila(x, y, vx, vy, vol, depth, bmat, vswitch, sup, grid, num, n_owned, active, out_ax,
+               out_ay, out_rate):
     """Vila / renormalised SWE-SPH acceleration of the owned particles. Returns interacting pairs.
-    Per-particle g h^2 / 2, sqrt(g h), w = m / h, 1/l and sigma/l^(d+1) are computed once."""
+    Per-particle g h^2 / 2, sqrt(g h), w = m / h, 1/l and sigma/l^(d+1) are computed once.
+
+    active (n_owned booleans): the owned particles whose acceleration is wanted; a pair is
+    evaluated only where one of its particles is an active owned one, and the others' outputs
+    stay 0 (the hybrid form asks for the few particles at shocks; all True: the whole form)."""
     kind, dim, g = num.kind, num.dim, num.g
     npairs = 0
     out_ax[:n_owned] = 0.0
@@ -344,6 +348,10 @@ def accel_vila(x, y, vx, vy, vol, depth, bmat, vswitch, sup, grid, num, n_owned,
                 rj, ejx, ejy = stretch(dx, dy, minv, j, aniso)
                 if ri >= 2.0 * li and rj >= 2.0 * lj:
                     continue
+                want_i = i < n_owned and active[i]
+                want_j = j < n_owned and active[j]
+                if not (want_i or want_j):
+                    continue
                 npairs += 1
                 hj = depth[j]
                 gi = dscale[i] * kernel_df(kind, dim, ri * inv_l[i]) / ri
@@ -364,11 +372,11 @@ def accel_vila(x, y, vx, vy, vol, depth, bmat, vswitch, sup, grid, num, n_owned,
                 fy = si * (bmat[i, 2] * eix + bmat[i, 3] * eiy) + sj * (bmat[j, 2] * ejx + bmat[j, 3] * ejy)
                 dvx = vx[i] - vx[j]
                 dvy = vy[i] - vy[j]
-                if i < n_owned:
+                if want_i:
                     out_ax[i] -= w[j] * fx / hi
                     out_ay[i] -= w[j] * fy / hi
                     out_rate[i] += vol[j] * gi * (dvx * eix + dvy * eiy)
-                if j < n_owned:
+                if want_j:
                     out_ax[j] += w[i] * fx / hj
                     out_ay[j] += w[i] * fy / hj
                     out_rate[j] += vol[i] * gj * (dvx * ejx + dvy * ejy)

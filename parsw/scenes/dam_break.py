@@ -114,20 +114,11 @@ def check(case, err):
 
 
 def defaults(case):
-    """A 2D dam break stretches along the flow and parts the particle columns at its thin front:
-    the elliptic kernel and redistribution every 20 steps (L1 1.6 % at dx 10 and 5 without them,
-    0.2 % and 0.1 % with); on a flat bed Vila's form (parsw workprecision cases/dambreak_2d.toml:
-    0.108 % at dx 5 against 0.166 % with the variational form, at the same cost). The MUSCL Vila
-    form is more accurate still (0.071 %) but not the default: the front's impact on an end wall
-    at dx 10 stops it (tests/validation/test_stability.py), where Vila's survives."""
-    d = {}
+    """Neither level_downstream nor depth_downstream given: a dry bed downstream. (The form, the
+    kernel's shape and redistribution come from what the case contains: parsw/needs.py.)"""
     if case.dam_break.level_downstream is None:
-        d["dam_break.depth_downstream"] = 0.0           # neither given: a dry bed downstream
-    if case.case.dim == 2:
-        d.update({"numerics.kernel_shape": "elliptic", "redistribution.every": 20})
-        if _flat(case):
-            d["numerics.momentum"] = "vila"
-    return d
+        return {"dam_break.depth_downstream": 0.0}
+    return {}
 
 
 def _flat(case):

@@ -20,15 +20,6 @@ def rest_level(case):
     return case.lake.eta
 
 
-def defaults(case):
-    """Over a bed, the eta-gradient form: still water exactly still over any bed, DEM steps and
-    cliffs included (the conservative forms with the residual removed are still to round-off on
-    the nodes, not once particles move off them)."""
-    if case.bed.shapes or case.bed.dem:
-        return {"numerics.momentum": "eta_gradient"}
-    return {}
-
-
 def errors(case, parts, t, bed):
     """Still water stays still: the largest speed and surface deviation."""
     b = bed(parts["x"], parts["y"]) if bed is not None else 0.0

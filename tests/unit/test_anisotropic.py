@@ -93,7 +93,7 @@ def test_circular_limit_is_the_circular_kernel_exactly():
         gr = np.empty((n, 4))
         renormalise(x, y, vx, vy, vol, d, sup, grid, num, n, True, b, gr)
         bx, by = np.empty(n), np.empty(n)
-        accel_vila(x, y, vx, vy, vol, d, b, np.ones(x.size), sup, grid, num, n, bx, by, np.empty(x.size))
+        accel_vila(x, y, vx, vy, vol, d, b, np.ones(x.size), sup, grid, num, n, np.ones(n, np.bool_), bx, by, np.empty(x.size))
         out.append(np.concatenate([d, l, a, ax, ay, b.ravel(), gr.ravel(), bx, by]))
     assert np.array_equal(out[0], out[1])
 
@@ -208,7 +208,7 @@ def test_pair_search_over_mixed_ellipses_equals_all_pairs(form):
         if form == "variational":
             pairs = accel_variational(x, y, vx, vy, vol, d, a, np.ones(x.size), s_, grid, num, n_owned, ax, ay, np.empty(x.size))
         else:
-            pairs = accel_vila(x, y, vx, vy, vol, d, b, np.ones(x.size), s_, grid, num, n_owned, ax, ay, np.empty(x.size))
+            pairs = accel_vila(x, y, vx, vy, vol, d, b, np.ones(x.size), s_, grid, num, n_owned, np.ones(n_owned, np.bool_), ax, ay, np.empty(x.size))
         out.append((pairs, ax[:n_owned], ay[:n_owned]))
     assert out[0][0] == out[1][0] > 5 * n
     scale = np.abs(out[1][1]).max()

@@ -42,7 +42,7 @@ def accel(x, y, vol, coef, dim, kind, form="variational", visc=(0.0, 0.0, 0.01),
     else:
         b = np.empty((n, 4))
         renormalise(x, y, vx, vy, vol, d, sup, grid, num, n, False, b, np.empty((0, 4)))
-        accel_vila(x, y, vx, vy, vol, d, b, np.ones(x.size), sup, grid, num, n, ax, ay, np.empty(x.size))
+        accel_vila(x, y, vx, vy, vol, d, b, np.ones(x.size), sup, grid, num, n, np.ones(n, np.bool_), ax, ay, np.empty(x.size))
     return ax, ay, d
 
 
@@ -152,7 +152,7 @@ def test_continuity_rate_predicts_the_next_depth(form):
         b = np.empty((n, 4))
         renormalise(x, y, vx, vy, vol, d, sup, grid, num, n, False, b, np.empty((0, 4)))
         if form == "vila":
-            accel_vila(x, y, vx, vy, vol, d, b, np.ones(x.size), sup, grid, num, n, ax, ay, rate)
+            accel_vila(x, y, vx, vy, vol, d, b, np.ones(x.size), sup, grid, num, n, np.ones(n, np.bool_), ax, ay, rate)
         else:      # flat bed: eta = h
             accel_eta(x, y, vx, vy, vol, d, d.copy(), b, np.ones(x.size), sup, grid, num, n, ax, ay,
                       rate)

@@ -102,8 +102,8 @@ def test_the_default_momentum_is_the_balanced_form_for_a_lake_over_a_bed():
     lake["numerics"]["momentum"] = None
     assert config.from_dict(lake, "x.toml").numerics.momentum == "eta_gradient"
     island = config.load(CASES / "conical_island.toml").as_dict()
-    island["numerics"]["momentum"] = None                    # a wave running up: variational
-    assert config.from_dict(island, "x.toml").numerics.momentum == "variational"
+    island["numerics"]["momentum"] = None     # a wave over a bed: its still basin kept still
+    assert config.from_dict(island, "x.toml").numerics.momentum == "eta_gradient"
     runup = config.load(CASES / "runup_1d.toml")             # a dam break: no rest state
     assert runup.numerics.momentum == "variational"
     flat = config.load(CASES / "dambreak_1d.toml").as_dict()

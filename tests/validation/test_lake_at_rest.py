@@ -33,6 +33,9 @@ def run_lake(name, steps, **sets):
     ("island_lake.toml", {"particles.spacing": 0.5}),
     # the conservative variational form with the residual correction: exact and stable in 1D
     ("lake_bump_1d.toml", {"particles.spacing": 0.02, "numerics.momentum": "variational"}),
+    # the hybrid form: its sensor is 0 at rest, so the eta-gradient form alone
+    ("lake_bump_1d.toml", {"particles.spacing": 0.02, "numerics.momentum": "hybrid"}),
+    ("lake_bump_2d.toml", {"particles.spacing": 0.1, "numerics.momentum": "hybrid"}),
 ])
 def test_still_water_stays_still_for_10000_steps(name, sets):
     sim, vmax, deta = run_lake(name, 10_000, **sets)
@@ -83,7 +86,8 @@ def test_a_perturbed_rest_state_settles_back(name, sets, settled):
     assert np.max(np.abs(q.depth + sim.physics.bed_at(q.x, q.y) - case.lake.eta)) < 1e-4
 
 
-def test_still_water_over_a_dem_step_stays_still(tmp_path):
+@pytest.mark.parametrize("form", [None, "hybrid"])
+def test_still_water_over_a_dem_step_stays_still(tmp_path, form):
     # a 0.39 m cliff in a DEM under 1 m of water, the default momentum (the eta-gradient form
     # over a bed with still water): measured 1.0e-13 m/s after 5 s
     n = 100
@@ -93,9 +97,9 @@ def test_still_water_over_a_dem_step_stays_still(tmp_path):
     path = tmp_path / "step.toml"
     path.write_text('[case]\ndim = 1\nscene = "lake"\n[domain]\nx = [0.0, 10.0]\n[lake]\n'
                     'eta = 1.0\n[bed]\ndem = "step.asc"\n[particles]\nspacing = 0.05\n[run]\n'
-                    't_end = 5.0\n')
+                    't_end = 5.0\n' + (f'[numerics]\nmomentum = "{form}"\n' if form else ""))
     case = config.load(path)
-    assert case.numerics.momentum == "eta_gradient"
+    assert case.numerics.momentum == (form or "eta_gradient")
     sim = Simulation(case, comm=MPI.COMM_SELF).run()
     assert sim.well_balancing["state"] == "on"
     assert np.max(np.abs(sim.state.vx)) < BOUND_V

@@ -1,0 +1,73 @@
+"""What a scene needs: the momentum form, the kernel's shape and the redistribution a case gets
+for the keys it leaves unset under [numerics] and [redistribution], chosen from what the case
+contains (a bed, a front, water running up a shore or entering over dry ground), each with its
+reason: `--dry-run` and the run's first lines say them. docs/physics.md ("Settings by scene")
+gives the evidence behind each rule.
+
+  momentum      a bed under still water (a lake, a wave's basin): eta_gradient (exactly still
+                at rest over any bed; the island's and Monai's frontier); a dam break over a
+                bed: variational; a flat 2D bed with a front: vila (the 2D dam break's
+                frontier); otherwise variational
+  kernel_shape  elliptic in 2D where the cloud stretches: a dam-break front, a wave over a bed
+                (shoaling, run-up, wrapping round an island), water entering over a bed or dry
+                ground (inflow, stage or wave sides, sources, rain); circular otherwise
+  redistribution every 20 steps where the kernel is elliptic by the rule above (the stretched
+                cloud parts behind fronts and run-up without it); off otherwise
+
+Only keys the file left unset are chosen; a scene's own defaults (scenes/<scene>.defaults)
+come first."""
+
+BUFFERS = ("inflow", "stage", "wave")
+REDISTRIBUTE_EVERY = 20
+
+
+def _water_enters(v, raw):
+    d = v["domain"]
+    sides = [d.x_lo, d.x_hi] + ([d.y_lo, d.y_hi] if v["case"].dim == 2 else [])
+    rain = v.get("rain")
+    return (any(s in BUFFERS for s in sides) or bool(raw.get("sources"))
+            or (rain is not None and (rain.rate is not None or rain.raster is not None)))
+
+
+def _stretches(v, raw):
+    """(whether the particle cloud stretches, why) in this 2D case."""
+    scene = v["case"].scene
+    bed = bool(v["bed"].shapes or v["bed"].dem)
+    if scene == "dam_break":
+        return True, "a dam-break front"
+    if scene == "solitary" and bed:
+        return True, "a wave over a bed (shoaling and run-up)"
+    if _water_enters(v, raw) and (bed or scene != "lake"):
+        return True, "water entering over a bed or dry ground"
+    return False, "no front, run-up or water entering"
+
+
+def choose(v, raw):
+    """[(section, key, value, why)] for the case's sections read so far (v: section -> record;
+    raw: the tables as written)."""
+    bed = bool(v["bed"].shapes or v["bed"].dem)
+    two_d = v["case"].dim == 2
+    stretch, why = _stretches(v, raw) if two_d else (False, "1D")
+    scene = v["case"].scene
+    if bed and scene != "dam_break":
+        form = ("eta_gradient", "a bed under still water: it stays exactly still")
+    elif bed:
+        form = ("variational", "a front over a bed with no still water to keep: conservative")
+    elif two_d and scene == "dam_break":
+        form = ("vila", "a flat bed with a front: conservative, first-order consistent")
+    else:
+        form = ("variational", "a flat bed")
+    return [("numerics", "momentum") + form,
+            ("numerics", "kernel_shape", "elliptic" if stretch else "circular", why),
+            ("redistribution", "every", REDISTRIBUTE_EVERY if stretch else 0, why)]
+
+
+def describe(chosen):
+    """One line of what was chosen and why ({"section.key": (value, why)}), or ''."""
+    if not chosen:
+        return ""
+    label = {"numerics.momentum": "momentum {}", "numerics.kernel_shape": "{} kernel",
+             "redistribution.every": "redistribution every {} steps"}
+    return "chosen for this scene: " + "; ".join(
+        (label[k].format(val) if not (k == "redistribution.every" and val == 0)
+         else "no redistribution") + f" ({why})" for k, (val, why) in chosen.items())
