@@ -196,6 +196,12 @@ SCHEMA = {
                      "mean ratio of the smallest to the largest spread of each particle's neighbours "
                      "(0.008 on the lattice; 0.02 is a good threshold); 0: no disorder trigger"),
         "check_every": (int_in(1, 10**9), 10, "steps between disorder checks"),
+        "bore_onset": (nonneg, 0.1, "the compression sensor l max(-div v, 0) / c from which "
+                       "the remap blends the volume and momentum of a node towards the locally "
+                       "conservative shares of the particles around it (a bore: 0.3 - 1; a "
+                       "smooth wave below 0.02)"),
+        "bore_full": (positive, 0.3, "the sensor from which the remap takes the conservative "
+                      "shares alone"),
         "shepard_min": (positive, 0.5, "front detection: a lattice node is wet where the Shepard "
                         "sum of the particles there is at least this"),
     },
@@ -870,6 +876,11 @@ def _check_consistency(c):
         raise _err(p, f"[domain] x = {c.domain.x}", "expected lo < hi (an empty domain)")
     dx = c.particles.spacing
     nm = c.numerics
+    rd = c.redistribution
+    if not rd.bore_full > rd.bore_onset:
+        raise _err(p, f"[redistribution] bore_full = {rd.bore_full}", f"expected more than "
+                   f"bore_onset = {rd.bore_onset} (the remap's ramp towards the conservative "
+                   "shares)")
     if not nm.shock_full > nm.shock_onset:
         raise _err(p, f"[numerics] shock_full = {nm.shock_full}", f"expected more than "
                    f"shock_onset = {nm.shock_onset} (the hybrid form's ramp from the "

@@ -17,7 +17,13 @@ walls' particles):
    the moving water in proportion to m_k |v_k| (all scaled by V_old / V_new where nothing moves:
    volume exact to round-off, still water keeps its depth) and the momentum lost, P_old - P_new,
    given back to the moving water in proportion to |v_k| (momentum kept, still water untouched); l0 = hsml_factor D,
-   the circular shape (elliptic kernels start afresh from the lattice), new global ids.
+   the circular shape (elliptic kernels start afresh from the lattice), new global ids;
+5. at a bore (the particles' compression sensor l max(-div v, 0) / c remapped to the node past
+   [redistribution] bore_onset) the node's volume and momentum are blended, fully past
+   bore_full, towards the locally conservative shares of the particles around it (each
+   particle's volume and momentum shared among the nodes in its support by its kernel
+   normalised over them: kernels/mls.remap_shares), so that the bore keeps its mass and
+   momentum where they are and runs at the speed its jump conditions give.
 
 When: every `redistribution.every` steps, and/or when the disorder of the cloud passes
 `redistribution.disorder`: 1 - the mean over particles of the ratio of the smallest to the
@@ -76,21 +82,22 @@ class Redistribution:
         drift = dom.max(ph.drift(p))
         eta = p.depth + ph.bed_at(p.x, p.y)
         fields = [(p.volume, "s", "volume"), (p.depth, "s", "depth"), (p.hsml, "s", "hsml"),
-                  (eta, "s", "eta"), (p.vx, "vx", "vx"), (p.vy, "vy", "vy")]
+                  (eta, "s", "eta"), (p.vx, "vx", "vx"), (p.vy, "vy", "vy"),
+                  (self._shock(p), "s", "shock")]
         if aniso:
             fields.append((p.metric(), "m", "metric"))
-        plan, xl, yl, ml, hl, ll, el, ul, vl, *rest = dom.ghost_plan(p.x, p.y, reach, drift,
-                                                                     *fields)
+        plan, xl, yl, ml, hl, ll, el, ul, vl, sl, *rest = dom.ghost_plan(p.x, p.y, reach,
+                                                                         drift, *fields)
         if aniso:
             minv = np.empty((xl.size, 3))
             inverse_metric(rest[0], minv, np.empty(xl.size))
         grid = make_grid(xl, yl, max(reach, 1e-300))
-        f = np.ascontiguousarray(np.column_stack([el, ul, vl]))
-        return xl, yl, f, ml, hl, ll, minv, aniso, grid, reach
+        f = np.ascontiguousarray(np.column_stack([el, ul, vl, sl]))
+        return xl, yl, f, ml, hl, ll, minv, aniso, grid, reach, plan.n_owned + plan.n_halo
 
     def _mls(self, local, px, py):
-        xl, yl, f, ml, hl, ll, minv, aniso, grid, _ = local
-        out = np.zeros((px.size, 3))
+        xl, yl, f, ml, hl, ll, minv, aniso, grid, _, _ = local
+        out = np.zeros((px.size, f.shape[1]))
         s = np.zeros(px.size)
         used = np.zeros(px.size, np.int64)
         t = np.zeros((px.size, 3))
@@ -101,6 +108,71 @@ class Redistribution:
                        self.case.case.dim, self.case.particles.spacing, RCOND,
                        grid, out, s, used, t)
         return out, s, used, t
+
+    def _shock(self, p):
+        """The compression sensor of the owned particles, sigma = l max(d ln h / dt, 0) / c
+        from the continuity rate of the last evaluation (0 where it is not known): about 0.3 - 1
+        in a bore, below 0.02 in a resolved smooth wave, 0 in an expanding flow."""
+        rate = self.physics.dlnh
+        if rate is None or rate.shape[0] != p.n:
+            return np.zeros(p.n)
+        c = np.sqrt(self.physics.g * p.depth) + 1e-300
+        return np.maximum(rate, 0.0) * p.hsml / c
+
+    def _conservative(self, local, px, py, area, h, val, keep):
+        """Where a bore compresses the water (the compression sensor remapped to the node,
+        theta = its ramp from [redistribution] bore_onset to bore_full), the node's volume and
+        momentum are blended towards the locally conservative shares of the particles around it
+        (kernels/mls.remap_shares): m = (1 - theta) m_MLS + theta m_shares, likewise m v. The
+        MLS remap alone is not conservative across a bore (its volume and momentum defects go
+        to all the moving water), and a bore over thin water then runs late: Stoker's bore at
+        depth ratio 0.01 runs late and its plateau stands too deep (docs/physics.md 8).
+        Returns (h, val, keep)."""
+        from parsw.kernels.mls import remap_shares
+        from parsw.kernels.smoothing import KERNEL_IDS
+        from parsw.lattice import initial_hsml, lattice_sum
+        xl, yl, f, ml, hl, ll, minv, aniso, grid, reach, n_real = local
+        case = self.case
+        nm = case.numerics
+        r = case.redistribution
+        theta = np.clip((val[:, 3] - r.bore_onset) / (r.bore_full - r.bore_onset), 0.0, 1.0)
+        if not self.domain.any(bool(theta.any())):
+            return h, val, keep
+        xs, ys, dx, dy = axes(case)
+        two_d = case.case.dim == 2
+        ix = np.rint((px - xs[0]) / dx).astype(np.int64)
+        iy = np.rint((py - ys[0]) / dy).astype(np.int64) if two_d else np.zeros(px.size, np.int64)
+        m = np.zeros(px.size)
+        mx = np.zeros(px.size)
+        my = np.zeros(px.size)
+        if px.size:
+            i0, j0 = int(ix.min()), int(iy.min())
+            admit = -np.ones((int(ix.max()) - i0 + 1, int(iy.max()) - j0 + 1), np.int64)
+            code = np.arange(1, px.size + 1)
+            if self.domain.obstacles:
+                code = np.where(self.domain.obstacles.clear(px, py, wall_gap(case)), code, 0)
+            admit[ix - i0, iy - j0] = code
+            # the water particles only: owned and halo (not the buffers' or the walls' images;
+            # along a periodic axis the lattice indices wrap instead)
+            n = n_real
+            remap_shares(xl[:n], yl[:n], ml[:n], np.ascontiguousarray(f[:n, 1]),
+                         np.ascontiguousarray(f[:n, 2]), ll[:n], minv[:n] if aniso else minv,
+                         aniso, KERNEL_IDS[nm.kernel], case.case.dim, float(xs[0]), float(ys[0]),
+                         dx, dy, xs.size, ys.size, case.domain.x_lo == "periodic",
+                         two_d and case.domain.y_lo == "periodic", admit, i0, j0, m, mx, my)
+        norm = lattice_sum(KERNEL_IDS[nm.kernel], case.case.dim, initial_hsml(case), dx, dy)
+        m_mls = np.where(keep, area * np.maximum(h, 0.0) / norm, 0.0)
+        mb = (1.0 - theta) * m_mls + theta * m
+        pxb = (1.0 - theta) * m_mls * val[:, 1] + theta * mx
+        pyb = (1.0 - theta) * m_mls * val[:, 2] + theta * my
+        hb = mb * norm / area
+        blend = theta > 0.0
+        keep = np.where(blend, hb > case.particles.wet_depth, keep)
+        val = val.copy()
+        safe = np.where(mb > 0.0, mb, 1.0)
+        val[blend, 1] = (pxb / safe)[blend]
+        val[blend, 2] = (pyb / safe)[blend]
+        return np.where(blend, hb, h), val, keep
 
     def disorder(self, p):
         """1 - the mean over all particles of lambda_min / lambda_max of the spread of their
@@ -164,12 +236,13 @@ class Redistribution:
         if dom.any(past.any()):
             beyond = p.subset(np.flatnonzero(past))
             p = p.subset(np.flatnonzero(~past))
-        px, py, area = self.nodes(p, local[-1])
+        px, py, area = self.nodes(p, local[-2])
         val, s, used, _ = self._mls(local, px, py)
         bed = self.physics.bed
         b = bed.at(px, py, corrected=False)[0] if self.physics.has_bed else np.zeros(px.size)
         h = val[:, 0] - b
         keep = (s >= self.shepard_min) & (h > case.particles.wet_depth)
+        h, val, keep = self._conservative(local, px, py, area, h, val, keep)
         if dom.obstacles:
             # no node inside an obstacle or closer to it than the wall gap (lattice nodes can lie
             # anywhere near a slanted edge)

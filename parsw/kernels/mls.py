@@ -91,3 +91,75 @@ def mls_points(px, py, x, y, f, vol, depth, hsml, minv, aniso, kind, dim, scale,
         if out_mls[k] == 0:
             for q in range(nf):
                 out[k, q] = b[0, q] / s0
+
+
+@njit
+def remap_shares(x, y, vol, vx, vy, hsml, minv, aniso, kind, dim, ox, oy, dx, dy, nx, ny, per_x,
+                 per_y, admit, i0, j0, out_m, out_mx, out_my):
+    """Each particle's volume and momentum shared among the lattice nodes in its support, by
+    its own kernel normalised over them (a partition of unity per particle, so the remap is
+    locally conservative; the remeshing of vortex methods, Cottet & Koumoutsakos 2000):
+
+        phi_jk = W(x_k - x_j, l_j) / sum_k' W(x_k' - x_j, l_j),
+        m_k = sum_j m_j phi_jk,   (m v)_k = sum_j m_j v_j phi_jk
+
+    over the nodes (ox + i dx, oy + j dy) of an nx by ny lattice (indices wrap along a periodic
+    axis, per_x / per_y). admit[i - i0, j - j0]: 0 where node (i, j) cannot hold water (an
+    obstacle), its index + 1 into out_* where it is one of this rank's nodes, -1 otherwise; a
+    node outside the admit window is admissible and not this rank's. The shares are added into
+    out_m, out_mx, out_my."""
+    ni, nj = admit.shape
+    for p in range(x.shape[0]):
+        l = hsml[p]
+        if aniso:
+            a, b, c = minv[p, 0], minv[p, 1], minv[p, 2]
+            det = a * c - b * b
+            ex = 2.0 * l * np.sqrt(c / det)
+            ey = 2.0 * l * np.sqrt(a / det)
+        else:
+            ex = 2.0 * l
+            ey = 2.0 * l
+        ia = int(np.ceil((x[p] - ex - ox) / dx))
+        ib = int(np.floor((x[p] + ex - ox) / dx))
+        ja, jb = 0, 0
+        if dim == 2:
+            ja = int(np.ceil((y[p] - ey - oy) / dy))
+            jb = int(np.floor((y[p] + ey - oy) / dy))
+        s = 0.0
+        for rnd in range(2):
+            for i in range(ia, ib + 1):
+                if i < 0 or i >= nx:
+                    if not per_x:
+                        continue
+                for j in range(ja, jb + 1):
+                    if j < 0 or j >= ny:
+                        if not per_y:
+                            continue
+                    iw = i % nx
+                    jw = j % ny
+                    li = iw - i0
+                    lj = jw - j0
+                    code = -1
+                    if 0 <= li < ni and 0 <= lj < nj:
+                        code = admit[li, lj]
+                        if code == 0:
+                            continue
+                    ddx = ox + i * dx - x[p]
+                    ddy = (oy + j * dy - y[p]) if dim == 2 else 0.0
+                    if aniso:
+                        r = metric_distance(ddx, ddy, minv[p, 0], minv[p, 1], minv[p, 2])
+                    else:
+                        r = np.sqrt(ddx * ddx + ddy * ddy)
+                    if r >= 2.0 * l:
+                        continue
+                    w = kernel_w(kind, dim, r, l)
+                    if rnd == 0:
+                        s += w
+                    elif code > 0:
+                        k = code - 1
+                        share = vol[p] * w / s
+                        out_m[k] += share
+                        out_mx[k] += share * vx[p]
+                        out_my[k] += share * vy[p]
+            if s <= 0.0:
+                break
