@@ -146,15 +146,24 @@ class Redistribution:
         mx = np.zeros(px.size)
         my = np.zeros(px.size)
         if px.size:
-            i0, j0 = int(ix.min()), int(iy.min())
-            admit = -np.ones((int(ix.max()) - i0 + 1, int(iy.max()) - j0 + 1), np.int64)
-            code = np.arange(1, px.size + 1)
+            # the window of every node the water particles here reach (so that each particle's
+            # normalisation sees the same obstacles on every rank)
+            n = n_real
+            i0 = max(0, min(int(ix.min()), int(np.floor((xl[:n].min() - reach - xs[0]) / dx))))
+            i1 = min(xs.size - 1, max(int(ix.max()), int(np.ceil((xl[:n].max() + reach - xs[0]) / dx))))
+            j0, j1 = 0, 0
+            if two_d:
+                j0 = max(0, min(int(iy.min()), int(np.floor((yl[:n].min() - reach - ys[0]) / dy))))
+                j1 = min(ys.size - 1, max(int(iy.max()), int(np.ceil((yl[:n].max() + reach - ys[0]) / dy))))
+            admit = -np.ones((i1 - i0 + 1, j1 - j0 + 1), np.int64)
             if self.domain.obstacles:
-                code = np.where(self.domain.obstacles.clear(px, py, wall_gap(case)), code, 0)
-            admit[ix - i0, iy - j0] = code
+                gx, gy = np.meshgrid(xs[i0:i1 + 1], ys[j0:j1 + 1], indexing="ij")
+                clear = self.domain.obstacles.clear(gx.ravel(), gy.ravel(), wall_gap(case))
+                admit[~clear.reshape(admit.shape)] = 0
+            code = np.arange(1, px.size + 1)
+            admit[ix - i0, iy - j0] = np.where(admit[ix - i0, iy - j0] == 0, 0, code)
             # the water particles only: owned and halo (not the buffers' or the walls' images;
             # along a periodic axis the lattice indices wrap instead)
-            n = n_real
             remap_shares(xl[:n], yl[:n], ml[:n], np.ascontiguousarray(f[:n, 1]),
                          np.ascontiguousarray(f[:n, 2]), ll[:n], minv[:n] if aniso else minv,
                          aniso, KERNEL_IDS[nm.kernel], case.case.dim, float(xs[0]), float(ys[0]),
