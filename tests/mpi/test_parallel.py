@@ -1,5 +1,7 @@
 """Parallel contract tests, run under `mpirun -n 2` (and 3): every ghost is right, migration keeps
 each particle exactly once, and an N-rank run equals the 1-rank run."""
+import copy
+
 import numpy as np
 import pytest
 from mpi4py import MPI
@@ -664,3 +666,17 @@ def test_a_strip_by_a_wall_narrower_than_the_supports_beside_it_is_refused():
     edges = np.concatenate([[-np.inf], 6.0 + 600.0 * np.arange(comm.Get_size() - 1), [np.inf]])
     with pytest.raises(DecompositionError, match="into the strip by the low x side"):
         Simulation(case, comm=comm.Dup(), edges=edges)
+
+
+def test_a_bore_redistributed_with_conservative_shares_equals_one_rank():
+    # Stoker on thin water in 2D: the bore's nodes take the remap's conservative shares, whose
+    # particles reach across the strip edges (redistribution every 5 steps)
+    raw = copy.deepcopy(config.load(CASES / "stoker_1d.toml").source)
+    raw["case"]["dim"] = 2
+    raw["domain"].update(y=[0.0, 100.0], y_sides="periodic")
+    raw["particles"]["spacing"] = 20.0
+    raw["dam_break"]["depth_downstream"] = 0.1
+    raw["numerics"].update(kernel_shape="elliptic", momentum="vila")
+    raw["redistribution"] = {"every": 5}
+    case = config.from_dict(raw, str(CASES / "stoker_1d.toml"))
+    _compare(case, t_end=12.0, first=900, last=1300)
