@@ -465,7 +465,7 @@ class BufferSide(Side):
             "hsml": l, "alpha": d * h, "eta": h + self.bb[sel],
             "metric": np.column_stack([one, zero, one]), "switch": one,
             "renorm": np.column_stack([one, zero, zero, one]), "grad": np.zeros((n, 4)),
-            "dhx": zero, "dhy": zero, "shock": zero,
+            "dhx": zero, "dhy": zero, "shock": zero, "water": zero,
         }
         return Buffer(np.ascontiguousarray(x), np.ascontiguousarray(y), values)
 

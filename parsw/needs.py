@@ -50,7 +50,7 @@ def choose(v, raw):
     stretch, why = _stretches(v, raw) if two_d else (False, "1D")
     scene = v["case"].scene
     if bed and scene != "dam_break":
-        form = ("eta_gradient", "a bed under still water: it stays exactly still")
+        form = ("eta_gradient", "a bed with a still-water level: still water stays exactly still")
     elif bed:
         form = ("variational", "a front over a bed with no still water to keep: conservative")
     elif two_d and scene == "dam_break":

@@ -83,17 +83,27 @@ class Redistribution:
         eta = p.depth + ph.bed_at(p.x, p.y)
         fields = [(p.volume, "s", "volume"), (p.depth, "s", "depth"), (p.hsml, "s", "hsml"),
                   (eta, "s", "eta"), (p.vx, "vx", "vx"), (p.vy, "vy", "vy"),
-                  (self._shock(p), "s", "shock")]
+                  (self._shock(p), "s", "shock"), (np.ones(p.n), "s", "water")]
         if aniso:
             fields.append((p.metric(), "m", "metric"))
-        plan, xl, yl, ml, hl, ll, el, ul, vl, sl, *rest = dom.ghost_plan(p.x, p.y, reach,
-                                                                         drift, *fields)
+        plan, xl, yl, ml, hl, ll, el, ul, vl, sl, wl, *rest = dom.ghost_plan(p.x, p.y, reach,
+                                                                             drift, *fields)
         if aniso:
             minv = np.empty((xl.size, 3))
             inverse_metric(rest[0], minv, np.empty(xl.size))
+        # the remap reads the water only: a buffer side's particles (and their images) carry
+        # its face state for the forces (2 face - interior where it imposes a depth), not the
+        # water's surface; the owned and halo rows come first
+        n_real = plan.n_owned + plan.n_halo
+        if not wl.all():
+            water = wl > 0.0
+            xl, yl, ml, hl, ll, el, ul, vl, sl = (a[water] for a in (xl, yl, ml, hl, ll, el, ul,
+                                                                      vl, sl))
+            if aniso:
+                minv = minv[water]
         grid = make_grid(xl, yl, max(reach, 1e-300))
         f = np.ascontiguousarray(np.column_stack([el, ul, vl, sl]))
-        return xl, yl, f, ml, hl, ll, minv, aniso, grid, reach, plan.n_owned + plan.n_halo
+        return xl, yl, f, ml, hl, ll, minv, aniso, grid, reach, n_real
 
     def _mls(self, local, px, py):
         xl, yl, f, ml, hl, ll, minv, aniso, grid, _, _ = local
@@ -176,7 +186,10 @@ class Redistribution:
         pyb = (1.0 - theta) * m_mls * val[:, 2] + theta * my
         hb = mb * norm / area
         blend = theta > 0.0
-        keep = np.where(blend, hb > case.particles.wet_depth, keep)
+        # nodes the MLS front detection drops stay dropped (the shares of a particle at a front
+        # reach a support beyond it: no thin sheet spread ahead of the water), their volume to
+        # step 4's correction
+        keep = keep & np.where(blend, hb > case.particles.wet_depth, True)
         val = val.copy()
         safe = np.where(mb > 0.0, mb, 1.0)
         val[blend, 1] = (pxb / safe)[blend]
