@@ -493,10 +493,13 @@ class Simulation:
             self.work_pending = self.balance_work and work is None
             self._refresh_windows()
         self.state = p
-        self.update_buffers()
         if acc is None:
+            # new particles (a redistribution): the buffers read them once their depths are
+            # solved (the remap's depth is eta - b over the uncorrected bed), as at the start
             self.acc = ph.evaluate(p)
+            self.update_buffers()
         else:
+            self.update_buffers()
             self.acc = (carried["_ax"], carried["_ay"])
             if "_grad" in carried:
                 ph.grad = carried["_grad"]
