@@ -730,6 +730,9 @@ class Boundaries:
         self.gap = gap
         self.case = None
         self._probe_bed = None          # the bed at the buffer sides' probe lines (update)
+        # the ranks of the first and the last strip that holds particles (the low and the high
+        # end strip: Domain sets them; None: 0 and the last rank)
+        self.holders = None
 
     @property
     def sides(self):
@@ -763,13 +766,13 @@ class Boundaries:
         """Whether the axis has sides (a 1D channel has none in y)."""
         return (self.x_lo if axis == 0 else self.y_lo) is not None
 
-    @staticmethod
-    def _holds(side, rank, size, strip_axis=0):
-        """Whether this rank holds a side: one across the strips' axis only on its end strip,
-        one along it on every strip."""
+    def _holds(self, side, rank, size, strip_axis=0):
+        """Whether this rank holds a side: one across the strips' axis only on its end strip
+        (`holders`), one along it on every strip."""
         if side.axis != strip_axis:
             return True
-        return rank == 0 if side.end == 0 else rank == size - 1
+        first, last = self.holders or (0, size - 1)
+        return rank == (first if side.end == 0 else last)
 
     def image_groups(self, rank, size, width, strip_axis=0):
         """The boundary image groups this rank adds to its ghosts, in order: the sides across the
@@ -779,12 +782,13 @@ class Boundaries:
         groups = []
         ends = (self.x_lo, self.x_hi) if strip_axis == 0 else (self.y_lo, self.y_hi)
         along = (self.y_lo, self.y_hi) if strip_axis == 0 else (self.x_lo, self.x_hi)
+        first, last = self.holders or (0, size - 1)
         for side in ends:
             if side is None:
                 continue
-            holds = rank == 0 if side.end == 0 else rank == size - 1
+            holds = rank == (first if side.end == 0 else last)
             if side.kind == "periodic":
-                holds = size == 1
+                holds = first == last == rank
             if holds and (g := side.image_group(width)) is not None:
                 groups.append(g)
         for side in along:

@@ -392,7 +392,18 @@ def run_case(case_path, out=None, comm=None, restart_path=None, quiet=False, ove
     """`parsw run` on a communicator (default: the world): validate, run, write. Returns the exit
     status: 0; 2 bad input (or an output folder in use, or a file system that fails a write: a
     full disk); 3 the run went wrong (health.py); 4 the wall limit, 128 + n signal n (stop.py),
-    each after a checkpoint; 1 an internal error (its traceback in <out>/error-rank<r>.txt)."""
+    each after a checkpoint; 1 an internal error (its traceback in <out>/error-rank<r>.txt).
+    A large ESRI ASCII DEM is parsed once into <out>/cache (io/raster.py), read by windows after."""
+    from parsw.io.raster import use_cache_folder
+    before = use_cache_folder(Path(out) / "cache" if out else None)
+    try:
+        return _run_case(case_path, out, comm, restart_path, quiet, overrides)
+    finally:
+        use_cache_folder(before)
+
+
+def _run_case(case_path, out, comm, restart_path, quiet, overrides):
+    """run_case, its grid cache folder set."""
     if comm is None:
         from parsw.parallel.mpi import MPI
         comm = MPI.COMM_WORLD
@@ -405,6 +416,8 @@ def run_case(case_path, out=None, comm=None, restart_path=None, quiet=False, ove
     except config.CaseError as e:
         return _fail(comm, str(e))
     out = Path(out) if out else Path("out") / case.case.name
+    from parsw.io.raster import use_cache_folder
+    use_cache_folder(out / "cache")      # (the folder known only now without --out)
     problem = None
     lock = OutputLock(out)
     if comm.Get_rank() == 0:
@@ -534,11 +547,12 @@ def _run(case, out, comm, restart_path, quiet):
                              case_text, bed)
     except OSError as e:               # disk full, folder removed: one line, no partial file
         return _fail(comm, _unwritten(e, out), 2)
+    errors, prof, sample = _end_of_run(case, sim, bed)     # every rank its own particles
     if comm.Get_rank() != 0:
         return 0
     try:
         return _finish(case, out, comm, sim, output, n, ledger, volume0, volume1, written,
-                       restart, bed, memory, t0, t1, t2)
+                       restart, memory, t0, t1, t2, errors, prof, sample)
     except OSError as e:
         return _fail(comm, _unwritten(e, out), 2)
 
@@ -557,18 +571,24 @@ def _output_problem(case, sim, out, comm):
     return comm.bcast(problem, root=0)
 
 
-def _bed_of(parts):
-    """The bed at the particles of a state read back (read_state's `bed`, as the run saw it),
-    as the callable b(x, y) the scenes' errors take: rank 0 holds no whole DEM or raster to
-    evaluate it anew (parallel/strip_raster.py, bathymetry.DemRaster)."""
-    import numpy as np
-    b = parts["bed"]
-
-    def bed(x, y):
-        if np.shape(x) != b.shape or not np.array_equal(x, parts["x"]):
-            raise ValueError("the state's bed is known at its particles only")
-        return b
-    return bed
+def _end_of_run(case, sim, bed):
+    """Collective, after final.h5 is written: the scene's errors against what it is known to do
+    and its profile, each rank adding its own particles (sums and maxima reduced over the ranks:
+    the same figures at any rank count), and for the picture a bounded sample of the particles
+    gathered on rank 0 (plot.particle_sample; None where matplotlib is missing). Returns
+    (errors, profile or None, sample or None); no rank reads final.h5 or holds every particle."""
+    import importlib.util
+    from parsw.plot import particle_sample
+    from parsw.scenes import scene_of
+    comm = sim.domain.comm
+    scene = scene_of(case)
+    errors, prof = {}, None
+    if scene.has_errors:
+        errors, prof = scene.errors(case, sim.state.as_dict(), sim.t, bed, comm=comm)
+    sample = None
+    if importlib.util.find_spec("matplotlib") is not None:      # the same answer on every rank
+        sample = particle_sample(sim.state, comm, bed)
+    return errors, prof, sample
 
 
 def _unwritten(e, out):
@@ -576,26 +596,22 @@ def _unwritten(e, out):
             f"({e.strerror or e}); the files already written are whole")
 
 
-def _finish(case, out, comm, sim, output, n, ledger, volume0, volume1, written, restart, bed,
-            memory, t0, t1, t2):
-    """Rank 0, after final.h5 is written: the scene's errors and profile, the picture, run.json
-    and the summary lines. Only scenes with an exact solution to compare with (their errors)
-    read the final state back whole, on rank 0; the picture reads at most plot.MAX_POINTS."""
-    from parsw.io.state import read_state, write_json, write_profile_csv
-    from parsw.plot import plot_dam_break, plot_flood, plot_snapshot
-    from parsw.scenes import scene_of
+def _finish(case, out, comm, sim, output, n, ledger, volume0, volume1, written, restart,
+            memory, t0, t1, t2, errors, prof, sample):
+    """Rank 0, after final.h5 is written and _end_of_run: the profile, the picture (of the
+    sample), run.json and the summary lines."""
+    from parsw.io.state import write_json, write_profile_csv
+    from parsw.plot import plot_dam_break, plot_flood, plot_sample
     state = out / "final.h5"
-    scene = scene_of(case)
-    errors, prof = {}, None
-    if scene.has_errors:
-        parts, _ = read_state(state)
-        errors, prof = scene.errors(case, parts, sim.t, None if bed is None else _bed_of(parts))
     png = out / "depth.png"
     if prof is not None:
         write_profile_csv(out / "profile.csv", prof)
-        pictured = plot_dam_break(png, case, parts, prof, sim.t)
+    if sample is None:
+        pictured = False
+    elif prof is not None:
+        pictured = plot_dam_break(png, case, sample, prof, sim.t, n=sample["n"])
     else:
-        pictured = plot_snapshot(png, state)
+        pictured = plot_sample(png, sample, sim.t, output.case_text, state.name)
     steps = sim.step - (restart["step"] if restart else 0)
     # relative to the water at the start; a run that started dry has none to be relative to
     # (null: its volume_ledger's balance says how well the water let in was kept)

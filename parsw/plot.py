@@ -7,9 +7,10 @@ import numpy as np
 from parsw.io.atomic import atomic_path
 
 
-def plot_dam_break(path, case, parts, profile, t):
-    """PNG with the profile against the analytic solution (and a particle map in 2D).
-    Returns False (and writes nothing) when matplotlib is not installed."""
+def plot_dam_break(path, case, parts, profile, t, n=None):
+    """PNG with the profile against the analytic solution (and a particle map in 2D of `parts`:
+    all the particles, or a sample of the run's n). Returns False (and writes nothing) when
+    matplotlib is not installed."""
     try:
         import matplotlib
         matplotlib.use("Agg")
@@ -22,7 +23,10 @@ def plot_dam_break(path, case, parts, profile, t):
     ax[0].plot(profile["x"], profile["depth"], "C0", lw=1.2, label="parsw (SPH interpolation)")
     ax[0].set_ylabel("depth [m]")
     ax[0].legend(loc="upper right")
-    ax[0].set_title(f"{case.case.name}: t = {t:.2f} s, {parts['x'].size} particles")
+    drawn = parts["x"].size
+    n = drawn if n is None else n
+    ax[0].set_title(f"{case.case.name}: t = {t:.2f} s, {n} particles"
+                    + (f" ({drawn} drawn)" if drawn < n else ""))
     ax[1].plot(profile["x"], profile["velocity_exact"], "k--", lw=1)
     ax[1].plot(profile["x"], profile["velocity"], "C1", lw=1.2)
     ax[1].set_ylabel("velocity [m/s]")
@@ -103,6 +107,35 @@ def _obstacles_in(case_text):
 
 # what `parsw plot --field` draws from a particle file: (label, function of the particle group)
 MAX_POINTS = 2_000_000       # a map reads at most this many particles (every k-th row)
+END_SAMPLE = 200_000         # the picture at the end of a run draws at most about this many
+
+
+def particle_sample(p, comm, bed=None, limit=None):
+    """Collective: a sample of every rank's particles p (a Particles) gathered on rank 0 for a
+    picture, the same whatever the rank count: those whose global id is a multiple of a stride
+    (ceil(N / limit), doubled while more than 1.5 limit are chosen; limit default END_SAMPLE),
+    as a dict of x, y, depth, vx, vy and bed (bed(x, y) on the rank holding each; 0 without
+    one) sorted by id, with `n` the number of particles in the run. None on the other ranks."""
+    limit = END_SAMPLE if limit is None else limit
+    n = int(comm.allreduce(int(p.n)))
+    stride = max(1, -(-n // limit))
+    while True:
+        keep = p.gid % stride == 0
+        if stride >= n or int(comm.allreduce(int(np.count_nonzero(keep)))) <= 1.5 * limit:
+            break
+        stride *= 2
+    x, y = p.x[keep], p.y[keep]
+    mine = dict(gid=p.gid[keep], x=x, y=y, depth=p.depth[keep], vx=p.vx[keep], vy=p.vy[keep],
+                bed=(np.zeros(x.size) if bed is None or not x.size else
+                     np.asarray(bed(x, y), dtype=float)))
+    got = comm.gather(mine, root=0)
+    if got is None or comm.Get_rank() != 0:
+        return None
+    out = {k: np.concatenate([g[k] for g in got]) for k in mine}
+    order = np.argsort(out["gid"], kind="stable")
+    out = {k: v[order] for k, v in out.items()}
+    out["n"] = n
+    return out
 
 
 class _Rows:
@@ -143,18 +176,19 @@ def plot_flood(png, flood_h5, field="max_depth"):
     with h5py.File(flood_h5, "r") as f:
         if field not in f:
             raise ValueError(f"{flood_h5}: no layer {field!r}; expected one of {', '.join(f)}")
-        z = f[field][...]
+        ny, nx = f[field].shape
+        z, k = _blocks_of(f[field])
         unit = f[field].attrs.get("unit", "")
         meaning = f[field].attrs.get("meaning", field)
         x0, y0, cell = (float(f.attrs[k]) for k in ("x0", "y0", "cell"))
-    ny, nx = z.shape
     fig, ax = plt.subplots(figsize=(9, 4.5), constrained_layout=True)
     if ny == 1:                         # a channel: the layer against x
-        ax.plot(x0 + (np.arange(nx) + 0.5) * cell, z[0], "-")
+        ax.plot(x0 + (np.arange(z.shape[1]) * k + 0.5 * min(k, nx)) * cell, z[0], "-")
         ax.set_ylabel(f"{field} [{unit}]")
     else:
         im = ax.imshow(np.ma.masked_invalid(z), origin="lower", cmap="viridis",
-                       extent=(x0, x0 + nx * cell, y0, y0 + ny * cell), interpolation="nearest")
+                       extent=(x0, x0 + z.shape[1] * k * cell, y0, y0 + z.shape[0] * k * cell),
+                       interpolation="nearest")
         ax.set_aspect("equal")
         ax.set_ylabel("y [m]")
         fig.colorbar(im, ax=ax, label=f"{field} [{unit}]", shrink=0.8)
@@ -166,27 +200,69 @@ def plot_flood(png, flood_h5, field="max_depth"):
     return True
 
 
+FLOOD_CELLS = 1_000_000      # a flood-map picture draws at most about this many values
+
+
+def _blocks_of(d):
+    """(z, k) of a (ny, nx) dataset for a picture: the whole layer where it has at most
+    FLOOD_CELLS cells, else the largest value (NaN ignored) of each k x k block of cells, read a
+    band of rows at a time (a large raster is never read whole)."""
+    ny, nx = d.shape
+    k = max(1, int(np.ceil(np.sqrt(ny * nx / FLOOD_CELLS))))
+    if k == 1:
+        return d[...], 1
+    mx, my = -(-nx // k), -(-ny // k)
+    z = np.full((my, mx), np.nan)
+    rows = max(k, (1 << 20) // max(nx, 1) // k * k)     # whole blocks of rows per band
+    for r0 in range(0, ny, rows):
+        band = d[r0:min(r0 + rows, ny)]
+        b = np.full((-(-band.shape[0] // k) * k, mx * k), np.nan)
+        b[:band.shape[0], :nx] = band
+        b = np.fmax.reduce(b.reshape(b.shape[0] // k, k, mx, k), axis=(1, 3))
+        z[r0 // k:r0 // k + b.shape[0]] = b
+    return z, k
+
+
 def plot_snapshot(png, snapshot, field="depth"):
     """PNG map of the particles of a snapshot (snapshots/snap_*.h5 or final.h5) coloured by
     `field` (PARTICLE_FIELDS: depth, eta, speed, hazard, bed); a channel (all y = 0) is drawn as
     the field against x. Returns False without matplotlib."""
     import h5py
-    import numpy as np
-    plt = pyplot()
-    if plt is None:
+    if pyplot() is None:
         return False
     with h5py.File(snapshot, "r") as f:
         g = f["particles"]
-        g = _Rows(g, max(1, -(-g["depth"].shape[0] // MAX_POINTS)))
+        n = g["depth"].shape[0]
+        g = _Rows(g, max(1, -(-n // MAX_POINTS)))
         if "xyz" in g:
             x, y = g["xyz"][:, 0], g["xyz"][:, 1]
         else:
             x, y = g["x"][...], g["y"][...]
         label, get = PARTICLE_FIELDS[field]
-        depth = get(g)
-        g_bed = {"bed": PARTICLE_FIELDS["bed"][1](g)}
+        values = get(g)
+        bed = PARTICLE_FIELDS["bed"][1](g)
         t = float(f.attrs.get("time", np.nan))
         case_text = f.attrs.get("case", "")
+    name = snapshot.name if hasattr(snapshot, "name") else snapshot
+    return _particle_map(png, x, y, values, label, bed, t, case_text, name, n)
+
+
+def plot_sample(png, sample, t, case_text, name="final.h5"):
+    """PNG map of the depth of a particle_sample (the run's particles, at most about
+    END_SAMPLE of them), as plot_snapshot draws a file. Returns False without matplotlib."""
+    if pyplot() is None:
+        return False
+    return _particle_map(png, sample["x"], sample["y"], sample["depth"],
+                         PARTICLE_FIELDS["depth"][0], sample["bed"], t, case_text, name,
+                         sample["n"])
+
+
+def _particle_map(png, x, y, depth, label, bed_values, t, case_text, name, n):
+    """The map of plot_snapshot: particles at (x, y) coloured by `depth` (a field labelled
+    `label`), the bed's contours (the case text's bed, else bed_values under the particles),
+    obstacles; a channel drawn as the field against x; n: the particles of the file or run."""
+    plt = pyplot()
+    g_bed = {"bed": bed_values}
     obstacles = _obstacles_in(case_text)
     fig, ax = plt.subplots(figsize=(9, 4.5), constrained_layout=True)
     if np.all(y == 0):
@@ -218,8 +294,8 @@ def plot_snapshot(png, snapshot, field="depth"):
             v = np.array(list(verts) + [verts[0]])
             ax.fill(v[:, 0], v[:, 1], color="0.35")
     ax.set_xlabel("x [m]")
-    ax.set_title(f"{snapshot.name if hasattr(snapshot, 'name') else snapshot}: t = {t:.3f} s, "
-                 f"{x.size} particles")
+    ax.set_title(f"{name}: t = {t:.3f} s, {n} particles"
+                 + (f" ({x.size} drawn)" if x.size < n else ""))
     with atomic_path(png) as tmp:
         fig.savefig(tmp, dpi=110, format="png")
     plt.close(fig)

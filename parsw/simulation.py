@@ -40,6 +40,10 @@ DEPTH_RATE = 0.25
 RATE_FLOOR = 0.1
 
 
+# how often a step (or an evaluation) is done again on widened strips where a ghost layer
+# outgrew a strip, before the run stops
+WIDEN_TRIES = 3
+
 # the volume ledger's entries of sources and rain (a sum over ranks each)
 FEED_BOOKS = dict(sources=0.0, rain=0.0, infiltration=0.0)
 
@@ -67,7 +71,7 @@ class Simulation:
         self.dry_step = False                   # the last step had no water to limit it
         from parsw.parallel.mpi import MPI
         comm = MPI.COMM_WORLD.Dup() if comm is None else comm
-        given = edges is not None
+        given = caller_edges = edges is not None
         if restart is None:        # each rank makes its own strip (parallel/initial.py)
             if axis is None and edges is not None:
                 axis = {"y": 1}.get(case.parallel.axis, 0)
@@ -147,7 +151,9 @@ class Simulation:
             # lattice's nominal depths over the corrected bed are not the lake's surface)
             self.physics.solve(self.state)
         self.update_buffers()
-        self.acc = self.physics.evaluate(self.state)      # depth at t = 0, k1 of the first step
+        # depth at t = 0, k1 of the first step (strips the caller gave are kept: a ghost layer
+        # that outgrows one stops the run here)
+        self.acc = self.physics.evaluate(self.state) if caller_edges else self._evaluate_widening()
         self.particle_steps = 0       # sum over steps of the particle count (it changes at
                                       # redistributions and where water enters or leaves)
 
@@ -424,8 +430,8 @@ class Simulation:
         or carried from the integrator's last evaluation)."""
         p = self.state
         ph, dom = self.physics, self.domain
-        grad = ph.grad                        # velocity gradient at the start of the step
-        acc = self.integrator.step(p, ph.evaluate, dt, self.acc)
+        # (grad: the velocity gradient at the start of the step)
+        p, acc, grad = self._step_widening(p, dt)
         ph.post_step(p, dt, grad)
         dom.boundaries.confine(p)
         carried = self._carry(p, acc)
@@ -496,13 +502,68 @@ class Simulation:
         if acc is None:
             # new particles (a redistribution): the buffers read them once their depths are
             # solved (the remap's depth is eta - b over the uncorrected bed), as at the start
-            self.acc = ph.evaluate(p)
+            self.acc = self._evaluate_widening()
             self.update_buffers()
         else:
             self.update_buffers()
             self.acc = (carried["_ax"], carried["_ay"])
             if "_grad" in carried:
                 ph.grad = carried["_grad"]
+
+    def _step_widening(self, p, dt):
+        """The integrator's step from p; where a ghost layer outgrew a strip (a
+        DecompositionError with its width, raised on every rank before any particle moved on)
+        the step's start is restored, the strips widened (_widen) and the step done again.
+        Returns (p, the integrator's accelerations, the velocity gradient at the start)."""
+        ph = self.physics
+        for tries in range(WIDEN_TRIES + 1):
+            # the integrator assigns new positions and velocities; the solve writes these three
+            keep = (p.x, p.y, p.vx, p.vy, p.depth.copy(), p.hsml.copy(), p.alpha.copy(),
+                    ph.dlnh, ph.grad) if self.domain.size > 1 else None
+            grad = ph.grad
+            try:
+                return p, self.integrator.step(p, ph.evaluate, dt, self.acc), grad
+            except DecompositionError as e:
+                if keep is None or e.width is None or tries == WIDEN_TRIES:
+                    raise
+                p.x, p.y, p.vx, p.vy, p.depth, p.hsml, p.alpha, ph.dlnh, ph.grad = keep
+                p = self._widen(p, e.width, self.acc)
+
+    def _evaluate_widening(self):
+        """ph.evaluate(self.state), with the strips widened and the evaluation done again where
+        a ghost layer outgrew a strip (as _step_widening)."""
+        ph = self.physics
+        for tries in range(WIDEN_TRIES + 1):
+            p = self.state
+            keep = (p.depth.copy(), p.hsml.copy(), p.alpha.copy(), ph.dlnh) \
+                if self.domain.size > 1 else None
+            try:
+                return ph.evaluate(p)
+            except DecompositionError as e:
+                if keep is None or e.width is None or tries == WIDEN_TRIES:
+                    raise
+                p.depth, p.hsml, p.alpha, ph.dlnh = keep
+                self._widen(p, e.width, None)
+
+    def _widen(self, p, width, acc):
+        """Collective: the strips rebalanced at least 1.5 `width` wide (a ghost layer or support
+        that did not fit) and the full ghost width, with fewer strips than ranks where the
+        domain has no room for more (Domain.rebalance); every particle sent to its owner with
+        its accelerations `acc` (None: none yet). Returns the new state (self.state too)."""
+        dom, ph = self.domain, self.physics
+        carried = self._carry(p, acc)
+        need = max(self._ghost_width(), 1.5 * float(width))
+        work = carried.get("_work") if self.balance_work else None
+        carried = dom.rebalance(carried, dom.along(p.x, p.y), weights=work, min_width=need)
+        p = Particles.from_dict(carried)
+        ph.dlnh = carried.get("_dlnh")
+        if acc is not None:
+            self.acc = (carried["_ax"], carried["_ay"])
+            ph.grad = carried.get("_grad")
+        self.rebalances += 1
+        self.state = p
+        self._refresh_windows()
+        return p
 
     def _carry(self, p, acc):
         """The particle fields, with the continuity rate of the last evaluation (the next solve's

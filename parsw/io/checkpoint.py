@@ -15,13 +15,16 @@ A checkpoint is one HDF5 file written by all ranks (io/parallel_h5.py), whole or
          [bed] dem, [friction] manning_map, the boundary sides' series files, any other key
          whose value is a file relative to the case file), digest (the SHA-256 of all the other
          attributes, io/parallel_h5.attrs_digest)
-Every dataset carries the CRC-32 of each rank's block (io/parallel_h5.py). A restart refuses a
+Every dataset has the CRC-32 of each rank's block in the file's digest table, /_digests/names,
+crc32 and rows (datasets: an attribute of one digest per rank passes HDF5's 64 KiB limit near
+8,000 ranks; io/parallel_h5.py). A restart refuses a
 file whose data or attributes do not match their digests, that breaks an invariant (a non-finite
 or non-positive field where it must be positive, duplicate global ids, counts that do not add
 up, a time or step that is not finite and >= 0), or whose input files changed since (same names,
 other contents), naming the dataset, attribute or file. Files of the older formats (1: no
-digests, 2: the datasets' digests only) are read as they are, but a file whose datasets or
-attributes carry digests cannot claim a format without them.
+digests, 2: the datasets' digests only, 3: the datasets' digests as attributes of each) are read
+as they are, but a file whose datasets or attributes carry digests cannot claim a format without
+them.
 Restarted at the same rank count, each rank takes back its own block in its own order, so the
 run continues bit for bit. At another rank count each rank reads an equal share of the rows and the particles
 are re-partitioned by reductions and one exchange (no rank reads the whole file; same physics,
@@ -33,13 +36,16 @@ from pathlib import Path
 
 import numpy as np
 
-from parsw.io.parallel_h5 import attrs_digest, verify, write_blocks
+from parsw.io.parallel_h5 import DIGESTS, attrs_digest, verify, write_blocks
 from parsw.particles import FIELDS
 
-FORMAT = "parsw-checkpoint-3"          # 3: the attributes and the input files digested too
+FORMAT = "parsw-checkpoint-4"          # 4: the datasets' digests in a table of datasets
+FORMAT_3 = "parsw-checkpoint-3"        # the datasets' digests as attributes, the attributes and
+                                       # the input files digested too
 FORMAT_2 = "parsw-checkpoint-2"        # digests on every dataset, none on the attributes
 FORMAT_1 = "parsw-checkpoint-1"        # no digests (their invariants are checked)
-OLD_FORMATS = (FORMAT_2, FORMAT_1)
+OLD_FORMATS = (FORMAT_3, FORMAT_2, FORMAT_1)
+DIGESTED_ATTRS = (FORMAT, FORMAT_3)    # the formats whose attributes carry their digest
 POSITIVE = ("volume", "depth", "hsml", "alpha", "hsml_coef")
 
 
@@ -241,10 +247,10 @@ def _check_format(path, f, attrs):
     if fmt != FORMAT and fmt not in OLD_FORMATS:
         raise CheckpointError(f"{path}: not a parsw checkpoint (format attribute {fmt!r}, "
                               f"expected {FORMAT!r})")
-    if fmt == FORMAT:
+    if fmt in DIGESTED_ATTRS:
         if "digest" not in attrs or "inputs" not in attrs:
             raise CheckpointError(f"{path}: damaged checkpoint: no digest of its attributes "
-                                  f"(expected the attributes 'digest' and 'inputs' of {FORMAT!r})")
+                                  f"(expected the attributes 'digest' and 'inputs' of {fmt!r})")
         if str(attrs["digest"]) != attrs_digest(attrs):
             raise CheckpointError(f"{path}: damaged checkpoint: its attributes do not match their "
                                   "digest (an attribute changed after the file was written)")
@@ -253,7 +259,8 @@ def _check_format(path, f, attrs):
         raise CheckpointError(f"{path}: damaged checkpoint: format attribute {fmt!r}, but its "
                               f"attributes carry the digests of {FORMAT!r}")
     if fmt == FORMAT_1:
-        digested = []
+        digested = [n.decode() for n in f[f"{DIGESTS}/names"][...]] \
+            if f"{DIGESTS}/names" in f else []
         f.visititems(lambda name, obj: digested.append(name) if isinstance(obj, h5py.Dataset)
                      and "crc32" in obj.attrs else None)
         if digested:
@@ -306,14 +313,14 @@ def _check_inputs(path, attrs, case):
 
 
 def _check_share(path, attrs, rank, size):
-    """This rank's share: the digests of the blocks b with b % size == rank (formats 2, 3), and the
+    """This rank's share: the digests of the blocks b with b % size == rank (formats 2-4), and the
     invariants of the rows n rank / size .. n (rank + 1) / size; returns those rows' ids."""
     import h5py
     counts = attrs["_counts"]
     n = int(counts.sum())
     lo, hi = n * rank // size, n * (rank + 1) // size
     with h5py.File(path, "r") as f:
-        if attrs.get("format") in (FORMAT, FORMAT_2):
+        if attrs.get("format") in (FORMAT, FORMAT_3, FORMAT_2):
             bad, missing = verify(f, counts, (rank, size))
             if missing:
                 raise CheckpointError(f"{path}: damaged checkpoint: no digest on "

@@ -1,6 +1,21 @@
 """Raster files: ESRI ASCII grids (read and write) and GeoTIFF (read and write, with rasterio). One array
 convention everywhere in parsw: z[ix, iy], ix along x (west to east), iy along y (south to north),
-NaN where the file says NODATA; (x0, y0) the centre of cell [0, 0]."""
+NaN where the file says NODATA; (x0, y0) the centre of cell [0, 0].
+
+An ESRI ASCII grid of at least CACHE_MIN_BYTES is parsed once: the first pass through it (the
+case check's scan, or the first window read) writes its values as a binary .npy (rows from the
+north, NaN for NODATA) and what the scan found (.json) into the cache folder (a run's: <output
+folder>/cache, set by parsw run (use_cache_folder); PARSW_CACHE_DIR/grids instead where that is
+set, e.g. one folder shared by the runs of a study; none: no cache), a file per grid, named by its
+path and valid while the grid's size and modification time are those recorded; every later scan
+and window, in this process or another, reads that: a window is its rows' runs of columns, never
+the whole file. Where several processes start together one parses (a lock file beside the cache,
+kept fresh while it works) and the others wait for it. Without a cache folder, or one that cannot
+be written, the grid is parsed where it is read, as a GeoTIFF is always read (by windows)."""
+import hashlib
+import json
+import os
+import time
 from pathlib import Path
 
 import numpy as np
@@ -96,6 +111,9 @@ def read_raster_window(path, ix0, ix1, iy0, iy1):
         if nodata is not None:
             band[band == nodata] = np.nan
         return (band[::-1] if flip else band).T.copy()
+    cache = grid_cache(path)
+    if cache is not None:
+        return cache.window(ix0, ix1, r0, r1)
     head, skip = _ascii_header(path)
     try:
         with open(path) as f:
@@ -108,6 +126,198 @@ def read_raster_window(path, ix0, ix1, iy0, iy1):
     if "nodata_value" in head:
         z[z == head["nodata_value"]] = np.nan
     return z
+
+
+CACHE_MIN_BYTES = 256 * 1024    # an ASCII grid smaller than this is parsed where it is read
+CACHE_STALE_S = 60.0            # a lock not refreshed for this long is abandoned: taken over
+CACHE_VERSION = 1
+
+
+_CACHE_FOLDER = [None]          # this process's cache folder (use_cache_folder)
+
+
+def use_cache_folder(folder):
+    """Make `folder` (None: none) this process's folder of grid caches; returns the one before."""
+    before = _CACHE_FOLDER[0]
+    _CACHE_FOLDER[0] = None if folder is None else Path(folder)
+    return before
+
+
+def cache_folder():
+    """The folder of the grids' binary caches: PARSW_CACHE_DIR/grids where that is set, else
+    use_cache_folder's (None: no cache)."""
+    base = os.environ.get("PARSW_CACHE_DIR")
+    return Path(base) / "grids" if base else _CACHE_FOLDER[0]
+
+
+class GridCache:
+    """The binary copy of an ESRI ASCII grid (module docstring): `npy` (ny, nx) float64, file
+    rows from the north, NaN for NODATA; `found` scan's answer for the grid."""
+
+    def __init__(self, npy, meta):
+        self.npy = Path(npy)
+        self.nx, self.ny = int(meta["nx"]), int(meta["ny"])
+        self.offset = int(meta["offset"])
+        self.found = dict(nodata=bool(meta["nodata"]), infinite=bool(meta["infinite"]),
+                          min=np.inf if meta["min"] is None else float(meta["min"]))
+
+    def window(self, ix0, ix1, r0, r1):
+        """z[ix0:ix1, iy0:iy1] (read_raster_window's convention) of file rows r0 .. r1 - 1: one
+        read of whole rows, else a read of each row's run of columns."""
+        w = ix1 - ix0
+        out = np.empty((r1 - r0, w))
+        with open(self.npy, "rb") as f:
+            if w == self.nx:
+                f.seek(self.offset + 8 * r0 * self.nx)
+                out[:] = np.fromfile(f, "<f8", (r1 - r0) * w).reshape(r1 - r0, w)
+            else:
+                for k in range(r1 - r0):
+                    f.seek(self.offset + 8 * ((r0 + k) * self.nx + ix0))
+                    out[k] = np.fromfile(f, "<f8", w)
+        return out[::-1].T.copy()
+
+
+def _stamp(path, st):
+    return dict(version=CACHE_VERSION, source=str(path), size=st.st_size, mtime_ns=st.st_mtime_ns)
+
+
+def _valid(meta_path, stamp):
+    """The cache's record where it is complete and of the grid as it is now, else None."""
+    try:
+        meta = json.loads(Path(meta_path).read_text())
+    except (OSError, ValueError):
+        return None
+    return meta if all(meta.get(k) == v for k, v in stamp.items()) else None
+
+
+def grid_cache(path):
+    """The GridCache of an ESRI ASCII grid of at least CACHE_MIN_BYTES, made first where it is
+    missing or out of date (this process parses the grid, or waits for the one that is doing
+    it); None for a smaller grid, a GeoTIFF, without a cache folder or where it cannot be
+    written.
+    Raises RasterError naming the file where it cannot be parsed."""
+    path = Path(path).resolve()
+    if path.suffix.lower() in (".tif", ".tiff"):
+        return None
+    try:
+        st = path.stat()
+    except OSError:
+        return None
+    folder = cache_folder()
+    if st.st_size < CACHE_MIN_BYTES or folder is None:
+        return None
+    name = hashlib.sha256(str(path).encode()).hexdigest()[:32]
+    npy, meta_path, lock = (folder / f"{name}.npy", folder / f"{name}.json",
+                            folder / f"{name}.lock")
+    stamp = _stamp(path, st)
+    while True:
+        meta = _valid(meta_path, stamp)
+        if meta is not None and npy.is_file():
+            return GridCache(npy, meta)
+        try:
+            folder.mkdir(parents=True, exist_ok=True, mode=0o700)
+            fd = os.open(lock, os.O_WRONLY | os.O_CREAT | os.O_EXCL
+                         | getattr(os, "O_NOFOLLOW", 0), 0o600)
+        except FileExistsError:         # another process is parsing it: wait while it works
+            try:
+                if time.time() - os.stat(lock).st_mtime > CACHE_STALE_S:
+                    os.unlink(lock)
+            except OSError:
+                pass
+            time.sleep(0.05)
+            continue
+        except OSError:                 # no cache folder here: parse where read
+            return None
+        try:
+            meta = _valid(meta_path, stamp)      # made while this process waited for the lock
+            if meta is None or not npy.is_file():
+                meta = _make_cache(path, npy, meta_path, stamp, lock)
+            return None if meta is None else GridCache(npy, meta)
+        finally:
+            os.close(fd)
+            try:
+                os.unlink(lock)
+            except OSError:
+                pass
+
+
+def _make_cache(path, npy, meta_path, stamp, lock):
+    """Parse an ESRI ASCII grid once, a band of rows at a time, into the binary `npy` and its
+    record `meta_path` (written last: the record's presence says the cache is whole), refreshing
+    `lock` as it goes. Returns the record, or None where the cache cannot be written. Raises
+    RasterError as scan does."""
+    from parsw.io.atomic import atomic_path, open_for_writing
+    nx, ny, *_ = raster_header(path)
+    head, skip = _ascii_header(path)
+    nodata = head.get("nodata_value")
+    found = dict(nodata=False, infinite=False, min=np.inf)
+    step = max(1, BAND // max(nx, 1))
+    try:
+        with atomic_path(npy) as tmp, open_for_writing(tmp) as out:
+            np.lib.format.write_array_header_1_0(
+                out, dict(descr="<f8", fortran_order=False, shape=(ny, nx)))
+            offset = out.tell()
+            band, rows = np.empty((step, nx)), 0
+            for row in _ascii_rows(path, skip, nx, ny):
+                band[rows % step] = row
+                rows += 1
+                if rows % step == 0 or rows == ny:
+                    b = band[:(rows - 1) % step + 1]
+                    _take(found, b, nodata)
+                    if nodata is not None:
+                        b[b == nodata] = np.nan
+                    out.write(np.ascontiguousarray(b, dtype="<f8").tobytes())
+                    os.utime(lock)
+            out.flush()
+            os.fsync(out.fileno())
+            meta = dict(stamp, nx=nx, ny=ny, offset=offset, nodata=found["nodata"],
+                        infinite=found["infinite"],
+                        min=None if not np.isfinite(found["min"]) else found["min"])
+        with atomic_path(meta_path) as tmp:
+            Path(tmp).write_text(json.dumps(meta))
+    except OSError:
+        return None
+    return meta
+
+
+def _take(found, rows, nodata):
+    """Add rows of values to scan's answer `found` (NODATA cells, other non-finite ones, the
+    smallest finite value)."""
+    if nodata is not None:
+        hole = rows == nodata
+        found["nodata"] |= bool(hole.any())
+        rows = rows[~hole]
+    fin = np.isfinite(rows)
+    found["infinite"] |= not bool(fin.all())
+    if fin.any():
+        found["min"] = min(found["min"], float(rows[fin].min()))
+
+
+def _ascii_rows(path, skip, nx, ny):
+    """The rows of an ESRI ASCII grid's values as arrays, from the north; RasterError where the
+    rows do not match the header (ny rows of nx numbers)."""
+    rows, bad_len = 0, None
+    try:
+        with open(path) as f:
+            for _ in range(skip):
+                f.readline()
+            for line in f:
+                if not line.strip():
+                    continue
+                row = np.array(line.split(), dtype=float)
+                rows += 1
+                if row.size != nx and bad_len is None:
+                    bad_len = row.size
+                if bad_len is None and rows <= ny:
+                    yield row
+    except OSError as e:
+        raise RasterError(f"{path}: cannot be read ({e.strerror or type(e).__name__})") from None
+    except ValueError:                  # (its message would quote the file: not shown)
+        raise RasterError(f"{path}: not an ESRI ASCII grid (expected a header of ncols, nrows, "
+                          "xllcorner, yllcorner, cellsize, then rows of numbers)") from None
+    if rows != ny or bad_len is not None:           # the message scan gives
+        raise RasterError(f"{path}: expected {ny} rows of {nx} values, found "
+                          f"{(rows, bad_len if bad_len is not None else nx)}")
 
 
 def _ascii_header(path):
@@ -169,6 +379,9 @@ def scan(path, what="DEM"):
             out["nodata"] |= bool(np.isnan(z).any())
             take(z[~np.isnan(z)], None)
         return out
+    cache = grid_cache(path)                 # parsed once, its answer kept with it
+    if cache is not None:
+        return dict(cache.found)
     head, skip = _ascii_header(path)
     nodata = head.get("nodata_value")
     rows, bad_len = 0, None

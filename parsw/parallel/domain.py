@@ -14,12 +14,26 @@ from parsw.parallel.strips import owner_of
 
 
 class DecompositionError(RuntimeError):
-    """The decomposition cannot serve the run (strips narrower than the interaction range, ...)."""
+    """The decomposition cannot serve the run (strips narrower than the interaction range, ...).
+    width: the ghost layer or support range [m] that did not fit in a strip (None where the
+    strips' widths are not the cause): strips at least that wide would serve it."""
+
+    def __init__(self, message, width=None):
+        super().__init__(message)
+        self.width = width
+
+
+# rebalancing's histogram of the work (and count) along the strips: the coarse bins over the
+# particles' range, then the bin of each edge cut into SUB_BINS (one Allreduce each)
+HIST_BINS = 1024
+SUB_BINS = 64
 
 
 class Domain:
     """Strips along `axis` (0: x, 1: y) over `comm` (None: a duplicate of COMM_WORLD, so tags
-    stay private). "Left" and "right" are the low and the high side along that axis.
+    stay private). "Left" and "right" are the low and the high side along that axis. A strip of
+    zero width is empty (a rank the domain has no room for: rebalance); the neighbours of a
+    strip are the active strips beside it (_link).
 
     boundaries: the sides and obstacles (parsw.boundaries.Boundaries; None: open x ends, 1D),
     which contribute their images to the ghosts. With periodic ends along the axis the strips
@@ -47,9 +61,6 @@ class Domain:
         self.rebalance_every = rebalance_every
         self.last_halo = None      # the ghost layers of the last ghost plan (edge_widths; tight)
         self.last_reach = None     # the largest support range of any rank (edge_widths)
-        self.left = self.rank - 1 if self.rank > 0 else None
-        self.right = self.rank + 1 if self.rank < self.size - 1 else None
-        self.ring = self.period is not None and self.size > 1
         # where the end strips end: the sides across the strips unless open (a wall's images and
         # a buffer side's rows are made on its end strip only), a ring's period
         lo_side, hi_side = (boundaries.x_lo, boundaries.x_hi) if self.axis == 0 else \
@@ -59,9 +70,38 @@ class Domain:
             hi_side.at if hi_side.kind != "open" else np.inf)
         self.last_over = None      # how far the supports beside the end strips reach into them,
                                    # or could a step later (edge_widths)
-        if self.ring:
-            self.left = (self.rank - 1) % self.size
-            self.right = (self.rank + 1) % self.size
+        self.told_empty = False    # the notice of empty strips given (rank 0, once)
+        self._link()
+
+    def _link(self):
+        """The chain of strips from the edges: the active strips (those of positive width) in
+        rank order, each one's neighbours the active strips beside it; the first and the last
+        of them hold the sides beyond the ends (Boundaries.holders). A strip of zero width is
+        empty: its rank owns nothing (owner_of never names it), exchanges no ghosts and takes
+        part in the collectives only."""
+        with np.errstate(invalid="ignore"):           # inf - inf: an empty strip at an open end
+            w = np.diff(self.edges)
+        active = [r for r in range(self.size) if w[r] > 0.0]
+        self.active = np.array(active or [0], dtype=np.int64)
+        self.empty = self.rank not in self.active
+        m = self.active.size
+        # the sides beyond the ends are held (imaged, their buffers made) by the first and the
+        # last active strip
+        self.boundaries.holders = (int(self.active[0]), int(self.active[-1]))
+        # the edges of the active strips alone
+        self.chain_edges = np.concatenate([self.edges[self.active], [self.edges[-1]]])
+        self.ring = self.period is not None and m > 1
+        self.left = self.right = None
+        self.link = None           # this rank's place in the chain (None: an empty strip)
+        if not self.empty:
+            i = int(np.searchsorted(self.active, self.rank))
+            self.link = i
+            if self.ring:
+                self.left = int(self.active[(i - 1) % m])
+                self.right = int(self.active[(i + 1) % m])
+            else:
+                self.left = int(self.active[i - 1]) if i > 0 else None
+                self.right = int(self.active[i + 1]) if i < m - 1 else None
 
     # ----------------------------------------------------------------- reductions
     def min(self, value):
@@ -90,17 +130,18 @@ class Domain:
     def bounds(self):
         """(lo, hi) of this rank's strip: its edges; on a ring (periodic along the axis) the
         period's ends for the end strips; -inf / inf at the open outer ends otherwise."""
-        if self.ring:
+        if self.ring and not self.empty:
             x0, x1 = self.period
-            lo = x0 if self.rank == 0 else self.edges[self.rank]
-            hi = x1 if self.rank == self.size - 1 else self.edges[self.rank + 1]
+            lo = x0 if self.link == 0 else self.edges[self.rank]
+            hi = x1 if self.link == self.active.size - 1 else self.edges[self.rank + 1]
             return float(lo), float(hi)
         return float(self.edges[self.rank]), float(self.edges[self.rank + 1])
 
     def edge_widths(self, reach, drift, near=None, over=None):
-        """Ghost widths at the strip edges, (halo, full): entry e-1 is edge e (between strips
-        e-1 and e, e = 1..size-1); with periodic ends (a ring) entry 0 is the seam between the
-        last strip and strip 0 and entry e the edge e.
+        """Ghost widths at the edges of the chain of active strips (_link), (halo, full): entry
+        j is the edge between the active strips j and j + 1 (the ranks active[j], active[j + 1];
+        with no empty strip, edge j + 1); with periodic ends (a ring) entry 0 is the seam
+        between the last strip and strip 0 and entry j + 1 the edge j.
           full: max(reach of both strips) + drift, reach being each rank's 2 (1 + skin) l_max:
             the range of any pair that particles of the two strips can form across the edge
             (boundary images and buffer rows are taken that deep: ghost_plan).
@@ -111,16 +152,21 @@ class Domain:
             not known): the supports of the strips beside the end strips must not reach past
             the side beyond an end strip, which only that strip images.
         Raises on every rank if a halo layer would reach past the strip beside it, or a support
-        past the side beyond an end strip."""
+        past the side beyond an end strip (DecompositionError.width: that layer or support)."""
         near_left, near_right = (reach, reach) if near is None else near
         over_left, over_right = (-np.inf, -np.inf) if over is None else over
-        rows = np.array(self.comm.allgather((float(reach), float(near_left), float(near_right),
-                                             float(over_left), float(over_right))),
-                        dtype=np.float64).reshape(self.size, 5)
+        every = np.array(self.comm.allgather((float(reach), float(near_left), float(near_right),
+                                              float(over_left), float(over_right))),
+                         dtype=np.float64).reshape(self.size, 5)
+        rows = every[self.active]                    # the active strips (empty ones hold nothing)
+        m = rows.shape[0]
+        at = self.edges[self.active[1:]]             # the chain's edges
         reaches, lefts, rights = rows[:, 0], rows[:, 1], rows[:, 2]
         self.last_reach = float(reaches.max())      # the largest support range on any rank
-        if not self.ring and self.size > 1 and over is not None:
-            ends = self.strip_widths(self.edges, at_sides=True)
+        if m == 1:                # a single strip (the others empty): no edge, no end beside
+            self.last_halo = self.last_over = None
+        if not self.ring and m > 1 and over is not None:
+            ends = self.strip_widths(self.chain_edges, at_sides=True)
             need = (rows[1, 3] + drift, rows[-2, 4] + drift)   # beside the low, the high end strip
             # for tight(): also the end strips' own supports reaching out past their edge (a
             # particle crossing it takes that support into the strip beside, so the supports
@@ -133,36 +179,39 @@ class Domain:
                     raise DecompositionError(
                         f"kernel supports reach {need[k]:.4g} m into the strip by the {name} "
                         f"{'xy'[self.axis]} side, which is {ends[-k]:.4g} m wide: that side's "
-                        "images would be missing beyond it; use fewer ranks or other strip edges")
-        full = np.maximum(reaches[:-1], reaches[1:]) + drift          # edges 1..size-1
+                        "images would be missing beyond it; use fewer ranks or other strip edges",
+                        width=float(need[k]))
+        full = np.maximum(reaches[:-1], reaches[1:]) + drift          # the chain's edges
         halo = np.minimum(np.maximum(rights[:-1], lefts[1:]) + drift, full)
         # an obstacle's mirror images are made from the local particles within the image depth
         # w (>= full) of its edges: an image within reach of an owned particle by a corner can
         # come from a particle up to full + 2 w away, so the halo is that deep near obstacles
-        for e in range(1, self.size):
-            w = max(full[e - 1], max(reaches) + drift)
-            if self.obstacles and self.obstacles.near(self.axis, self.edges[e], full[e - 1] + 2 * w):
-                halo[e - 1] = full[e - 1] + 2.0 * w
-        strip = self.strip_widths(self.edges)
+        for j in range(m - 1):
+            w = max(full[j], max(reaches) + drift)
+            if self.obstacles and self.obstacles.near(self.axis, at[j], full[j] + 2 * w):
+                halo[j] = full[j] + 2.0 * w
+        strip = self.strip_widths(self.chain_edges)
         if self.ring:
             seam_full = max(reaches[0], reaches[-1]) + drift
             seam = min(max(lefts[0], rights[-1]) + drift, seam_full)
             w = max(seam_full, max(reaches) + drift)
-            if self.obstacles and any(self.obstacles.near(self.axis, at, seam_full + 2 * w)
-                                      for at in self.period):
+            if self.obstacles and any(self.obstacles.near(self.axis, x, seam_full + 2 * w)
+                                      for x in self.period):
                 seam = seam_full + 2.0 * w
             if seam > strip[0] or seam > strip[-1]:
                 raise DecompositionError(
                     f"ghost layer of {seam:.4g} m at the periodic seam is wider than an end strip "
-                    f"({min(strip[0], strip[-1]):.4g} m): use fewer ranks or a finer resolution")
-        self.last_halo = (np.concatenate([[seam], halo]) if self.ring else halo).copy()
-        for e, w in enumerate(halo, start=1):
-            if w > strip[e - 1] or w > strip[e]:
+                    f"({min(strip[0], strip[-1]):.4g} m): use fewer ranks or a finer resolution",
+                    width=float(seam))
+        if m > 1:
+            self.last_halo = (np.concatenate([[seam], halo]) if self.ring else halo).copy()
+        for j, w in enumerate(halo):
+            if w > strip[j] or w > strip[j + 1]:
                 raise DecompositionError(
                     f"ghost layer of {w:.4g} m at the strip edge {'xy'[self.axis]} = "
-                    f"{self.edges[e]:.6g} m is wider than a strip beside it "
-                    f"({min(strip[e - 1], strip[e]):.4g} m): use fewer ranks, "
-                    f"a finer resolution or a smaller hsml_max_factor")
+                    f"{at[j]:.6g} m is wider than a strip beside it "
+                    f"({min(strip[j], strip[j + 1]):.4g} m): use fewer ranks, "
+                    f"a finer resolution or a smaller hsml_max_factor", width=float(w))
         if self.ring:
             return np.concatenate([[seam], halo]), np.concatenate([[seam_full], full])
         return halo, full
@@ -239,10 +288,11 @@ class Domain:
         (array, kind, name) triples (halo.GhostPlan.gather)."""
         halo, full = self.edge_widths(reach, drift, near, over)
         lo, hi = self.bounds()
-        if self.ring:               # entry k is the edge left of strip k (0: the seam)
-            k_left, k_right = self.rank, (self.rank + 1) % self.size
+        i, m = (self.link or 0), self.active.size      # this strip's place in the chain
+        if self.ring:               # entry k is the edge left of active strip k (0: the seam)
+            k_left, k_right = i, (i + 1) % m
         else:
-            k_left, k_right = self.rank - 1, self.rank
+            k_left, k_right = i - 1, i
         w_left = halo[k_left] if self.left is not None else 0.0
         w_right = halo[k_right] if self.right is not None else 0.0
         width = max(full[k_left] if self.left is not None else 0.0,
@@ -260,9 +310,9 @@ class Domain:
         if self.ring:
             period = self.period[1] - self.period[0]
             plan.shift_kind = "px" if self.axis == 0 else "py"
-            if self.rank == 0:
+            if self.link == 0:
                 plan.shift_left = -period
-            if self.rank == self.size - 1:
+            if self.link == m - 1:
                 plan.shift_right = period
         if self.boundaries.buffers:      # buffer particles of the buffer sides this rank holds
             plan.buffer = self.boundaries.buffer_rows(self.rank, self.size, lo, hi, width,
@@ -415,64 +465,163 @@ class Domain:
         if halo is None or self.size < 2:
             return False
         if self.last_over is not None:           # supports reaching into an end strip
-            ends = self.strip_widths(self.edges, at_sides=True)
+            ends = self.strip_widths(self.chain_edges, at_sides=True)
             if margin * self.last_over[0] > ends[0] or margin * self.last_over[1] > ends[-1]:
                 return True
         # the halo against the strips as edge_widths checks it (a halo deeper than an end strip
         # asks for nothing beyond that strip's side)
-        w = self.strip_widths(self.edges)
-        if self.ring:        # entry 0: the seam (between the last strip and strip 0), e: edge e
+        w = self.strip_widths(self.chain_edges)
+        if self.ring:        # entry 0: the seam (between the last strip and strip 0), j + 1: edge j
             beside = np.minimum(np.roll(w, 1), w)
         else:
             beside = np.minimum(w[:-1], w[1:])
-        return bool(np.any(margin * halo > beside))
+        return bool(halo.size == beside.size and np.any(margin * halo > beside))
 
     def widened(self, edges, min_width):
-        """`edges` moved as little as possible so that every strip is at least min_width wide
-        (the end strips of an open decomposition are unbounded): edges pushed right where a strip
-        is too narrow, then left from the other end. Where the domain is too short for that the
-        result still has a narrow strip (the solve then refuses)."""
+        """`edges` (of any number of strips) moved as little as possible so that every strip is
+        at least min_width wide between the ends (`ends`; an end strip by an open side is
+        unbounded): edges pushed right where a strip is too narrow, then left from the other
+        end. Where the ends are too close for that, equal shares of the span between them (the
+        widest the narrowest strip can be)."""
         e = np.array(edges, dtype=np.float64)
+        k = e.size - 1
         lo, hi = self.ends
         prev = lo
-        for r in range(1, self.size):
+        for r in range(1, k):
             if np.isfinite(prev) and e[r] < prev + min_width:
                 e[r] = prev + min_width
             prev = e[r]
         nxt = hi
-        for r in range(self.size - 1, 0, -1):
+        for r in range(k - 1, 0, -1):
             if np.isfinite(nxt) and e[r] > nxt - min_width:
                 e[r] = nxt - min_width
             nxt = e[r]
-        return e if np.all(np.diff(e[1:-1]) >= 0) else np.array(edges, dtype=np.float64)
+        if np.all(np.diff(e[1:-1]) >= 0) and \
+                np.all(self.strip_widths(e, at_sides=True) >= min_width * (1.0 - 1e-9)):
+            return e
+        e[1:-1] = lo + (hi - lo) * np.arange(1, k) / k
+        return e
 
     def strip_widths(self, edges, at_sides=False):
-        """Width of each strip between `edges`: an end strip ends at the ring's period, else it
-        is unbounded (inf); at_sides: it ends at the side beyond it unless that is open (`ends`:
-        a wall, a buffer side, which only the end strip images)."""
-        w = np.diff(np.asarray(edges, dtype=np.float64))
+        """Width of each strip between `edges` (of any number of strips): an end strip ends at
+        the ring's period, else it is unbounded (inf); at_sides: it ends at the side beyond it
+        unless that is open (`ends`: a wall, a buffer side, which only the end strip images)."""
+        edges = np.asarray(edges, dtype=np.float64)
+        w = np.diff(edges)
         lo, hi = self.ends if at_sides else (self.period if self.ring else (-np.inf, np.inf))
-        if self.size > 1:
+        if w.size > 1:
             w[0] = edges[1] - lo
             w[-1] = hi - edges[-2]
         return w
 
+    def strips_that_fit(self, min_width):
+        """How many strips (1 .. size) of min_width fit between the ends (`ends`): all of
+        them where a side is open (an end strip there is unbounded), else the span over
+        min_width, at least 1."""
+        lo, hi = self.ends
+        if self.size < 2 or not (np.isfinite(lo) and np.isfinite(hi)) or not min_width > 0.0:
+            return self.size
+        return int(min(self.size, max(1, np.floor((hi - lo) / min_width * (1.0 + 1e-12)))))
+
+    def histogram(self, s, weights=None):
+        """Collective: the counts and weights of the values s over all ranks in HIST_BINS coarse
+        bins over their range (one Allreduce of the range, one of the bins). Returns
+        (bin edges, counts, weights or None) the same on every rank (weights None where some
+        rank has none to give, or they sum to 0), or None where no rank has a value."""
+        s = np.asarray(s, dtype=np.float64)
+        ext = np.array([-s.min(), s.max()] if s.size else [-np.inf, -np.inf])
+        got = np.empty(2)
+        self.comm.Allreduce(ext, got, op=MPI.MAX)
+        lo, hi = -got[0], got[1]
+        if not lo <= hi:
+            return None
+        bins = max(HIST_BINS, 16 * self.size)
+        be = np.linspace(lo, np.nextafter(hi, np.inf), bins + 1)
+        be[-1] = np.nextafter(hi, np.inf)
+        k = np.clip(np.searchsorted(be, s, side="right") - 1, 0, bins - 1)
+        mine = np.zeros(2 * bins + 1)
+        mine[:bins] = np.bincount(k, minlength=bins)
+        if weights is not None:
+            mine[bins:2 * bins] = np.bincount(k, weights=np.asarray(weights, float), minlength=bins)
+        else:
+            mine[-1] = 1.0                       # this rank has no weights
+        tot = np.empty_like(mine)
+        self.comm.Allreduce(mine, tot, op=MPI.SUM)
+        counts, work = tot[:bins], tot[bins:2 * bins]
+        return be, counts, (work if tot[-1] == 0.0 and work.sum() > 0.0 else None)
+
+    def cuts(self, s, weights, be, h, k):
+        """Collective: the edges (k + 1 of them, open outer ends) of k strips of equal shares of
+        the histogram h (counts or weights over the bins `be`, histogram()): each edge's bin cut
+        into SUB_BINS, their sums over all ranks in one Allreduce, the edge at the sub-bin
+        boundary whose share below is nearest the target. The same on every rank."""
+        s = np.asarray(s, dtype=np.float64)
+        cum = np.concatenate([[0.0], np.cumsum(h)])
+        total = cum[-1]
+        edges = np.empty(k + 1)
+        edges[0], edges[-1] = -np.inf, np.inf
+        if k < 2:
+            return edges
+        targets = total * np.arange(1, k) / k
+        nb = h.size
+        j = np.clip(np.searchsorted(cum, targets, side="left") - 1, 0, nb - 1)   # the bins
+        subs = np.empty((k - 1, SUB_BINS + 1))
+        for i, b in enumerate(j):
+            subs[i] = np.linspace(be[b], be[b + 1], SUB_BINS + 1)
+            subs[i, -1] = be[b + 1]
+        w = np.ones(s.size) if weights is None else np.asarray(weights, dtype=np.float64)
+        kb = np.clip(np.searchsorted(be, s, side="right") - 1, 0, nb - 1)
+        mine = np.zeros((k - 1, SUB_BINS))
+        for i, b in enumerate(j):
+            inside = kb == b
+            if inside.any():
+                q = np.clip(np.searchsorted(subs[i], s[inside], side="right") - 1, 0, SUB_BINS - 1)
+                mine[i] = np.bincount(q, weights=w[inside], minlength=SUB_BINS)
+        tot = np.empty_like(mine)
+        self.comm.Allreduce(mine, tot, op=MPI.SUM)
+        for i, b in enumerate(j):
+            below = cum[b] + np.concatenate([[0.0], np.cumsum(tot[i])])
+            q = int(np.argmin(np.abs(below - targets[i])))
+            edges[i + 1] = subs[i, q]
+        return np.maximum.accumulate(edges)
+
+    def spread(self, edges):
+        """The edges of k <= size strips given to the ranks: the first k - 1 strips to ranks
+        0 .. k - 2, the last to rank size - 1, the ranks between holding empty strips (zero
+        width at the last strip's low edge); a single strip to rank 0, the others empty at
+        its open high end."""
+        k = edges.size - 1
+        if k == self.size:
+            return np.asarray(edges, dtype=np.float64)
+        if k == 1:
+            out = np.full(self.size + 1, np.inf)
+            out[0] = edges[0]
+            return out
+        out = np.full(self.size + 1, edges[k - 1])
+        out[:k] = edges[:k]
+        out[-1] = edges[-1]
+        return out
+
     def rebalance(self, fields, x, weights=None, min_width=0.0):
-        """Move the strip edges so that every rank owns the same number of particles (the
-        quantiles of all x, found by reductions: balanced_edges), or with `weights` (a cost per
-        particle) the same work (weighted_edges), and send every particle to its new owner,
-        however far. Strips narrower than min_width (the ghost layer the next solve needs) are
-        never made: the work edges or else the count edges, each widened where a strip is too
-        narrow (widened), whichever first has every strip at least that wide, else the edges as
-        they are. Collective; returns this rank's new fields dict (received blocks in
-        source-rank order)."""
-        if weights is not None and not self.sum(float(np.sum(weights))) > 0.0:
-            weights = None                     # no work known anywhere: by count
-        choices = ([self.weighted_edges(x, weights)] if weights is not None else []) + \
-            [self.balanced_edges(x)]
-        choices = [self.widened(c, min_width) for c in choices] + [self.edges.copy()]
-        ok = [c for c in choices if np.all(self.strip_widths(c, at_sides=True) >= min_width)]
-        self.edges = ok[0] if ok else choices[-1]
+        """Move the strip edges so that every rank owns the same number of particles or, with
+        `weights` (a cost per particle, given on every rank), the same work, and send every
+        particle to its new owner, however far. The edges come from one histogram of the
+        counts and weights along the strips (histogram, cuts: three Allreduces, whatever the
+        number of ranks), then every strip is made at least min_width wide (the ghost layer the
+        next solve needs; widened). Where the ends have room for fewer strips of that width than
+        there are ranks, that many strips are made and the other ranks hold empty strips
+        (spread; said once on rank 0). Collective (one alltoall more); returns this rank's new
+        fields dict (received blocks in source-rank order)."""
+        x = np.asarray(x, dtype=np.float64)
+        got = self.histogram(x, weights)
+        if got is not None:
+            be, counts, work = got
+            k = self.strips_that_fit(min_width)
+            cut = self.cuts(x, weights if work is not None else None, be,
+                            work if work is not None else counts, k)
+            self.edges = self.spread(self.widened(cut, min_width))
+            self._link()
+            self._tell_empty(k, min_width)
         owner = owner_of(x, self.edges)
         # only the particles that change owner travel (a rebalancing moves a few per cent: the
         # rest stays put rather than being copied, pickled and unpickled with them)
@@ -486,22 +635,29 @@ class Domain:
         recv[self.rank] = kept
         return {k: np.concatenate([recv[r][k] for r in range(self.size)]) for k in fields}
 
+    def _tell_empty(self, k, min_width):
+        """Rank 0 says once that some ranks hold empty strips."""
+        if k < self.size and not self.told_empty and self.rank == 0:
+            import sys
+            strips = f"{k} strip" + ("s" if k != 1 else "")
+            print(f"parsw: {self.size - k} of {self.size} ranks hold empty strips (idle): the "
+                  f"domain has room for {strips} of the {min_width:.4g} m the ghost layer needs "
+                  f"along {'xy'[self.axis]}", file=sys.stderr, flush=True)
+        self.told_empty = self.told_empty or k < self.size
+
     def migrate(self, fields, x):
-        """Move owned particles whose x left this strip to their new owner (the neighbour strip).
+        """Move owned particles whose x left this strip to their new owner (the neighbour strip
+        in the chain of active strips, _link).
 
         fields: dict name -> array over owned particles (1D float or int64, or 2D float). Returns
         the new dict. Raises DecompositionError on every rank if any particle jumped further than
         one strip (the time step or the strips are wrong)."""
         owner = owner_of(x, self.edges)
-        if self.ring:               # neighbours on the ring (with 2 ranks both are the other one)
-            d = (owner - self.rank) % self.size
-            far = np.any((d > 1) & (d < self.size - 1))
-            go_right = d == 1
-            go_left = (d == self.size - 1) & ~go_right
-        else:
-            far = np.any(np.abs(owner - self.rank) > 1)
-            go_left = owner < self.rank
-            go_right = owner > self.rank
+        # the neighbours in the chain of active strips (on a ring of two both are the other one)
+        go_right = (owner == self.right) if self.right is not None else np.zeros(owner.size, bool)
+        go_left = ((owner == self.left) & ~go_right) if self.left is not None \
+            else np.zeros(owner.size, bool)
+        far = np.any((owner != self.rank) & ~go_left & ~go_right)
         if self.any(far):
             raise DecompositionError("a particle moved by more than one strip in one step")
         if not self.any(go_left.any() or go_right.any()):

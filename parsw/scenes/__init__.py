@@ -17,8 +17,10 @@ and may define:
                             scene needs, e.g. the elliptic kernel for a spreading 2D dam break)
     bed_shapes(case)        bed shapes the scene itself sets (Thacker's paraboloid)
     rest_level(case)        its still-water surface over a non-flat bed (well-balancing), or None
-    errors(case, parts, t, bed)   (dict of errors, profile dict or None) of a finished run against
-                            what the scene is known to do (exact solutions)
+    errors(case, parts, t, bed, comm=None)   (dict of errors, profile dict or None) of a finished
+                            run against what the scene is known to do (exact solutions); parts:
+                            all the particles, or with comm this rank's own (then collective:
+                            sums and maxima over the ranks, the same figures on every rank)
     error_measure(case)     the name of the error parsw workprecision scores it by, or None
 """
 import importlib
@@ -36,7 +38,7 @@ def _nothing(case, *args):
     return ()
 
 
-def _no_errors(case, parts, t, bed):
+def _no_errors(case, parts, t, bed, comm=None):
     return {}, None
 
 

@@ -125,11 +125,13 @@ def _flat(case):
     return not (case.bed.shapes or case.bed.dem)
 
 
-def profile(case, parts, t, n_points=2000, n_lines=4):
+def profile(case, parts, t, n_points=2000, n_lines=4, comm=None):
     """Depth and velocity along the channel at n_points cell centres (averaged over n_lines
-    lines across a 2D channel) with the exact solution (Ritter/Stoker): dict of arrays."""
+    lines across a 2D channel) with the exact solution (Ritter/Stoker): dict of arrays.
+    parts: all the particles, or with `comm` this rank's own (each rank adds its particles'
+    share of the kernel sums at every point, one sum over the ranks finishes them)."""
     from parsw.analytic import stoker
-    from parsw.sampling import interpolate
+    from parsw.sampling import interpolate, interpolate_global
     x0, x1 = case.domain.x
     px = x0 + (np.arange(n_points) + 0.5) * (x1 - x0) / n_points
     if case.case.dim == 1:
@@ -137,11 +139,11 @@ def profile(case, parts, t, n_points=2000, n_lines=4):
     else:
         y0, y1 = case.domain.y
         lines = y0 + (np.arange(n_lines) + 0.5) * (y1 - y0) / n_lines
-    hs, us = [], []
-    for yl in lines:
-        h, u, _ = interpolate(case, parts, px, np.full(px.size, yl))
-        hs.append(h)
-        us.append(u)
+    # every line's points at once: one sum over the ranks
+    qx, qy = np.tile(px, len(lines)), np.repeat(np.asarray(lines, dtype=float), px.size)
+    h, u, _ = (interpolate(case, parts, qx, qy) if comm is None else
+               interpolate_global(case, comm, parts, qx, qy))
+    hs, us = h.reshape(len(lines), px.size), u.reshape(len(lines), px.size)
     d = case.dam_break
     he, ue = stoker(px, t, d.dam_x, flat_depth(d, "upstream"), flat_depth(d, "downstream"),
                     case.numerics.gravity)
@@ -149,10 +151,10 @@ def profile(case, parts, t, n_points=2000, n_lines=4):
                 depth_exact=he, velocity_exact=ue)
 
 
-def l1(case, parts, t):
+def l1(case, parts, t, comm=None):
     """(L1 of depth over the channel / h0 (ANUGA's measure), L1 of velocity over the wet part of
-    the exact solution / sqrt(g h0), profile)."""
-    prof = profile(case, parts, t)
+    the exact solution / sqrt(g h0), profile); parts and comm as for profile."""
+    prof = profile(case, parts, t, comm=comm)
     h0 = flat_depth(case.dam_break, "upstream")
     l1h = float(np.mean(np.abs(prof["depth"] - prof["depth_exact"])) / h0)
     wet_ = prof["depth_exact"] > 0
@@ -161,11 +163,12 @@ def l1(case, parts, t):
     return l1h, l1u, prof
 
 
-def errors(case, parts, t, bed):
-    """Against Ritter/Stoker on a flat bed (nothing exact over a bed)."""
+def errors(case, parts, t, bed, comm=None):
+    """Against Ritter/Stoker on a flat bed (nothing exact over a bed); with `comm`, parts are
+    this rank's own particles (collective; the same figures on every rank)."""
     if not _flat(case):
         return {}, None
-    l1h, l1u, prof = l1(case, parts, t)
+    l1h, l1u, prof = l1(case, parts, t, comm)
     return dict(l1_depth_over_h0=l1h, l1_velocity_over_c0=l1u), prof
 
 

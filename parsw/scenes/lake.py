@@ -20,9 +20,16 @@ def rest_level(case):
     return case.lake.eta
 
 
-def errors(case, parts, t, bed):
-    """Still water stays still: the largest speed and surface deviation."""
+def errors(case, parts, t, bed, comm=None):
+    """Still water stays still: the largest speed and surface deviation. With `comm`, parts are
+    this rank's own particles and the maxima are taken over the ranks (collective)."""
     b = bed(parts["x"], parts["y"]) if bed is not None else 0.0
     eta = parts["depth"] + b
-    return dict(max_speed=float(np.max(np.hypot(parts["vx"], parts["vy"]))),
-                max_surface_deviation=float(np.max(np.abs(eta - case.lake.eta)))), None
+    top = np.array([np.max(np.hypot(parts["vx"], parts["vy"]), initial=-np.inf),
+                    np.max(np.abs(eta - case.lake.eta), initial=-np.inf)])
+    if comm is not None:
+        from parsw.parallel.mpi import MPI
+        largest = np.empty(2)
+        comm.Allreduce(top, largest, op=MPI.MAX)
+        top = largest
+    return dict(max_speed=float(top[0]), max_surface_deviation=float(top[1])), None

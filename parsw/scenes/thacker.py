@@ -37,9 +37,10 @@ def bed_shapes(case):
     return [dict(type="paraboloid", center=c, radius=t.radius, depth=t.depth)]
 
 
-def errors(case, parts, t, bed):
+def errors(case, parts, t, bed, comm=None):
     """Particle surface and velocity against Thacker's solution, relative to z0 and zeta omega,
-    over the particles deeper than 5 % of z0 in the exact solution."""
+    over the particles deeper than 5 % of z0 in the exact solution. With `comm`, parts are this
+    rank's own particles: sums, counts and maxima are taken over the ranks (collective)."""
     from parsw.analytic import thacker
     th = case.thacker
     b = bed(parts["x"], parts["y"]) if bed is not None else 0.0
@@ -50,6 +51,15 @@ def errors(case, parts, t, bed):
     ref = th.amplitude * w
     du = np.hypot(parts["vx"] - u_e, parts["vy"] - v_e)
     deep = h_e > 0.05 * th.depth
-    return dict(mean_surface_error_over_z0=float(np.mean(np.abs(eta - eta_e)[deep]) / th.depth),
-                mean_velocity_error=float(np.mean(du[deep]) / ref),
-                max_velocity_error=float(np.max(du[deep]) / ref)), None
+    sums = np.array([np.sum(np.abs(eta - eta_e)[deep]), np.sum(du[deep]), np.count_nonzero(deep)])
+    top = np.array([np.max(du[deep], initial=-np.inf)])
+    if comm is not None:
+        from parsw.parallel.mpi import MPI
+        total, largest = np.empty(3), np.empty(1)
+        comm.Allreduce(sums, total, op=MPI.SUM)
+        comm.Allreduce(top, largest, op=MPI.MAX)
+        sums, top = total, largest
+    n = sums[2]
+    return dict(mean_surface_error_over_z0=float(sums[0] / n / th.depth),
+                mean_velocity_error=float(sums[1] / n / ref),
+                max_velocity_error=float(top[0] / ref)), None

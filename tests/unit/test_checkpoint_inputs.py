@@ -167,7 +167,8 @@ def test_files_of_the_older_formats_are_still_read(ckpt_run, tmp_path):
     two = _edited(good, tmp_path / "two.h5", format=FORMAT_2, digest=None, inputs=None)
     assert float(check_checkpoint(two, c)["time"]) > 0
     one = _edited(good, tmp_path / "one.h5", format=FORMAT_1, digest=None, inputs=None)
-    with h5py.File(one, "r+") as f:
+    with h5py.File(one, "r+") as f:          # a file of format 1: no digests at all
+        del f["_digests"]
         f.visititems(lambda n, o: o.attrs.__delitem__("crc32")
                      if isinstance(o, h5py.Dataset) and "crc32" in o.attrs else None)
     assert float(check_checkpoint(one, c)["time"]) > 0

@@ -260,6 +260,8 @@ def test_restart_reads_checkpoints_written_before_the_volume_rename(full_run, tm
     shutil.copy(sorted((out / "checkpoints").glob("ckpt_*.h5"))[0], old)
     with h5py.File(old, "r+") as f:
         f.move("fields/volume", "fields/mass")
+        names = f["_digests/names"]            # its digest under the old name
+        names[...] = [b"fields/mass" if n == b"fields/volume" else n for n in names[...]]
     res = tmp_path / "restarted"
     assert run_case(case, res, restart_path=old, quiet=True) == 0
     _finals_equal(out / "final.h5", res / "final.h5")
