@@ -29,7 +29,8 @@ from typing import Callable
 
 import numpy as np
 
-from parsw.kernels.momentum import accel_eta, accel_variational, accel_vila, accel_vila_muscl
+from parsw.kernels.momentum import (accel_eta, accel_eta_mean, accel_variational, accel_vila,
+                                    accel_vila_muscl)
 
 Local = namedtuple("Local", "x y vx vy vol depth alpha eta b grad dh shock")
 Local.__doc__ = """Local (owned + ghost) arrays of one evaluation; eta, b, grad (the velocity
@@ -89,6 +90,11 @@ def _eta(loc, b, sl, sup, grid, num, n, ax, ay, rate):
                      num, n, ax, ay, rate)
 
 
+def _eta_mean(loc, b, sl, sup, grid, num, n, ax, ay, rate):
+    return accel_eta_mean(loc.x, loc.y, loc.vx, loc.vy, loc.vol, loc.depth, loc.eta, b, sl, sup,
+                          grid, num, n, ax, ay, rate)
+
+
 def _hybrid(loc, b, sl, sup, grid, num, n, ax, ay, rate):
     """a = (1 - theta) a_eta + theta a_vila: the eta-gradient sweep for every owned particle,
     the Vila sweep only for the pairs of those with theta > 0 (none: no second sweep)."""
@@ -131,6 +137,9 @@ FORMS = {f.name: f for f in [
                  "states at each pair's midpoint: conservative, second order where smooth "
                  "(2D Ritter: 0.071 % against 0.108 % at dx 5 m for ~30 % more time)",
                  _vila_muscl, renormalised=True, ghost_b=True, reconstruct=True),
+    MomentumForm("eta_mean", "the eta-gradient form with each pair's mean depth: exactly still "
+                 "at rest, the hydrostatic force's difference across a jump", _eta_mean,
+                 surface=True, renormalised=True),
     MomentumForm("hybrid", "the eta-gradient form, blended into Vila's conservative form with "
                  "-g grad b where a shock sensor sees a bore or a jump: exactly still at rest, "
                  "conservative across shocks", _hybrid, surface=True, renormalised=True,

@@ -4,29 +4,30 @@ contains (a bed, a front, water running up a shore or entering over dry ground),
 reason: `--dry-run` and the run's first lines say them. docs/physics.md ("Settings by scene")
 gives the evidence behind each rule.
 
-  momentum      a bed under still water (a lake, a wave's basin): eta_gradient (exactly still
-                at rest over any bed; the island's and Monai's frontier); a dam break over a
-                bed: variational; a flat 2D bed with a front: vila (the 2D dam break's
-                frontier); otherwise variational
+  momentum      a lake over a bed: eta_mean (exactly still at rest over any bed, and it holds
+                transcritical flows and hydraulic jumps: SWASHES' bumps); a solitary wave's
+                basin over a bed: eta_gradient (the conical island's frontier at fine
+                spacing); a dam break over a bed: variational; a flat 2D bed with a front: vila
+                (the 2D dam break's frontier); otherwise variational
   kernel_shape  elliptic in 2D where the cloud stretches: a dam-break front, a wave over a bed
-                (shoaling, run-up, wrapping round an island), water entering over a bed or dry
-                ground (inflow, stage or wave sides, sources, rain); circular otherwise
+                (shoaling, run-up, wrapping round an island: the conical island), a wave
+                entering through a side (Monai's valley); circular otherwise (a river fed
+                through an inflow side, sources and rain: a case that needs more says so, as
+                cases/merewether.toml and cases/valley_2d.toml do)
   redistribution every 20 steps where the kernel is elliptic by the rule above (the stretched
                 cloud parts behind fronts and run-up without it); off otherwise
 
 Only keys the file left unset are chosen; a scene's own defaults (scenes/<scene>.defaults)
 come first."""
 
-BUFFERS = ("inflow", "stage", "wave")
 REDISTRIBUTE_EVERY = 20
 
 
-def _water_enters(v, raw):
+def _wave_side(v):
+    """Whether a wave enters through a side (run-up onto a shore: Monai's valley)."""
     d = v["domain"]
     sides = [d.x_lo, d.x_hi] + ([d.y_lo, d.y_hi] if v["case"].dim == 2 else [])
-    rain = v.get("rain")
-    return (any(s in BUFFERS for s in sides) or bool(raw.get("sources"))
-            or (rain is not None and (rain.rate is not None or rain.raster is not None)))
+    return "wave" in sides
 
 
 def _stretches(v, raw):
@@ -37,9 +38,9 @@ def _stretches(v, raw):
         return True, "a dam-break front"
     if scene == "solitary" and bed:
         return True, "a wave over a bed (shoaling and run-up)"
-    if _water_enters(v, raw) and (bed or scene != "lake"):
-        return True, "water entering over a bed or dry ground"
-    return False, "no front, run-up or water entering"
+    if _wave_side(v):
+        return True, "a wave entering through a side (run-up)"
+    return False, "no dam-break front or wave running up"
 
 
 def choose(v, raw):
@@ -49,8 +50,12 @@ def choose(v, raw):
     two_d = v["case"].dim == 2
     stretch, why = _stretches(v, raw) if two_d else (False, "1D")
     scene = v["case"].scene
-    if bed and scene != "dam_break":
-        form = ("eta_gradient", "a bed with a still-water level: still water stays exactly still")
+    if bed and scene == "solitary":
+        form = ("eta_gradient", "a wave's basin over a bed: still water stays exactly still "
+                "(the conical island's frontier)")
+    elif bed and scene != "dam_break":
+        form = ("eta_mean", "a bed with a still-water level: still water stays exactly still, "
+                "jumps keep the hydrostatic force's jump condition")
     elif bed:
         form = ("variational", "a front over a bed with no still water to keep: conservative")
     elif two_d and scene == "dam_break":

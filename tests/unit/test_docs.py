@@ -58,7 +58,7 @@ def test_physics_md_has_the_sections_the_code_cites():
         assert f"**{item} " in text, item
     for ref in ("De Leffe", "Vacondio", "Vila", "SWASHES", "Bonet"):
         assert ref in text, ref
-    for form in ("variational", "vila", "eta_gradient", "vila_muscl"):
+    for form in ("variational", "vila", "eta_gradient", "vila_muscl", "eta_mean", "hybrid"):
         assert f"**{form}**" in text, form
 
 

@@ -16,14 +16,12 @@ def _stripped(name, *sections):
     return case, config.from_dict(raw, case.path)
 
 
-@pytest.mark.parametrize("name", ["conical_island.toml", "monai.toml", "dambreak_2d.toml",
-                                  "merewether.toml"])
+@pytest.mark.parametrize("name", ["conical_island.toml", "monai.toml", "dambreak_2d.toml"])
 def test_a_tuned_case_without_its_settings_is_the_same_case(name):
     tuned, bare = _stripped(name, "numerics", "redistribution")
     # the whole case equal: the same run, so the same gauge RMS at the same cost
     assert bare == tuned
-    assert {"numerics.momentum", "numerics.kernel_shape", "redistribution.every"} <= set(
-        bare.chosen) or name == "dambreak_2d.toml"
+    assert {"numerics.kernel_shape", "redistribution.every"} <= set(bare.chosen)
     for key, (value, why) in bare.chosen.items():
         section, k = key.split(".")
         assert getattr(getattr(bare, section), k) == value and why
@@ -39,6 +37,7 @@ def _case(dim, scene, extra):
     return config.from_dict(raw, "/tmp/needs.toml")
 
 
+SOURCE = {"sources": {"spring": {"center": [5.0, 5.0], "radius": 1.0, "discharge": 0.1}}}
 BEACH = {"bed": {"shapes": [{"type": "ramp", "x0": 8.0, "slope": 0.05}]}}
 
 
@@ -49,11 +48,17 @@ BEACH = {"bed": {"shapes": [{"type": "ramp", "x0": 8.0, "slope": 0.05}]}}
     (1, "solitary", {"solitary": {"depth": 0.5, "height": 0.05, "x0": 5.0}, **BEACH},
      ("eta_gradient", "circular", 0)),
     # a still lake over a bed: nothing stretches
-    (2, "lake", {"lake": {"eta": 0.5}, **BEACH}, ("eta_gradient", "circular", 0)),
-    # ... a river let in over it does
+    (2, "lake", {"lake": {"eta": 0.5}, **BEACH}, ("eta_mean", "circular", 0)),
+    # ... nor a river let in through an inflow side (the channel may be full)
     (2, "lake", {"lake": {"eta": 0.5}, **BEACH,
                  "domain": {"x_lo": "inflow"}, "boundary": {"x_lo": {"discharge": 1.0}}},
-     ("eta_gradient", "elliptic", 20)),
+     ("eta_mean", "circular", 0)),
+    # ... a wave let in over it does (an inflow side alone may feed a full channel: it does not)
+    (2, "lake", {"lake": {"eta": 0.5}, **BEACH,
+                 "domain": {"x_lo": "wave"}, "boundary": {"x_lo": {"wave": [[0.0, 0.0], [1.0, 0.1]], "level": 0.5}}},
+     ("eta_mean", "elliptic", 20)),
+    # sources and rain: the case says what it needs (cases/merewether.toml)
+    (2, "lake", {"lake": {"eta": -1.0}, **SOURCE}, ("variational", "circular", 0)),
     # dam breaks: flat 2D, flat 1D, over a bed
     (2, "dam_break", {"dam_break": {"dam_x": 5.0, "depth_upstream": 1.0}},
      ("vila", "elliptic", 20)),

@@ -1,8 +1,12 @@
-"""A hydraulic jump held in place: SWASHES' transcritical flow over a bump with a shock (type 1,
-domain 1, choice 3: q = 0.18 m^2/s in, h = 0.33 m out) reaches its steady state under the hybrid
-momentum form (parsw/forms.py), which is the eta-gradient form at rest and Vila's conservative
-form in the moving water and at the jump: the pool upstream at the depth set by the critical
-flow at the crest, the jump within two spacings of SWASHES' position."""
+"""Transcritical flows over SWASHES' bump (type 1, domain 1) reach their steady states with the
+default momentum form for a lake over a bed (eta_mean: exactly still at rest, the hydrostatic
+force's jump condition across a jump): choice 2 (no shock: q = 1.53 m^2/s in, supercritical
+out) and choice 3 (a hydraulic jump: q = 0.18 m^2/s in, h = 0.33 m out), depth L1 below 0.5 %
+and discharge L1 below 1 % (over the particles, 1 m from the sides), the jump within two
+spacings of SWASHES'. Choice 1 (subcritical) is tests/validation/test_boundaries.py's bump.
+The eta-gradient form drains choice 3's pool (0.33 - 0.38 m against 0.414 m) and its step
+collapses at t = 110 s; the hybrid form (Vila's where the water moves) holds the jump with
+depth L1 0.4 - 0.9 % (docs/physics.md 3)."""
 import numpy as np
 import pytest
 
@@ -10,18 +14,19 @@ from parsw import config
 from parsw.simulation import Simulation
 from tests.validation.test_boundaries import _swashes_steady
 
-Q = 0.18
+SPACING = 0.1
 
 
-def jump_case(form, t_end, spacing=0.1):
-    raw = {"case": {"dim": 1, "scene": "lake", "name": "jump"},
+def bump_case(q, stage, t_end, form=None):
+    raw = {"case": {"dim": 1, "scene": "lake", "name": "bump"},
            "domain": {"x": [0.0, 25.0], "x_lo": "inflow", "x_hi": "outflow"},
-           "boundary": {"x_lo": {"discharge": Q}, "x_hi": {"stage": 0.33}},
-           "lake": {"eta": 0.33},
+           "boundary": {"x_lo": {"discharge": q}, "x_hi": {"stage": stage}},
+           "lake": {"eta": stage},
            "bed": {"shapes": [{"type": "cap", "center": 10.0, "radius": 2.0, "height": 0.2}]},
-           "particles": {"spacing": spacing}, "numerics": {"momentum": form},
-           "run": {"t_end": t_end}}
-    return config.from_dict(raw, "/tmp/jump.toml")
+           "particles": {"spacing": SPACING}, "run": {"t_end": t_end}}
+    if form:
+        raw["numerics"] = {"momentum": form}
+    return config.from_dict(raw, "/tmp/bump.toml")
 
 
 def _jump_at(x, h, lo=10.5, hi=20.0, level=0.22):
@@ -35,17 +40,47 @@ def _jump_at(x, h, lo=10.5, hi=20.0, level=0.22):
     return xs[k[0]] + (level - hs[k[0]]) / (hs[k[0] + 1] - hs[k[0]]) * (xs[k[0] + 1] - xs[k[0]])
 
 
-@pytest.mark.slow      # 1,700 steps a minute of model time: ~15 s
-def test_the_hybrid_form_holds_the_hydraulic_jump_over_a_bump():
+def _errors(sim, xr, hr, q):
+    p = sim.state
+    inside = (p.x > 1.0) & (p.x < 24.0)
+    ref = np.interp(p.x[inside], xr, hr)
+    l1h = np.sum(np.abs(p.depth[inside] - ref)) / np.sum(ref)
+    l1q = np.mean(np.abs(p.depth[inside] * p.vx[inside] - q)) / q
+    return l1h, l1q
+
+
+@pytest.mark.slow      # ~15 s
+def test_the_default_form_holds_the_hydraulic_jump_over_a_bump():
     xr, hr, ur, topo = _swashes_steady(1, 1, 1, 3, 1000)
-    sim = Simulation(jump_case("hybrid", 120.0)).run()
+    case = bump_case(0.18, 0.33, 160.0)
+    assert case.numerics.momentum == "eta_mean"
+    sim = Simulation(case).run()
+    l1h, l1q = _errors(sim, xr, hr, 0.18)
+    assert l1h < 0.005, l1h                                   # measured 0.45 %
+    assert l1q < 0.01, l1q                                    # measured 0.91 %
+    p = sim.state
+    assert abs(_jump_at(p.x, p.depth) - _jump_at(xr, hr)) < 2 * SPACING    # measured 0.12 m
+    pool = np.median(p.depth[(p.x > 2.0) & (p.x < 7.0)])
+    assert pool == pytest.approx(np.interp(5.0, xr, hr), rel=2e-3)      # measured 0.07 %
+    assert abs(sim.volume_ledger()["balance"]) < 1e-12
+
+
+@pytest.mark.slow      # ~10 s
+def test_the_default_form_reaches_the_transcritical_flow_without_a_shock():
+    xr, hr, ur, topo = _swashes_steady(1, 1, 1, 2, 1000)
+    sim = Simulation(bump_case(1.53, 0.66, 80.0)).run()     # the stage holds while subcritical
+    l1h, l1q = _errors(sim, xr, hr, 1.53)
+    assert l1h < 0.005, l1h                                   # measured 0.36 %
+    assert l1q < 0.01, l1q                                    # measured 0.36 %
+
+
+@pytest.mark.slow      # ~15 s
+def test_the_hybrid_form_holds_the_hydraulic_jump_too():
+    xr, hr, ur, topo = _swashes_steady(1, 1, 1, 3, 1000)
+    sim = Simulation(bump_case(0.18, 0.33, 120.0, form="hybrid")).run()
     p = sim.state
     pool = np.median(p.depth[(p.x > 2.0) & (p.x < 7.0)])
     assert pool == pytest.approx(np.interp(5.0, xr, hr), rel=3e-3)     # measured 0.15 %
-    assert abs(_jump_at(p.x, p.depth) - _jump_at(xr, hr)) < 2 * 0.1     # measured 0.02 m
-    inside = (p.x > 1.0) & (p.x < 24.0)
-    ref = np.interp(p.x[inside], xr, hr)
-    assert np.sum(np.abs(p.depth[inside] - ref)) / np.sum(ref) < 0.01   # measured 0.43 %
-    q = p.depth[inside] * p.vx[inside]
-    assert np.mean(np.abs(q - Q)) / Q < 0.02                            # measured 1.2 %
-    assert abs(sim.volume_ledger()["balance"]) < 1e-12
+    assert abs(_jump_at(p.x, p.depth) - _jump_at(xr, hr)) < 2 * SPACING    # measured 0.02 m
+    l1h, l1q = _errors(sim, xr, hr, 0.18)
+    assert l1h < 0.01 and l1q < 0.02, (l1h, l1q)             # measured 0.43 %, 1.2 %
