@@ -586,8 +586,8 @@ def _end_of_run(case, sim, bed):
     if scene.has_errors:
         errors, prof = scene.errors(case, sim.state.as_dict(), sim.t, bed, comm=comm)
     sample = None
-    if importlib.util.find_spec("matplotlib") is not None:      # the same answer on every rank
-        sample = particle_sample(sim.state, comm, bed)
+    if case.output.picture and importlib.util.find_spec("matplotlib") is not None:
+        sample = particle_sample(sim.state, comm, bed)          # (the same answer on every rank)
     return errors, prof, sample
 
 
@@ -601,11 +601,12 @@ def _finish(case, out, comm, sim, output, n, ledger, volume0, volume1, written, 
     """Rank 0, after final.h5 is written and _end_of_run: the profile, the picture (of the
     sample), run.json and the summary lines."""
     from parsw.io.state import write_json, write_profile_csv
-    from parsw.plot import plot_dam_break, plot_flood, plot_sample
     state = out / "final.h5"
     png = out / "depth.png"
     if prof is not None:
         write_profile_csv(out / "profile.csv", prof)
+    if case.output.picture:        # (parsw.plot imports matplotlib only to draw)
+        from parsw.plot import plot_dam_break, plot_flood, plot_sample
     if sample is None:
         pictured = False
     elif prof is not None:
@@ -647,15 +648,18 @@ def _finish(case, out, comm, sim, output, n, ledger, volume0, volume1, written, 
         if ledger["inflow"] or ledger["outflow"] else ""))
     flood_h5 = out / "flood.h5"
     flood_png = out / "flood_max_depth.png"
-    flood_pictured = (case.bed.dem is not None and case.case.dim == 2 and flood_h5 in written
-                      and plot_flood(flood_png, flood_h5, "max_depth"))
+    flood_pictured = (case.output.picture and case.bed.dem is not None and case.case.dim == 2
+                      and flood_h5 in written and plot_flood(flood_png, flood_h5, "max_depth"))
     print(f"state:   {state.resolve()}")
     if prof is not None:
         print(f"profile: {(out / 'profile.csv').resolve()}")
     print(f"summary: {(out / 'run.json').resolve()}")
     for p in written:
         print(f"output:  {Path(p).resolve()}")
-    print(f"picture: {png.resolve()}" if pictured else "picture: none (matplotlib is not installed)")
+    if pictured:
+        print(f"picture: {png.resolve()}")
+    elif case.output.picture:
+        print("picture: none (matplotlib is not installed)")
     if output.gauges:
         _print_points(summary["points"])
     if flood_pictured:

@@ -231,6 +231,10 @@ SCHEMA = {
         "checkpoint_every": (nonneg, 0.0, "simulated time between checkpoints [s]; 0: none"),
         "checkpoint_keep": (int_in(1, 1000), 2, "how many of the latest checkpoints are kept"),
         "gauge_every": (nonneg, 0.0, "simulated time between gauge samples [s]; 0: every step"),
+        "picture": (boolean, False, "draw depth.png at the end of the run (and "
+                    "flood_max_depth.png over a DEM; matplotlib): off unless asked, as it costs "
+                    "more than a small run (launch/run asks; `parsw plot OUT/final.h5` draws one "
+                    "afterwards)"),
         "flood_map": (boolean, True, "flood maps on a raster: maximum depth, surface elevation, "
                       "speed, depth x speed, and the arrival time"),
         "flood_cell": (nonneg, 0.0, "flood-map raster cell [m]; 0: the DEM's own grid (with its .prj) over a "

@@ -62,7 +62,7 @@ def test_end_of_run_errors_equal_one_rank(which):
         case = CASES / "island_lake.toml"
         overrides = ["particles.spacing=0.1", "particles.hsml_max_factor=2.0", "run.t_end=0.05",
                      "output.snapshot_every=0"]
-    _both(case, d, overrides)
+    _both(case, d, overrides + ["output.picture=true"])
     if COMM.rank != 0:
         return
     par = json.loads((d / "par" / "run.json").read_text())

@@ -76,8 +76,8 @@ def test_not_toml_and_missing_file(tmp_path):
         config.load(tmp_path / "nope.toml")
 
 
-def _cli(*args, cwd):
-    env = dict(os.environ, PYTHONPATH=str(ROOT))
+def _cli(*args, cwd, env_extra=None):
+    env = dict(os.environ, PYTHONPATH=str(ROOT), **(env_extra or {}))
     return subprocess.run([sys.executable, "-m", "parsw", *args], cwd=cwd, env=env,
                           capture_output=True, text=True, timeout=120)
 
@@ -104,12 +104,20 @@ def test_cli_unwritable_output_fails_before_the_run(tmp_path):
 def test_cli_run_writes_state_profile_picture(tmp_path):
     p = write(tmp_path, GOOD.replace("spacing = 2.0", "spacing = 10.0").replace("t_end = 30.0", "t_end = 5.0"))
     out = tmp_path / "res"
-    r = _cli("run", str(p), "--out", str(out), "--quiet", cwd=tmp_path)
+    r = _cli("run", str(p), "--out", str(out), "--quiet", "--set", "output.picture=true",
+             cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     for f in ("final.h5", "profile.csv", "depth.png"):
         assert (out / f).stat().st_size > 0
     assert "picture:" in r.stdout and "L1 error of depth" in r.stdout
     assert not list(out.glob(".*tmp*"))
+    # not asked for: no picture, and matplotlib never imported (what it costs a small run)
+    bare = tmp_path / "bare"
+    r = _cli("run", str(p), "--out", str(bare), "--quiet", cwd=tmp_path,
+             env_extra={"PYTHONPROFILEIMPORTTIME": "1"})
+    assert r.returncode == 0, r.stderr
+    assert not (bare / "depth.png").exists() and "picture:" not in r.stdout
+    assert "matplotlib" not in r.stderr
     from parsw.io.state import read_state
     fields, attrs = read_state(out / "final.h5")
     assert attrs["time"] == pytest.approx(5.0)
