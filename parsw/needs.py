@@ -4,10 +4,11 @@ contains (a bed, a front, water running up a shore or entering over dry ground),
 reason: `--dry-run` and the run's first lines say them. docs/physics.md ("Settings by scene")
 gives the evidence behind each rule.
 
-  momentum      a lake over a bed: eta_mean (exactly still at rest over any bed, and it holds
-                transcritical flows and hydraulic jumps: SWASHES' bumps); a solitary wave's
-                basin over a bed: eta_gradient (the conical island's frontier at fine
-                spacing); a dam break over a bed: variational; a flat 2D bed with a front: vila
+  momentum      a wave running up over a bed (a solitary wave's basin, a lake with a wave
+                side): eta_gradient (exactly still at rest; the conical island's frontier at
+                fine spacing, Monai's checks); any other lake over a bed: eta_mean (exactly
+                still at rest, and it holds transcritical flows and hydraulic jumps: SWASHES'
+                bumps); a dam break over a bed: variational; a flat 2D bed with a front: vila
                 (the 2D dam break's frontier); otherwise variational
   kernel_shape  elliptic in 2D where the cloud stretches: a dam-break front, a wave over a bed
                 (shoaling, run-up, wrapping round an island: the conical island), a wave
@@ -50,9 +51,9 @@ def choose(v, raw):
     two_d = v["case"].dim == 2
     stretch, why = _stretches(v, raw) if two_d else (False, "1D")
     scene = v["case"].scene
-    if bed and scene == "solitary":
-        form = ("eta_gradient", "a wave's basin over a bed: still water stays exactly still "
-                "(the conical island's frontier)")
+    if bed and (scene == "solitary" or (scene == "lake" and _wave_side(v))):
+        form = ("eta_gradient", "a wave running up over a bed: still water stays exactly "
+                "still (the conical island's frontier)")
     elif bed and scene != "dam_break":
         form = ("eta_mean", "a bed with a still-water level: still water stays exactly still, "
                 "jumps keep the hydrostatic force's jump condition")

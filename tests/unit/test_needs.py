@@ -53,10 +53,11 @@ BEACH = {"bed": {"shapes": [{"type": "ramp", "x0": 8.0, "slope": 0.05}]}}
     (2, "lake", {"lake": {"eta": 0.5}, **BEACH,
                  "domain": {"x_lo": "inflow"}, "boundary": {"x_lo": {"discharge": 1.0}}},
      ("eta_mean", "circular", 0)),
-    # ... a wave let in over it does (an inflow side alone may feed a full channel: it does not)
+    # ... a wave let in over it does, and runs up as the island's (an inflow side alone may
+    # feed a full channel: it does not)
     (2, "lake", {"lake": {"eta": 0.5}, **BEACH,
                  "domain": {"x_lo": "wave"}, "boundary": {"x_lo": {"wave": [[0.0, 0.0], [1.0, 0.1]], "level": 0.5}}},
-     ("eta_mean", "elliptic", 20)),
+     ("eta_gradient", "elliptic", 20)),
     # sources and rain: the case says what it needs (cases/merewether.toml)
     (2, "lake", {"lake": {"eta": -1.0}, **SOURCE}, ("variational", "circular", 0)),
     # dam breaks: flat 2D, flat 1D, over a bed
