@@ -20,9 +20,23 @@ def rest_level(case):
     return case.lake.eta
 
 
+def _still(case):
+    """Whether the lake is left alone: no side lets water in or out, no source, no rain (else
+    its largest speed and surface deviation from the level measure nothing)."""
+    d = case.domain
+    sides = [d.x_lo, d.x_hi] + ([d.y_lo, d.y_hi] if case.case.dim == 2 else [])
+    rain = case.rain
+    fed = bool(case.sources) or (rain is not None and (rain.rate is not None
+                                                         or rain.raster is not None))
+    return not fed and not any(s in ("inflow", "stage", "wave", "outflow") for s in sides)
+
+
 def errors(case, parts, t, bed, comm=None):
-    """Still water stays still: the largest speed and surface deviation. With `comm`, parts are
-    this rank's own particles and the maxima are taken over the ranks (collective)."""
+    """Still water stays still: the largest speed and surface deviation (none where water comes
+    in or goes out: _still). With `comm`, parts are this rank's own particles and the maxima are
+    taken over the ranks (collective)."""
+    if not _still(case):
+        return {}, None
     b = bed(parts["x"], parts["y"]) if bed is not None else 0.0
     eta = parts["depth"] + b
     top = np.array([np.max(np.hypot(parts["vx"], parts["vy"]), initial=-np.inf),

@@ -87,3 +87,17 @@ def test_dry_run_says_what_was_chosen_and_why(capsys):
     out = capsys.readouterr().out
     assert "chosen for this scene: elliptic kernel (a dam-break front); redistribution every " \
            "20 steps (a dam-break front)" in out
+
+
+def test_a_fed_lake_reports_no_still_water_errors():
+    # the still-lake measures (largest speed, surface deviation from the level) say nothing of a
+    # lake that a source fills or a side drains: none reported
+    import numpy as np
+    from parsw.scenes import lake
+    parts = {"x": np.array([1.0]), "y": np.array([1.0]), "vx": np.array([0.5]),
+             "vy": np.zeros(1), "depth": np.array([0.2])}
+    fed = _case(2, "lake", {"lake": {"eta": -1.0}, **SOURCE})
+    assert lake.errors(fed, parts, 1.0, None) == ({}, None)
+    still = _case(2, "lake", {"lake": {"eta": 0.5}})
+    errs, _ = lake.errors(still, parts, 1.0, None)
+    assert errs["max_speed"] == 0.5 and abs(errs["max_surface_deviation"] - 0.3) < 1e-12
