@@ -384,8 +384,8 @@ def accel_vila(x, y, vx, vy, vol, depth, bmat, vswitch, sup, grid, num, n_owned,
 
 
 @njit
-def accel_eta(x, y, vx, vy, vol, depth, eta, bmat, vswitch, sup, grid, num, n_owned, out_ax,
-              out_ay, out_rate):
+def _eta_sweep(x, y, vx, vy, vol, depth, eta, bmat, vswitch, sup, grid, num, n_owned, mean,
+               out_ax, out_ay, out_rate):
     """Well-balanced (surface-gradient) acceleration of the owned particles, bed slope included:
 
         Dv_i/Dt = -g sum_j w_j (eta_j - eta_i) B_i grad_i W(x_ij, l_i) - sum_j m_j Pi_ij grad_i W(x_ij, l_i)
@@ -393,7 +393,8 @@ def accel_eta(x, y, vx, vy, vol, depth, eta, bmat, vswitch, sup, grid, num, n_ow
     with eta = h + b, w_j = m_j / h_j and the renormalisation B_i (renormalise): exact
     (zero) for still water over any bed, first-order consistent for -g grad eta (physics.md 3, the
     lake-at-rest-exact alternative). Not pairwise antisymmetric: momentum is conserved only to the
-    accuracy of the gradient. Gather form over each owned particle's own support. Returns pairs."""
+    accuracy of the gradient. Gather form over each owned particle's own support. With `mean`,
+    each term is weighted by h_ij / h_i, h_ij = (h_i + h_j) / 2 (accel_eta_mean). Returns pairs."""
     kind, dim, g = num.kind, num.dim, num.g
     npairs = 0
     visc = num.visc_alpha != 0.0 or num.visc_beta != 0.0
@@ -431,6 +432,8 @@ def accel_eta(x, y, vx, vy, vol, depth, eta, bmat, vswitch, sup, grid, num, n_ow
                 gx = gw * ex
                 gy = gw * ey
                 de = (eta[j] - eta[i]) * vol[j] / depth[j]
+                if mean:               # h_ij / h_i
+                    de *= 0.5 + 0.5 * depth[j] / depth[i]
                 sx += de * gx
                 sy += de * gy
                 rate += vol[j] * ((vx[i] - vx[j]) * gx + (vy[i] - vy[j]) * gy)
@@ -454,76 +457,28 @@ def accel_eta(x, y, vx, vy, vol, depth, eta, bmat, vswitch, sup, grid, num, n_ow
 
 
 @njit
+def accel_eta(x, y, vx, vy, vol, depth, eta, bmat, vswitch, sup, grid, num, n_owned, out_ax,
+              out_ay, out_rate):
+    """The eta-gradient form (_eta_sweep's formula). Returns pairs."""
+    return _eta_sweep(x, y, vx, vy, vol, depth, eta, bmat, vswitch, sup, grid, num, n_owned,
+                      False, out_ax, out_ay, out_rate)
+
+
+@njit
 def accel_eta_mean(x, y, vx, vy, vol, depth, eta, bmat, vswitch, sup, grid, num, n_owned,
                    out_ax, out_ay, out_rate):
-    """The eta-gradient form with the pair's mean depth (accel_eta's sweep, each pair's
+    """The eta-gradient form with the pair's mean depth (_eta_sweep with mean: each pair's
     surface difference weighted by h_ij / h_i, h_ij = (h_i + h_j) / 2):
 
         Dv_i/Dt = -(g / h_i) sum_j w_j h_ij (eta_j - eta_i) B_i grad_i W(x_ij, l_i) - viscosity
 
-    Zero for still water over any bed (eta_j = eta_i), as the eta-gradient form; on a flat bed
-    g h_ij (h_j - h_i) = (g / 2) (h_j^2 - h_i^2), the difference of the hydrostatic force, so a
-    jump has the momentum jump condition of g h^2 / 2 (the eta-gradient form's g h_i (h_j - h_i)
-    differs from it by g (h_j - h_i)^2 / 2); over a bed the rest is the centred bed term
-    g h_ij (b_j - b_i) (the hydrostatic balance of Audusse et al. 2004 and of the pre-balanced
-    forms, written for particle pairs). Returns pairs."""
-    kind, dim, g = num.kind, num.dim, num.g
-    npairs = 0
-    visc = num.visc_alpha != 0.0 or num.visc_beta != 0.0
-    hsml = sup.hsml
-    inv_l, dscale = _grad_factors(hsml, kind, dim, n_owned)
-    ny, start, index = grid.ny, grid.start, grid.index
-    bx, by, minv, aniso = sup.bx, sup.by, sup.minv, sup.aniso
-    for i in range(n_owned):
-        li = hsml[i]
-        bxi = bx[i]
-        byi = by[i]
-        cx0, cx1, cy0, cy1 = box_cells(grid, x[i], y[i], bxi, byi)
-        ci = np.sqrt(g * depth[i])
-        sx = 0.0
-        sy = 0.0
-        vxs = 0.0
-        vys = 0.0
-        rate = 0.0
-        for cx in range(cx0, cx1 + 1):
-            for kk in range(start[cx * ny + cy0], start[cx * ny + cy1 + 1]):
-                j = index[kk]
-                if j == i:
-                    continue
-                dx = x[i] - x[j]
-                if abs(dx) >= bxi:
-                    continue
-                dy = y[i] - y[j]
-                if abs(dy) >= byi:
-                    continue
-                r, ex, ey = stretch(dx, dy, minv, i, aniso)
-                if r >= 2.0 * li or r == 0.0:
-                    continue
-                npairs += 1
-                gw = dscale[i] * kernel_df(kind, dim, r * inv_l[i]) / r
-                gx = gw * ex
-                gy = gw * ey
-                de = (eta[j] - eta[i]) * vol[j] / depth[j] * (0.5 + 0.5 * depth[j] / depth[i])
-                sx += de * gx
-                sy += de * gy
-                rate += vol[j] * ((vx[i] - vx[j]) * gx + (vy[i] - vy[j]) * gy)
-                if visc:
-                    lj = hsml[j]
-                    dvx = vx[i] - vx[j]
-                    dvy = vy[i] - vy[j]
-                    r2 = dx * dx + dy * dy
-                    cij = 0.5 * (ci + np.sqrt(g * depth[j]))
-                    pij = viscosity_pi(dx, dy, dvx, dvy, r2, 0.5 * (li + lj), cij,
-                                       0.5 * (depth[i] + depth[j]),
-                                       pair_alpha(num, vswitch[i], vswitch[j], dx, dy, dvx, dvy,
-                                                  r2, cij),
-                                       num.visc_beta, num.visc_eps)
-                    vxs += vol[j] * pij * gx
-                    vys += vol[j] * pij * gy
-        out_ax[i] = -g * (bmat[i, 0] * sx + bmat[i, 1] * sy) - vxs
-        out_ay[i] = -g * (bmat[i, 2] * sx + bmat[i, 3] * sy) - vys
-        out_rate[i] = rate
-    return npairs
+    Zero for still water over any bed (eta_j = eta_i); on a flat bed g h_ij (h_j - h_i) =
+    (g / 2) (h_j^2 - h_i^2), the difference of the hydrostatic force, so a jump has the momentum
+    jump condition of g h^2 / 2 (the eta-gradient form's g h_i (h_j - h_i) differs from it by
+    g (h_j - h_i)^2 / 2); over a bed the rest is the centred bed term g h_ij (b_j - b_i) (the
+    hydrostatic balance of Audusse et al. 2004, written for particle pairs). Returns pairs."""
+    return _eta_sweep(x, y, vx, vy, vol, depth, eta, bmat, vswitch, sup, grid, num, n_owned,
+                      True, out_ax, out_ay, out_rate)
 
 
 @njit
