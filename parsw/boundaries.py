@@ -1,6 +1,6 @@
 """Boundaries: the sides of the domain and the interior obstacles. Each side is one object of a
 small set of kinds, owning everything that kind of side does: the images or buffer particles it
-adds to the ghosts (Domain.ghost_plan asks it), what it does to particles after a step
+adds to the ghosts (parallel/ghosts.py asks it), what it does to particles after a step
 (reflection off a wall, the periodic wrap, particles entering from a buffer or leaving through
 an open side), how it reads in sampling (walls: mirror images) and its share of the volume
 ledger.
@@ -46,6 +46,8 @@ Sides come from `[domain] x_lo, x_hi` and, in 2D, `y_lo, y_hi` (or `y_sides` for
 buffer sides' values from `[boundary.<side>]` tables (parsw/config.py)."""
 import numpy as np
 
+from parsw import images
+
 SKIN = 0.1          # as physics.SKIN: the buffer is deep enough for l up to 2 l0 (1 + SKIN)
 RELAX = 4.0         # the fluid within RELAX l0 (two kernel supports) of a buffer side is relaxed to the face state
 PROBE = 2.0         # the interior state is read PROBE l0 (and half a spacing) inside a buffer side
@@ -60,8 +62,13 @@ class Side:
         self.axis, self.end, self.at = axis, end, float(at)
 
     def image_group(self, width):
-        """(axis, kind, offset, select) of the images this side adds to ghosts `width` deep, or
-        None: select(x, y) -> the indices of the local particles to image (halo.GhostPlan)."""
+        """(image, select) of the images this side adds to ghosts `width` deep, or None: image
+        the parsw.images.Image that transforms every field, select(x, y) -> the indices of the
+        local particles it images (parallel/ghosts.py)."""
+        return None
+
+    def image(self):
+        """This side's image transform (None: it makes no images)."""
         return None
 
     def reflect(self, p, gap):
@@ -73,7 +80,8 @@ class Side:
     @staticmethod
     def sample_images(pts, axis, end, lo, hi, cell):
         """Images this kind of side adds in point sampling (parsw/sampling.py) to the points
-        pts = [source index, x, y, sign of vx, sign of vy] within `cell` of it: none."""
+        pts = [source index, x, y, sign of vx, sign of vy(, inverse metric)] within `cell` of
+        it: none."""
         return pts
 
 
@@ -88,20 +96,23 @@ class Wall(Side):
     than the wall gap (a particle pressed on its own image would see h ~ (C / d)^d diverge)."""
     kind = "wall"
 
+    def image(self):
+        return images.Wall(self.axis, self.at)
+
     def image_group(self, width):
         at, axis = self.at, self.axis
         if self.end == 0:
-            return axis, "wall", at, lambda a, b: np.flatnonzero((a, b)[axis] < at + width)
-        return axis, "wall", at, lambda a, b: np.flatnonzero((a, b)[axis] > at - width)
+            return self.image(), lambda a, b: np.flatnonzero((a, b)[axis] < at + width)
+        return self.image(), lambda a, b: np.flatnonzero((a, b)[axis] > at - width)
 
     @staticmethod
     def sample_images(pts, axis, end, lo, hi, cell):
-        """Mirror images (the normal velocity's sign flipped): a gauge by a wall reads the full
-        depth, not the half-support sum."""
+        """Mirror images (the wall's image: the normal velocity's sign flipped): a gauge by a
+        wall reads the full depth, not the half-support sum."""
         at = (lo, hi)[end]
         a = pts[1 + axis]
         near = np.flatnonzero(a < at + cell) if end == 0 else np.flatnonzero(a > at - cell)
-        return _images(pts, axis, near, 2.0 * at - a[near], True)
+        return _images(pts, near, images.Wall(axis, at))
 
     def reflect(self, p, gap):
         """A particle that ended a step closer than `gap` (a quarter of the initial spacing;
@@ -132,13 +143,15 @@ class Periodic(Side):
         self.lo, self.hi = float(lo), float(hi)
         self.period = self.hi - self.lo
 
+    def image(self):
+        """The images of the particles by this side: the partner's side, across the period."""
+        return images.Shift(self.axis, self.period if self.end == 0 else -self.period)
+
     def image_group(self, width):
         lo, hi, axis = self.lo, self.hi, self.axis
         if self.end == 0:
-            return axis, "periodic", self.period, \
-                lambda a, b: np.flatnonzero((a, b)[axis] < lo + width)
-        return axis, "periodic", -self.period, \
-            lambda a, b: np.flatnonzero((a, b)[axis] >= hi - width)
+            return self.image(), lambda a, b: np.flatnonzero((a, b)[axis] < lo + width)
+        return self.image(), lambda a, b: np.flatnonzero((a, b)[axis] >= hi - width)
 
     @staticmethod
     def sample_images(pts, axis, end, lo, hi, cell):
@@ -148,8 +161,8 @@ class Periodic(Side):
         a = pts[1 + axis]
         period = hi - lo
         near_lo, near_hi = np.flatnonzero(a < lo + cell), np.flatnonzero(a > hi - cell)
-        pts = _images(pts, axis, near_lo, a[near_lo] + period, False)
-        return _images(pts, axis, near_hi, a[near_hi] - period, False)
+        pts = _images(pts, near_lo, images.Shift(axis, period))
+        return _images(pts, near_hi, images.Shift(axis, -period))
 
     def wrap(self, p):
         if self.end == 0:                 # once per pair
@@ -157,15 +170,14 @@ class Periodic(Side):
             setattr(p, pos, self.lo + np.mod(getattr(p, pos) - self.lo, self.period))
 
 
-def _images(pts, axis, near, moved, flip):
-    """pts = [source index, x, y, sx, sy] with images of the entries `near` appended: coordinate
-    `axis` replaced by `moved`, the sign of that velocity component flipped when `flip`."""
-    out = [np.concatenate([a, a[near]]) for a in pts]
-    n = pts[0].size
-    out[1 + axis][n:] = moved
-    if flip:
-        out[3 + axis][n:] *= -1.0
-    return out
+def _images(pts, near, image):
+    """pts = [source index, x, y, sx, sy(, minv)] with the images of the entries `near`
+    appended: their positions, their velocity signs (sx, sy: a vector) and, where given, their
+    kernels' inverse metrics (minv, (n, 3) rows xx, xy, yy) transformed by `image`."""
+    ix, iy = image.positions(pts[1][near], pts[2][near])
+    sx, sy = image.vectors(pts[3][near], pts[4][near])
+    new = [pts[0][near], ix, iy, sx, sy] + ([image.matrices(pts[5][near])] if len(pts) > 5 else [])
+    return [np.concatenate([a, b]) for a, b in zip(pts, new)]
 
 
 def sampling_images(case, pts, cell):
@@ -730,9 +742,6 @@ class Boundaries:
         self.gap = gap
         self.case = None
         self._probe_bed = None          # the bed at the buffer sides' probe lines (update)
-        # the ranks of the first and the last strip that holds particles (the low and the high
-        # end strip: Domain sets them; None: 0 and the last rank)
-        self.holders = None
 
     @property
     def sides(self):
@@ -765,36 +774,6 @@ class Boundaries:
     def across(self, axis):
         """Whether the axis has sides (a 1D channel has none in y)."""
         return (self.x_lo if axis == 0 else self.y_lo) is not None
-
-    def _holds(self, side, rank, size, strip_axis=0):
-        """Whether this rank holds a side: one across the strips' axis only on its end strip
-        (`holders`), one along it on every strip."""
-        if side.axis != strip_axis:
-            return True
-        first, last = self.holders or (0, size - 1)
-        return rank == (first if side.end == 0 else last)
-
-    def image_groups(self, rank, size, width, strip_axis=0):
-        """The boundary image groups this rank adds to its ghosts, in order: the sides across the
-        strips' axis it holds (the low one on the first strip, the high one on the last;
-        periodic images only on a single rank, the ring of strips does it otherwise), then the
-        sides along it (every strip)."""
-        groups = []
-        ends = (self.x_lo, self.x_hi) if strip_axis == 0 else (self.y_lo, self.y_hi)
-        along = (self.y_lo, self.y_hi) if strip_axis == 0 else (self.x_lo, self.x_hi)
-        first, last = self.holders or (0, size - 1)
-        for side in ends:
-            if side is None:
-                continue
-            holds = rank == (first if side.end == 0 else last)
-            if side.kind == "periodic":
-                holds = first == last == rank
-            if holds and (g := side.image_group(width)) is not None:
-                groups.append(g)
-        for side in along:
-            if side is not None and (g := side.image_group(width)) is not None:
-                groups.append(g)
-        return groups
 
     def confine(self, p):
         """After a step: walls reflect, obstacles push out the particles in or too close to them,
@@ -852,24 +831,18 @@ class Boundaries:
         over [t, t_end] when no water limits it yet (inf: none will come)."""
         return min((s.coming_time(t, t_end) for s in self.buffers), default=np.inf)
 
-    def buffer_rows(self, rank, size, lo, hi, width, strip_axis=0):
-        """The buffer particles this rank adds to its local arrays (Buffer or None); lo, hi: its
-        strip along strip_axis (finite ends for the end strips)."""
-        if not self.buffers:
-            return None
-        return Buffer.join([b for s in self.buffers if self._holds(s, rank, size, strip_axis)
-                            and (b := s.buffer(lo, hi, width, strip_axis)) is not None])
-
-    def update(self, p, bed_at, t, comm, bed_points=None):
+    def update(self, p, bed_at, t, sample, share, bed_points=None):
         """The buffer state of every buffer side at time t from the fluid next to it (collective:
-        one sum of interpolation sums over the ranks, the result broadcast from rank 0 so that
+        one sum of interpolation sums over the ranks, the result shared from rank 0 so that
         every rank holds the same state). bed_at(x, y): the (corrected) bed elevation, which
         with the depth gives the owned particles' surface elevation; bed_points(x, y): the
-        same at the probe lines, given alike on every rank (collective, read once)."""
+        same at the probe lines, given alike on every rank (collective, read once);
+        sample(p, px, py, eta, bed): (depth, vx, vy, eta) at the points from every rank's
+        particles p (sampling.interpolate_global, the surface capped); share(a): a float array
+        broadcast in place from rank 0."""
         sides = self.buffers
         if not sides:
             return
-        from parsw.sampling import interpolate_global
         # only the particles that can reach a probe line (the sums cost O(particles) otherwise)
         if p.n:
             w = 2.0 * float(p.hsml.max()) * (1.0 if self.case.case.dim == 1 or
@@ -888,8 +861,7 @@ class Boundaries:
             self._probe_bed = (bed_points or bed_at)(px, py)
         # the surface past the water's edge no higher than the water's own (sampling.py): a
         # column beyond a shoreline on a rising bank reads dry, not the kernel's tail as depth
-        h, u, v, e = interpolate_global(self.case, comm, p, px, py, eta, self._probe_bed,
-                                        capped=True)
+        h, u, v, e = sample(p, px, py, eta, self._probe_bed)
         states, k = [], 0
         for s in sides:
             n = s.tang.size
@@ -902,7 +874,7 @@ class Boundaries:
             ti = np.where(wet, ut, 0.0) if s.dim == 2 else np.zeros(n)
             states.append(np.column_stack(s.target(t, hi, vi, ti)))
         flat = np.ascontiguousarray(np.concatenate(states))
-        comm.Bcast(flat, root=0)
+        share(flat)
         k = 0
         for s in sides:
             n = s.tang.size
@@ -910,7 +882,7 @@ class Boundaries:
             s.refill()                    # rows where a column got wet (and at the start)
             k += n
 
-    def exchange(self, fields, dt, rank, size, edges, next_gid, comm, strip_axis=0, time=None):
+    def exchange(self, fields, dt, next_gid, strips, time=None):
         """Water through the buffer sides over a step of dt (collective). Owned particles (the
         dict of fields that migrates) that crossed a buffer side outwards leave the fluid and
         join that side's buffer (booked as volume out; every rank's leavers are gathered so
@@ -921,9 +893,10 @@ class Boundaries:
         inflow's discharge: BufferSide.due over the step [time, time + dt]) gives its
         entering rows exactly that volume, any not yet carried waiting for the next rows
         (BufferSide.carry). Returns (fields, particles created over all ranks, volume in,
-        volume out) (the volumes this rank's)."""
-        from parsw.parallel.strips import owner_of
+        volume out) (the volumes this rank's). strips: the Domain (its axis, allgather, which
+        sides this rank holds and which places it owns)."""
         sides = self.buffers
+        strip_axis = strips.axis
         x, y = fields["x"], fields["y"]
         for s in sides:
             s.relax(fields)
@@ -939,8 +912,8 @@ class Boundaries:
         if gone.any():
             keep = ~gone
             fields = {k: a[keep] for k, a in fields.items()}
-        if size > 1:
-            every = comm.allgather(lefts)
+        if strips.size > 1:
+            every = strips.comm.allgather(lefts)
             lefts = [np.concatenate([r[k] for r in every]) for k in range(len(sides))]
         new, n_created = [], 0
         for s, lv in zip(sides, lefts):
@@ -953,8 +926,8 @@ class Boundaries:
             order = np.arange(n_created, n_created + n)
             n_created += n
             px, py = s.place(-come["s"], come["t"])
-            mine = (np.full(n, self._holds(s, rank, size, strip_axis)) if s.axis == strip_axis
-                    else owner_of(px if strip_axis == 0 else py, edges) == rank)
+            mine = (np.full(n, strips.holds(s)) if s.axis == strip_axis
+                    else strips.owns(px if strip_axis == 0 else py))
             if mine.any():
                 new.append((s, {k: v[mine] for k, v in come.items()}, px[mine], py[mine],
                             next_gid + order[mine]))

@@ -9,7 +9,8 @@ No particle enters an obstacle: one that ended a step inside it, or closer than 
 its edge, is reflected about the line the gap off the nearest edge (as at the domain walls).
 The initial lattice and every redistribution put no particle inside an obstacle.
 
-Geometry only (numpy): the Domain makes the images, the Simulation pushes particles out.
+Geometry only (numpy): the ghost layer makes the images (parsw/images.py: Mirror, one per edge
+line), the Simulation pushes particles out.
 Obstacles thinner than a kernel support (2 l) let the water on both sides see each other."""
 import numpy as np
 
@@ -26,14 +27,6 @@ def inside_polygon(v, x, y):
             inside ^= cross & (x < xc)
             xj, yj = xi, yi
     return inside
-
-
-def mirror(line, x, y):
-    """Image of points (x, y) across the line through (ax, ay) with unit normal (nx, ny):
-    p' = p - 2 ((p - a).n) n."""
-    ax, ay, nx, ny = line
-    d = (x - ax) * nx + (y - ay) * ny
-    return x - 2.0 * d * nx, y - 2.0 * d * ny
 
 
 class Obstacles:

@@ -20,10 +20,8 @@ from parsw.kernels.neighbours import fit_cell, make_grid
 from parsw.kernels.records import Sph, make_support
 from parsw.kernels.smoothing import KERNEL_IDS
 from parsw.lattice import hsml_cap, hsml_floor, initial_hsml
+from parsw.parallel.ghosts import SKIN
 
-SKIN = 0.1          # ghosts reach 2 (1 + SKIN) l (l_max, or the largest l near a strip edge):
-                    # l may grow 10 % in a solve without a rebuild
-MAX_NARROW_ROUNDS = 20   # rebuilds with narrowed halos before a solve falls back to the full width
 CELL_QUANTILE = 0.9  # cells are CELL_SCALE (1 + SKIN) l_q wide, l_q this quantile of this rank's
 CELL_SCALE = 0.7     # own l: a support box (half-width 2 l) spans 5-7 cells a side, so it overlaps
                      # little more than itself (2.2 l cells: 30 % fewer candidates than 0.77 l
@@ -69,7 +67,6 @@ class ShallowWater:
                        float(v.eps), float(v.switch_pair) if v.switch != "off" else 0.0)
         self.lmax = None
         self.cost = None          # per owned particle, (depth terms, neighbours) of the last solve
-        self.narrow_halo = True   # halos at the strip edges from the particles near them (solve)
         self.dlnh = None          # d ln h / dt of the owned particles at the last evaluation
         self.stats = dict(evaluations=0, depth_s=0.0, force_s=0.0, ghost_s=0.0, renorm_s=0.0, pairs=0,
                           ghosts=0, rebuilds=0, edge_holds=0, nr_iter_max=0, nr_iterations=0, solves=0,
@@ -95,17 +92,17 @@ class ShallowWater:
 
     def drift(self, p):
         """How far owned particles are outside this strip (and the range across it): ghost width
-        margin."""
-        if p.n == 0:
-            return 0.0
-        dom = self.domain
-        lo, hi = dom.bounds()      # (on a ring the end strips end at the period)
-        s, c = (p.x, p.y) if dom.axis == 0 else (p.y, p.x)
-        d = max(0.0, float(lo - s.min()), float(s.max() - hi))
-        cross = dom.cross_range()
-        if cross is not None:
-            d = max(d, float(cross[0] - c.min()), float(c.max() - cross[1]))
-        return d
+        margin (GhostLayer.drift)."""
+        return self.domain.ghosts.drift(p.x, p.y)
+
+    @property
+    def narrow_halo(self):
+        """Halos at the strip edges from the particles near them (GhostLayer.narrow)."""
+        return self.domain.ghosts.narrow
+
+    @narrow_halo.setter
+    def narrow_halo(self, on):
+        self.domain.ghosts.narrow = bool(on)
 
     def switch(self, p, compression):
         """Per-particle viscosity switch s in [0, 1] (alpha_ij = alpha (s_i + s_j) / 2) of
@@ -145,60 +142,33 @@ class ShallowWater:
         particles (updates p.depth, p.hsml, p.alpha), from the guess after dt since the last
         evaluation. Returns what the force sweep needs.
 
-        Every support may grow by the skin in the solve without a rebuild: the smoothing length
-        is capped (solve_depth's hsml_reach, on l a_max) at reach = (1 + SKIN) l_max of this rank
-        (the boundary images and the y direction are that deep), and with narrow_halo at the
-        strip edges by Domain.halo_limits: the halo at an edge is 2 (1 + SKIN) times the largest
-        l a_max of the particles of both strips whose supports (with the skin) cross it
-        (Domain.near_widths) + drift, not the strips' whole l_max, and each particle's support
-        may reach the end of the ghosts beyond the edge if it is sent, else not across the edge.
-        A particle held at its cap below hsml_max widens what held it and the solve is done
-        again: l_max of this rank (x 1.4), or the halo wanted at that edge (x 1.4, from at least
-        the held support; at most the full width of l_max, where the edge's limits are no
-        tighter than reach and only l_max can hold; after MAX_NARROW_ROUNDS the full widths).
-        With obstacles the halos keep the full width, as before: a mirror image across an
-        obstacle edge can be nearer to a particle than its source is, and the halo rule bounds
-        the sources' distances in x only."""
+        Every support may grow by the skin in the solve without a rebuild: the ghost layer
+        (parallel/ghosts.py) bounds each l a_max (solve_depth's hsml_reach) by how far its
+        ghosts reach, and a particle held at that bound below hsml_max is told back to it,
+        which widens what held it; the solve is then done again."""
         dom = self.domain
+        layer = dom.ghosts
         guess = self.guess(p, dt)
         st = self.stats
         st["evaluations"] += 1
         minv, amax = self.shape(p.metric()) if self.aniso else self.circle(p.n)
         # the largest semi-axis here, from the last solve (or carried by migrated particles)
-        self.lmax = float((p.hsml * amax).max()) if p.n else 0.0
         lq = float(np.quantile(p.hsml * amax, CELL_QUANTILE)) if p.n else 0.0
         if not lq > 0.0:               # no water here yet (a dry start, water to come in)
             lq = self.l0
         cell = CELL_SCALE * (1.0 + SKIN) * lq
-        drift = dom.max(self.drift(p))
-        narrow = self.narrow_halo and not dom.obstacles and dom.size > 1
-        along = dom.along(p.x, p.y)           # the coordinate along the strips' axis
-        near = list(dom.near_widths(along, np.minimum(p.hsml * amax * (1.0 + SKIN), self.cap),
-                                    drift)) if narrow else None
+        layer.begin(p.x, p.y, p.hsml * amax, self.cap, st)
         held = np.zeros(p.n, np.bool_)
         cost = np.empty((p.n, 2), np.int64)
-        rounds = 0
         while True:
             t0 = time.perf_counter()
-            reach = min(self.lmax * (1.0 + SKIN), self.cap)
-            over = dom.overreach(along, np.minimum(p.hsml * amax * (1.0 + SKIN), self.cap))
-            plan, xl, yl, ml, cl = dom.ghost_plan(p.x, p.y, 2.0 * reach, drift,
-                                                  (p.volume, "s", "volume"),
-                                                  (p.hsml_coef, "s", "hsml_coef"), near=near,
-                                                  over=over)
-            if near is not None:
-                left, right = dom.halo_limits(plan, along, drift)
-                edge = np.minimum(left, right)
-                # bound by an edge where tighter than reach (beyond round-off: at the full width
-                # the limits equal reach up to it, and a hold there is l_max's)
-                bound = edge < reach * (1.0 - 1e-9)
-                cap_i = np.where(bound, edge, reach)
-            else:
-                cap_i = reach
+            plan, xl, yl, (ml, cl), limit = layer.build(p.x, p.y, p.hsml * amax,
+                                                        (p.volume, "s", "volume"),
+                                                        (p.hsml_coef, "s", "hsml_coef"))
             grid = make_grid(xl, yl, fit_cell(cell, xl, yl))
             t1 = time.perf_counter()
             worst, nfail, nheld, iters = solve_depth(xl, yl, ml, cl, guess, p.n, self.kind, self.dim,
-                                              self.tol, self.maxiter, self.cap, cap_i, minv, amax,
+                                              self.tol, self.maxiter, self.cap, limit, minv, amax,
                                               self.aniso, grid, p.depth, p.hsml, p.alpha,
                                               self.floor, held, cost)
             t2 = time.perf_counter()
@@ -206,22 +176,9 @@ class ShallowWater:
             st["depth_s"] += t2 - t1
             st["nr_iterations"] += iters
             st["solves"] += p.n
-            if not dom.any(nheld > 0):
+            if not layer.held(held, nheld):
                 break
-            st["rebuilds"] += 1
-            rounds += 1
-            if nheld > 0:
-                by_edge = held & bound if near is not None else np.zeros(p.n, np.bool_)
-                if (held & ~by_edge).any():
-                    self.lmax = min(self.lmax * (1.0 + 4 * SKIN), self.cap)
-                if by_edge.any():
-                    for k, side in ((0, by_edge & (left <= right)), (1, by_edge & (left > right))):
-                        if side.any():
-                            want = max(near[k], 2.0 * float(cap_i[side].max()))
-                            near[k] = min(want * (1.0 + 4 * SKIN), 2.0 * self.cap)
-                            st["edge_holds"] += 1
-            if near is not None and rounds >= MAX_NARROW_ROUNDS:
-                near = None            # (never seen) the full widths: the loop of l_max alone
+        self.lmax = layer.lmax
         self.cell = grid.cell
         self.cost = cost
         st["depth_terms"] += int(cost[:, 0].sum())

@@ -31,11 +31,11 @@ def local_sums(case, parts, px, py, extra=None):
     else:
         minv, amax = np.empty((0, 3)), np.ones(x.size)
     cell = 2.0 * float((get("hsml") * amax).max())
-    pts = [np.arange(x.size), x, y, np.ones(x.size), np.ones(x.size)]
-    idx, x, y, sx, sy = sampling_images(case, pts, cell)
-    if aniso:                 # a mirror image's kernel is mirrored: M^-1 xy changes sign
-        minv = minv[idx].copy()
-        minv[:, 1] *= sx * sy
+    pts = [np.arange(x.size), x, y, np.ones(x.size), np.ones(x.size)] + ([minv] if aniso else [])
+    # (an image's kernel is the image of its source's: its inverse metric transformed too)
+    idx, x, y, sx, sy, *rest = sampling_images(case, pts, cell)
+    if aniso:
+        minv = np.ascontiguousarray(rest[0])
     grid = make_grid(x, y, cell)
     point_sums(np.ascontiguousarray(px, dtype=float), np.ascontiguousarray(py, dtype=float), x, y,
                sx * get("vx")[idx], sy * get("vy")[idx], get("volume")[idx], get("depth")[idx],

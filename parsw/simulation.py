@@ -12,8 +12,10 @@ from parsw.parallel.domain import DecompositionError, Domain
 from parsw.parallel.initial import strip_particles
 from parsw.parallel.strips import owner_of
 from parsw.particles import FIELDS, Particles
-from parsw.physics import SKIN, DepthSolveError, ShallowWater
+from parsw.parallel.ghosts import SKIN
+from parsw.physics import DepthSolveError, ShallowWater
 from parsw.redistribution import Redistribution
+from parsw.sampling import interpolate_global
 from parsw.scenes import rest_level, rest_particles
 from parsw.sources import feeds_of
 
@@ -164,7 +166,11 @@ class Simulation:
         bnd = self.domain.boundaries
         if bnd.buffers:
             p, ph = self.state, self.physics
-            bnd.update(p, ph.bed_at, self.t, self.domain.comm, self.bed_points)
+            comm = self.domain.comm
+            bnd.update(p, ph.bed_at, self.t,
+                       lambda q, px, py, eta, bed: interpolate_global(self.case, comm, q, px, py,
+                                                                      eta, bed, capped=True),
+                       lambda a: comm.Bcast(a, root=0), self.bed_points)
 
     def water_state(self):
         """What a checkpoint carries of the water through the sides (collective): the buffer
@@ -437,8 +443,7 @@ class Simulation:
         carried = self._carry(p, acc)
         if dom.boundaries.buffers:              # water entering and leaving through the sides
             carried, created, v_in, v_out = dom.boundaries.exchange(
-                carried, dt, dom.rank, dom.size, dom.edges, self.next_gid, dom.comm, dom.axis,
-                time=self.t)
+                carried, dt, self.next_gid, dom, time=self.t)
             self.next_gid += created
             self.ledger["inflow"] += v_in
             self.ledger["outflow"] += v_out
@@ -489,9 +494,9 @@ class Simulation:
             need = self._ghost_width()
             if widen:        # wide enough for the layer as it grows: half again the last one,
                 # and the end strips for the supports reaching into them from beside
-                need = max(need, 1.5 * float(dom.last_halo.max()))
-                if dom.last_over is not None:
-                    need = max(need, 1.5 * max(dom.last_over))
+                need = max(need, 1.5 * float(dom.ghosts.last_halo.max()))
+                if dom.ghosts.last_over is not None:
+                    need = max(need, 1.5 * max(dom.ghosts.last_over))
             carried = dom.rebalance(carried, dom.along(p.x, p.y), weights=work, min_width=need)
             p = Particles.from_dict(carried)
             ph.dlnh = carried.get("_dlnh")
@@ -637,7 +642,7 @@ class Simulation:
         ph = self.physics
         lmax = self.domain.max(ph.lmax if ph.lmax is not None else 0.0)
         width = 1.25 * 2.0 * min(lmax * (1.0 + SKIN), ph.cap)
-        # near an obstacle the halo is the layer plus twice the image depth (Domain.edge_widths)
+        # near an obstacle the halo is the layer plus twice the image depth (GhostLayer.edge_widths)
         return 3.0 * width if self.domain.obstacles else width
 
     def work_imbalance(self):

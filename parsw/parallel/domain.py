@@ -1,26 +1,18 @@
 """The Domain: an MPI communicator, the strip edges along one axis (x, or y: [parallel] axis) and
-the boundaries; it builds ghost plans, migrates particles between strips and does the global
-reductions. Its methods that take one coordinate (near_widths, halo_limits, migrate, rebalance,
-the edges) take the coordinate along the strips' axis (`along`).
+the boundaries; it migrates particles between strips, rebalances them and does the global
+reductions; its ghost layer (parallel/ghosts.py: Domain.ghosts) builds the ghost plans. Its
+methods that take one coordinate (migrate, rebalance, the edges) take the coordinate along the
+strips' axis (`along`).
 
 A serial run is a 1-rank communicator on the same code path: it has no neighbour strips, and
 its ghosts are only the boundary images."""
 import numpy as np
 from parsw.parallel.mpi import MPI
 
-from parsw.obstacles import mirror
+from parsw.boundaries import Boundaries, Open
+from parsw.parallel.ghosts import GhostLayer
 from parsw.parallel.halo import GhostPlan
-from parsw.parallel.strips import owner_of
-
-
-class DecompositionError(RuntimeError):
-    """The decomposition cannot serve the run (strips narrower than the interaction range, ...).
-    width: the ghost layer or support range [m] that did not fit in a strip (None where the
-    strips' widths are not the cause): strips at least that wide would serve it."""
-
-    def __init__(self, message, width=None):
-        super().__init__(message)
-        self.width = width
+from parsw.parallel.strips import DecompositionError, owner_of
 
 
 # rebalancing's histogram of the work (and count) along the strips: the coarse bins over the
@@ -50,7 +42,6 @@ class Domain:
         if self.edges.size != self.size + 1:
             raise DecompositionError(f"{self.edges.size} strip edges for {self.size} ranks")
         if boundaries is None:
-            from parsw.boundaries import Boundaries, Open
             boundaries = Boundaries(Open(0, 0, -np.inf), Open(0, 1, np.inf))
         self.boundaries = boundaries
         self.obstacles = boundaries.obstacles     # parsw.obstacles.Obstacles or None
@@ -59,8 +50,7 @@ class Domain:
             raise DecompositionError("strips along y need a 2D case")
         self.period = boundaries.period(self.axis)     # the ring's (lo, hi), or None
         self.rebalance_every = rebalance_every
-        self.last_halo = None      # the ghost layers of the last ghost plan (edge_widths; tight)
-        self.last_reach = None     # the largest support range of any rank (edge_widths)
+        self.ghosts = GhostLayer(self)
         # where the end strips end: the sides across the strips unless open (a wall's images and
         # a buffer side's rows are made on its end strip only), a ring's period
         lo_side, hi_side = (boundaries.x_lo, boundaries.x_hi) if self.axis == 0 else \
@@ -68,15 +58,13 @@ class Domain:
         self.ends = tuple(self.period) if self.period is not None else (
             lo_side.at if lo_side.kind != "open" else -np.inf,
             hi_side.at if hi_side.kind != "open" else np.inf)
-        self.last_over = None      # how far the supports beside the end strips reach into them,
-                                   # or could a step later (edge_widths)
         self.told_empty = False    # the notice of empty strips given (rank 0, once)
         self._link()
 
     def _link(self):
         """The chain of strips from the edges: the active strips (those of positive width) in
         rank order, each one's neighbours the active strips beside it; the first and the last
-        of them hold the sides beyond the ends (Boundaries.holders). A strip of zero width is
+        of them hold the sides beyond the ends (GhostLayer.holds). A strip of zero width is
         empty: its rank owns nothing (owner_of never names it), exchanges no ghosts and takes
         part in the collectives only."""
         with np.errstate(invalid="ignore"):           # inf - inf: an empty strip at an open end
@@ -85,9 +73,6 @@ class Domain:
         self.active = np.array(active or [0], dtype=np.int64)
         self.empty = self.rank not in self.active
         m = self.active.size
-        # the sides beyond the ends are held (imaged, their buffers made) by the first and the
-        # last active strip
-        self.boundaries.holders = (int(self.active[0]), int(self.active[-1]))
         # the edges of the active strips alone
         self.chain_edges = np.concatenate([self.edges[self.active], [self.edges[-1]]])
         self.ring = self.period is not None and m > 1
@@ -137,215 +122,17 @@ class Domain:
             return float(lo), float(hi)
         return float(self.edges[self.rank]), float(self.edges[self.rank + 1])
 
-    def edge_widths(self, reach, drift, near=None, over=None):
-        """Ghost widths at the edges of the chain of active strips (_link), (halo, full): entry
-        j is the edge between the active strips j and j + 1 (the ranks active[j], active[j + 1];
-        with no empty strip, edge j + 1); with periodic ends (a ring) entry 0 is the seam
-        between the last strip and strip 0 and entry j + 1 the edge j.
-          full: max(reach of both strips) + drift, reach being each rank's 2 (1 + skin) l_max:
-            the range of any pair that particles of the two strips can form across the edge
-            (boundary images and buffer rows are taken that deep: ghost_plan).
-          halo: the layer exchanged across the edge, min(max(near of both strips) + drift, full),
-            near being what each rank wants at that edge (near_widths; None: its reach, so
-            halo = full).
-          over: how far this rank's supports reach past its (left, right) edge (overreach; None:
-            not known): the supports of the strips beside the end strips must not reach past
-            the side beyond an end strip, which only that strip images.
-        Raises on every rank if a halo layer would reach past the strip beside it, or a support
-        past the side beyond an end strip (DecompositionError.width: that layer or support)."""
-        near_left, near_right = (reach, reach) if near is None else near
-        over_left, over_right = (-np.inf, -np.inf) if over is None else over
-        every = np.array(self.comm.allgather((float(reach), float(near_left), float(near_right),
-                                              float(over_left), float(over_right))),
-                         dtype=np.float64).reshape(self.size, 5)
-        rows = every[self.active]                    # the active strips (empty ones hold nothing)
-        m = rows.shape[0]
-        at = self.edges[self.active[1:]]             # the chain's edges
-        reaches, lefts, rights = rows[:, 0], rows[:, 1], rows[:, 2]
-        self.last_reach = float(reaches.max())      # the largest support range on any rank
-        if m == 1:                # a single strip (the others empty): no edge, no end beside
-            self.last_halo = self.last_over = None
-        if not self.ring and m > 1 and over is not None:
-            ends = self.strip_widths(self.chain_edges, at_sides=True)
-            need = (rows[1, 3] + drift, rows[-2, 4] + drift)   # beside the low, the high end strip
-            # for tight(): also the end strips' own supports reaching out past their edge (a
-            # particle crossing it takes that support into the strip beside, so the supports
-            # beside can jump in one step by that much: a film's tail thinning at the top of a
-            # slope)
-            self.last_over = (max(rows[1, 3], rows[0, 4]) + drift,
-                              max(rows[-2, 4], rows[-1, 3]) + drift)
-            for k, name in ((0, "low"), (1, "high")):
-                if need[k] > ends[-k]:
-                    raise DecompositionError(
-                        f"kernel supports reach {need[k]:.4g} m into the strip by the {name} "
-                        f"{'xy'[self.axis]} side, which is {ends[-k]:.4g} m wide: that side's "
-                        "images would be missing beyond it; use fewer ranks or other strip edges",
-                        width=float(need[k]))
-        full = np.maximum(reaches[:-1], reaches[1:]) + drift          # the chain's edges
-        halo = np.minimum(np.maximum(rights[:-1], lefts[1:]) + drift, full)
-        # an obstacle's mirror images are made from the local particles within the image depth
-        # w (>= full) of its edges: an image within reach of an owned particle by a corner can
-        # come from a particle up to full + 2 w away, so the halo is that deep near obstacles
-        for j in range(m - 1):
-            w = max(full[j], max(reaches) + drift)
-            if self.obstacles and self.obstacles.near(self.axis, at[j], full[j] + 2 * w):
-                halo[j] = full[j] + 2.0 * w
-        strip = self.strip_widths(self.chain_edges)
-        if self.ring:
-            seam_full = max(reaches[0], reaches[-1]) + drift
-            seam = min(max(lefts[0], rights[-1]) + drift, seam_full)
-            w = max(seam_full, max(reaches) + drift)
-            if self.obstacles and any(self.obstacles.near(self.axis, x, seam_full + 2 * w)
-                                      for x in self.period):
-                seam = seam_full + 2.0 * w
-            if seam > strip[0] or seam > strip[-1]:
-                raise DecompositionError(
-                    f"ghost layer of {seam:.4g} m at the periodic seam is wider than an end strip "
-                    f"({min(strip[0], strip[-1]):.4g} m): use fewer ranks or a finer resolution",
-                    width=float(seam))
-        if m > 1:
-            self.last_halo = (np.concatenate([[seam], halo]) if self.ring else halo).copy()
-        for j, w in enumerate(halo):
-            if w > strip[j] or w > strip[j + 1]:
-                raise DecompositionError(
-                    f"ghost layer of {w:.4g} m at the strip edge {'xy'[self.axis]} = "
-                    f"{at[j]:.6g} m is wider than a strip beside it "
-                    f"({min(strip[j], strip[j + 1]):.4g} m): use fewer ranks, "
-                    f"a finer resolution or a smaller hsml_max_factor", width=float(w))
-        if self.ring:
-            return np.concatenate([[seam], halo]), np.concatenate([[seam_full], full])
-        return halo, full
-
-    def near_widths(self, x, reach, drift):
-        """The halo widths this rank wants at its left and right edge (ghost_plan's `near`):
-        2 max r_i over its particles i whose support can cross that edge, those within
-        2 r_i + drift of it (0 where none, or no neighbour strip). x: the owned positions; reach:
-        r_i, how far each support may reach here, (1 + skin) l_i a_max,i (capped). With these
-        widths every owned particle keeps halo_limits of at least its r_i, so a solve that
-        grows no l by more than the skin holds none at an edge: a counted one has
-        2 r_i + drift <= w (the halo) and d >= -drift, so (d + w) / 2 and, beyond the halo,
-        (d - drift) / 2 are >= r_i; an uncounted one has d >= 2 r_i + drift."""
-        lo, hi = self.bounds()
-        left = right = 0.0
-        if x.size:
-            span = 2.0 * reach + drift
-            if self.left is not None and (m := x - lo < span).any():
-                left = 2.0 * float(reach[m].max())
-            if self.right is not None and (m := hi - x < span).any():
-                right = 2.0 * float(reach[m].max())
-        return left, right
-
-    def halo_limits(self, plan, x, drift):
-        """How far the kernel support of each owned particle at x may reach towards the left and
-        the right strip edge of `plan` (as half that distance: the bound on l a_max), so that
-        every particle it can pair with is local and it is local wherever such a particle is
-        owned: (left, right) arrays, inf where there is no neighbour strip. Towards an edge whose
-        halo is w deep (ghosts: the neighbour's particles up to w beyond the edge; the own ones
-        within w inside it go to the neighbour), with d the particle's distance inside its strip
-        from the edge:
-          sent (d < w): (d + w) / 2, its support ends w beyond the edge, where the ghosts end;
-          not sent: (d - drift) / 2, its support ends drift inside this strip, where the
-            neighbour's particles can begin: it pairs with none of them.
-        drift must bound how far any particle is outside its strip (so inside this one). A pair
-        across the edge with |x_i - x_j| < 2 max(l_i a_i, l_j a_j) (the depth sum of i needs j
-        within 2 l_i a_i; the force sweep pairs within either support): the larger of the two
-        is sent (were it not, its support would end before the neighbour's particles), and the
-        other lies within its support, so within w of the edge on the other side (first rule):
-        each is a ghost on the other's rank. Strips at least w wide (edge_widths) keep the
-        supports off the strips beyond, as with the full widths."""
-        lo, hi = self.bounds()
-        n = x.shape[0]
-        left = np.full(n, np.inf)
-        right = np.full(n, np.inf)
-        if plan.left is not None:
-            d = x - lo
-            w = plan.w_left
-            left = 0.5 * np.where(x < lo + w, d + w, d - drift)     # x < lo + w: as ghost_plan sends
-        if plan.right is not None:
-            d = hi - x
-            w = plan.w_right
-            right = 0.5 * np.where(x >= hi - w, d + w, d - drift)
-        return left, right
-
-    def overreach(self, s, reach):
-        """How far the supports 2 r_i of this rank's particles at s (the coordinate along the
-        strips; reach: r_i) reach past its (left, right) strip edge (-inf where none)."""
-        if s.size == 0:
-            return -np.inf, -np.inf
-        lo, hi = self.bounds()
-        return float(np.max(2.0 * reach - (s - lo))), float(np.max(2.0 * reach - (hi - s)))
-
     def ghost_plan(self, x, y, reach, drift, *extra, near=None, over=None):
-        """Plan the ghosts of the owned particles at (x, y): every particle of another strip or
-        boundary image within the interaction range of an owned one. reach: this rank's
-        2 (1 + skin) l_max; drift: how far any owned particle may be outside its strip; near:
-        None (the halo at an edge is `full`, max(reach of both strips) + drift), or the widths
-        this rank wants at its (left, right) edge (near_widths; edge_widths: the halo is
-        max(near of both strips) + drift, at most full) - then the owned supports must stay
-        within halo_limits. Boundary images and buffer rows are taken max(full at the rank's
-        edges, reach + drift) deep either way (plan.width): what any local particle can need.
-        Returns (plan, x_local, y_local, *extra_local) where extra are (array, kind) pairs or
-        (array, kind, name) triples (halo.GhostPlan.gather)."""
-        halo, full = self.edge_widths(reach, drift, near, over)
-        lo, hi = self.bounds()
-        i, m = (self.link or 0), self.active.size      # this strip's place in the chain
-        if self.ring:               # entry k is the edge left of active strip k (0: the seam)
-            k_left, k_right = i, (i + 1) % m
-        else:
-            k_left, k_right = i - 1, i
-        w_left = halo[k_left] if self.left is not None else 0.0
-        w_right = halo[k_right] if self.right is not None else 0.0
-        width = max(full[k_left] if self.left is not None else 0.0,
-                    full[k_right] if self.right is not None else 0.0, reach + drift)
-        n = x.shape[0]
-        s = self.along(x, y)
-        send_left = np.flatnonzero(s < lo + w_left) if self.left is not None \
-            else np.empty(0, np.int64)
-        send_right = np.flatnonzero(s >= hi - w_right) if self.right is not None \
-            else np.empty(0, np.int64)
-        n_from_left, n_from_right = self._swap_counts(send_left.size, send_right.size)
-        plan = GhostPlan(self.comm, send_left, send_right, n, n_from_left, n_from_right,
-                         self.left, self.right)
-        plan.w_left, plan.w_right, plan.width = float(w_left), float(w_right), float(width)
-        if self.ring:
-            period = self.period[1] - self.period[0]
-            plan.shift_kind = "px" if self.axis == 0 else "py"
-            if self.link == 0:
-                plan.shift_left = -period
-            if self.link == m - 1:
-                plan.shift_right = period
-        if self.boundaries.buffers:      # buffer particles of the buffer sides this rank holds
-            plan.buffer = self.boundaries.buffer_rows(self.rank, self.size, lo, hi, width,
-                                                      self.axis)
-        xl, yl = plan.gather((x, "px", "x"), (y, "py", "y"))
-        groups = self.boundaries.image_groups(self.rank, self.size, width, self.axis)
-        # both sides of an axis select from the same particles (those before that axis' images):
-        # an image made across one side must not be imaged back across the other
-        base_axis, base = None, None
-        for axis, kind, offset, select in groups:
-            if axis != base_axis:
-                base_axis, base = axis, (xl, yl)
-            src = select(*base)
-            plan.images.append((axis, kind, offset, src))
-            along = xl if axis == 0 else yl
-            img = (2.0 * offset - along[src]) if kind == "wall" else along[src] + offset
-            xl = np.concatenate([xl, img if axis == 0 else xl[src]])
-            yl = np.concatenate([yl, img if axis == 1 else yl[src]])
-        if self.obstacles:
-            # mirror images across the obstacle edges, of every particle so far (domain images
-            # included: an obstacle at a periodic side or a wall); none of an obstacle image.
-            # Their depth is the largest support range of all ranks, the same on every rank and
-            # at any rank count (an image is needed only within a support of an owned particle):
-            # a depth that varied with the strips (their edges' full widths, the drift) gave the
-            # 3-rank building run, at edges 4.57 and 9.14 m, an image across the building's far
-            # edge that the 1-rank run had not (the building is 0.4 m thick, the depth 0.7 m)
-            for line, src in self.obstacles.image_groups(xl, yl, self.last_reach):
-                plan.images.append((None, "line", line, src))
-                ix, iy = mirror(line, xl[src], yl[src])
-                xl = np.concatenate([xl, ix])
-                yl = np.concatenate([yl, iy])
-        rest = plan.gather(*extra) if extra else []
-        return (plan, xl, yl, *rest)
+        """The ghosts of the owned particles at (x, y): GhostLayer.plan."""
+        return self.ghosts.plan(x, y, reach, drift, *extra, near=near, over=over)
+
+    def holds(self, side):
+        """Whether this rank holds a side (GhostLayer.holds)."""
+        return self.ghosts.holds(side)
+
+    def owns(self, s):
+        """Mask of the coordinates s along the strips' axis that lie in this rank's strip."""
+        return owner_of(s, self.edges) == self.rank
 
     def _swap_counts(self, to_left, to_right):
         """Tell the neighbours how many rows they get; return (from_left, from_right).
@@ -461,12 +248,12 @@ class Domain:
         """Whether the last ghost layers (edge_widths) came within 1/margin of a strip beside
         them: the strips should widen before the layer outgrows one (the same answer on every
         rank: the widths are allgathered)."""
-        halo = self.last_halo
+        halo, over = self.ghosts.last_halo, self.ghosts.last_over
         if halo is None or self.size < 2:
             return False
-        if self.last_over is not None:           # supports reaching into an end strip
+        if over is not None:                     # supports reaching into an end strip
             ends = self.strip_widths(self.chain_edges, at_sides=True)
-            if margin * self.last_over[0] > ends[0] or margin * self.last_over[1] > ends[-1]:
+            if margin * over[0] > ends[0] or margin * over[1] > ends[-1]:
                 return True
         # the halo against the strips as edge_widths checks it (a halo deeper than an end strip
         # asks for nothing beyond that strip's side)

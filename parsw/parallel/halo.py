@@ -6,27 +6,20 @@ values by field name: a field is gathered as (array, kind, name) where a buffer 
 images made locally by the boundaries (mirror images at walls, shifted copies across
 periodic sides), in the order the boundaries are listed, so corners get images of images.
 
-A field is gathered with a *kind* that says how boundaries transform it:
-  "px", "py"  positions (reflected about a wall, shifted across a periodic side)
-  "vx", "vy"  vector components (the normal one changes sign at a wall)
-  "s"         scalars (copied)
-  "t"         2x2 tensors as (n, 4) rows xx, xy, yx, yy (off-diagonals change sign at a wall)
-  "m"         symmetric 2x2 tensors as (n, 3) rows xx, xy, yy (xy changes sign at a wall)
-An obstacle edge (parsw/obstacles.py) images across a line of any direction, (ax, ay, nx, ny):
-positions and vectors reflected, p' = p - 2 ((p - a).n) n, v' = v - 2 (v.n) n, tensors R T R with
-R = I - 2 n n^T; "px" needs "py" and "vx" needs "vy" in the same gather.
+A field is gathered with a *kind* that says how an image transforms it ("px", "py" positions,
+"vx", "vy" vector components, "s" scalars, "t" 2x2 tensors as (n, 4) rows, "m" symmetric 2x2
+tensors as (n, 3) rows): each image group is one parsw.images.Image (a wall's Wall, a periodic
+side's Shift, an obstacle edge's Mirror) with the indices of the local particles it images, and
+that object transforms every kind.
 """
 import numpy as np
 
-from parsw.obstacles import mirror
-
-# one boundary image group: (axis 0|1, "wall"|"periodic", position or shift, source indices)
-_NORMAL = {0: ("px", "vx"), 1: ("py", "vy")}
+from parsw.images import WIDTHS
 
 
 class GhostPlan:
     """Which owned particles go to which neighbour strip, and which local particles are imaged by
-    which boundary. Built by Domain.ghost_plan; `gather` fills owned + ghost arrays."""
+    which boundary. Built by GhostLayer.plan (parallel/ghosts.py); `gather` fills owned + ghost arrays."""
 
     def __init__(self, comm, send_left, send_right, n_owned, n_from_left, n_from_right, left, right):
         self.comm = comm
@@ -37,11 +30,11 @@ class GhostPlan:
         self.n_from_right = n_from_right
         self.left = left
         self.right = right
-        self.images = []          # list of (axis, kind, offset, src) applied in order
-        self.shift_left = 0.0     # added to the position along the strips of rows from the left
-                                  # (periodic along them, rank 0: -L)
-        self.shift_right = 0.0    # ... from the right (periodic, last rank: +L)
-        self.shift_kind = "px"    # the position they shift: "px" (strips along x) or "py"
+        self.images = []          # list of (parsw.images.Image, src) applied in order
+        # the ring's seam: rows from the left (right) neighbour arrive across the period on the
+        # first (last) strip of a ring, shifted by it (parsw.images.Shift), else None
+        self.seam_left = None
+        self.seam_right = None
         self.buffer = None        # boundaries.Buffer rows after the halo, or None
 
     @property
@@ -54,7 +47,7 @@ class GhostPlan:
 
     @property
     def n_images(self):
-        return sum(src.size for _, _, _, src in self.images)
+        return sum(src.size for _, src in self.images)
 
     @property
     def n_local(self):
@@ -92,6 +85,10 @@ class GhostPlan:
         names = [f[2] if len(f) > 2 else None for f in fields]
         fields = [f[:2] for f in fields]
         widths = [1 if a.ndim == 1 else a.shape[1] for a, _ in fields]
+        for (_, kind), w in zip(fields, widths):
+            if WIDTHS.get(kind) != w:
+                raise ValueError(f"a field of kind {kind!r} has {w} columns; expected "
+                                 f"{WIDTHS.get(kind)}")
         cols = np.empty((self.n_owned, sum(widths)))
         c = 0
         for (a, _), w in zip(fields, widths):
@@ -103,13 +100,11 @@ class GhostPlan:
         full[:self.n_owned] = cols
         n = self.n_owned + self.n_halo
         full[self.n_owned:n] = recv
-        if self.shift_left != 0.0 or self.shift_right != 0.0:
-            c = 0
-            for (_, kind), w in zip(fields, widths):
-                if kind == self.shift_kind:
-                    full[self.n_owned:self.n_owned + self.n_from_left, c] += self.shift_left
-                    full[self.n_owned + self.n_from_left:n, c] += self.shift_right
-                c += w
+        kinds = [kind for _, kind in fields]
+        if self.seam_left is not None:             # (views: transformed in place)
+            self.seam_left.apply(full[self.n_owned:self.n_owned + self.n_from_left], kinds)
+        if self.seam_right is not None:
+            self.seam_right.apply(full[self.n_owned + self.n_from_left:n], kinds)
         nb = self.n_buffer
         if nb:
             c = 0
@@ -121,29 +116,9 @@ class GhostPlan:
                 full[n:n + nb, c:c + w] = v.reshape(nb, w)
                 c += w
             n += nb
-        kinds = []
-        for (_, kind), w in zip(fields, widths):
-            kinds += [kind] * w
-        for axis, bkind, offset, src in self.images:
+        for image, src in self.images:
             block = full[src]
-            if bkind == "line":
-                _reflect_line(block, fields, widths, offset)
-                full[n:n + src.size] = block
-                n += src.size
-                continue
-            pos, vel = _NORMAL[axis]
-            c = 0
-            for (a, kind), w in zip(fields, widths):
-                if kind == pos:
-                    block[:, c] = (2.0 * offset - block[:, c]) if bkind == "wall" else block[:, c] + offset
-                elif kind == vel and bkind == "wall":
-                    block[:, c] = -block[:, c]
-                elif kind == "t" and bkind == "wall":
-                    block[:, c + 1] = -block[:, c + 1]
-                    block[:, c + 2] = -block[:, c + 2]
-                elif kind == "m" and bkind == "wall":
-                    block[:, c + 1] = -block[:, c + 1]
-                c += w
+            image.apply(block, kinds)
             full[n:n + src.size] = block
             n += src.size
         out = []
@@ -153,35 +128,3 @@ class GhostPlan:
             c += w
         return out
 
-
-def _reflect_line(block, fields, widths, line):
-    """Reflect the rows of `block` (columns laid out as fields/widths) across the line through
-    (ax, ay) with unit normal (nx, ny), in place."""
-    nx, ny = line[2], line[3]
-    cols = {}
-    c = 0
-    for (_, kind), w in zip(fields, widths):
-        cols.setdefault(kind, c)
-        c += w
-    if ("px" in cols) != ("py" in cols) or ("vx" in cols) != ("vy" in cols):
-        raise ValueError("an obstacle image needs both components of a position or vector")
-    if "px" in cols:
-        i, j = cols["px"], cols["py"]
-        block[:, i], block[:, j] = mirror(line, block[:, i], block[:, j])
-    if "vx" in cols:                 # a vector: the mirror through the origin
-        i, j = cols["vx"], cols["vy"]
-        block[:, i], block[:, j] = mirror((0.0, 0.0, nx, ny), block[:, i], block[:, j])
-    r = np.array([[1.0 - 2.0 * nx * nx, -2.0 * nx * ny], [-2.0 * nx * ny, 1.0 - 2.0 * ny * ny]])
-    c = 0
-    for (_, kind), w in zip(fields, widths):
-        if kind == "t":              # rows xx, xy, yx, yy
-            t = block[:, c:c + 4].reshape(-1, 2, 2)
-            block[:, c:c + 4] = (r @ t @ r).reshape(-1, 4)
-        elif kind == "m":            # rows xx, xy, yy (symmetric)
-            m = block[:, c:c + 3]
-            t = np.stack([np.stack([m[:, 0], m[:, 1]], -1), np.stack([m[:, 1], m[:, 2]], -1)], -2)
-            t = r @ t @ r
-            block[:, c] = t[:, 0, 0]
-            block[:, c + 1] = t[:, 0, 1]
-            block[:, c + 2] = t[:, 1, 1]
-        c += w

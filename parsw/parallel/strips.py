@@ -3,6 +3,16 @@ edges[0] = -inf and edges[-1] = +inf, so that every x has exactly one owner."""
 import numpy as np
 
 
+class DecompositionError(RuntimeError):
+    """The decomposition cannot serve the run (strips narrower than the interaction range, ...).
+    width: the ghost layer or support range [m] that did not fit in a strip (None where the
+    strips' widths are not the cause): strips at least that wide would serve it."""
+
+    def __init__(self, message, width=None):
+        super().__init__(message)
+        self.width = width
+
+
 def balanced_edges(x, nranks):
     """Edges giving each of `nranks` strips about the same number of the points x (any order).
 
@@ -25,11 +35,9 @@ def balanced_edges(x, nranks):
             edges[r] = 0.5 * (xs[k - 1] + xs[k])
     return edges
 
-
 def owner_of(x, edges):
     """Rank owning each x: r with edges[r] <= x < edges[r+1]."""
     return np.searchsorted(edges[1:-1], x, side="right")
-
 
 def narrowest_strip(edges):
     """Width of the narrowest bounded strip (inf with one or two strips: the outer ones are open)."""

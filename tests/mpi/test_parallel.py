@@ -7,6 +7,7 @@ import pytest
 from mpi4py import MPI
 
 from parsw import config
+from parsw.images import Shift, Wall
 from parsw.scenes import initial_particles
 from parsw.simulation import Simulation, make_domain
 from parsw.parallel.strips import balanced_edges, owner_of
@@ -60,7 +61,13 @@ def test_every_ghost_is_right():
     x, y, gid = allp.x[mine], allp.y[mine], allp.gid[mine]
     width = 40.0
     tag = np.full(x.size, dom.rank + 1.0)
-    plan, xl, yl, tl, gl = dom.ghost_plan(x, y, width, 0.0, (tag, "s"), (gid.astype(float), "s"))
+    rng = np.random.default_rng(dom.rank)
+    vx, vy = rng.normal(size=x.size), rng.normal(size=x.size)
+    t = rng.normal(size=(x.size, 4))
+    m = rng.normal(size=(x.size, 3))
+    plan, xl, yl, tl, gl, ul, wl, tt, mm = dom.ghost_plan(
+        x, y, width, 0.0, (tag, "s"), (gid.astype(float), "s"), (vx, "vx"), (vy, "vy"),
+        (t, "t"), (m, "m"))
     n, nh = plan.n_owned, plan.n_halo
     assert n == x.size and np.all(tl[:n] == dom.rank + 1)
     halo = slice(n, n + nh)
@@ -73,21 +80,35 @@ def test_every_ghost_is_right():
     owner = owner_of(allp.x, dom.edges)
     want = ((owner == dom.rank - 1) & (allp.x >= lo - width)) | ((owner == dom.rank + 1) & (allp.x < hi + width))
     assert sorted(ghost_gid) == sorted(allp.gid[want])
-    # images: mirror at the walls, shifted by the period across y; each a transformed local particle
+    # images: mirrored at the x walls (x -> 2 at - x, the normal velocity and the off-diagonals of
+    # t and m reversed), shifted by the period across y (every field as its source); each image
+    # a transformed local particle, written out here apart from parsw.images
+    x0, x1 = case.domain.x
     y0, y1 = case.domain.y
     k = n + nh
-    for axis, kind, offset, src in plan.images:
-        for s, i in zip(src, range(k, k + src.size)):
-            assert gl[i] == gl[s] and tl[i] == tl[s]
-            if axis == 0:
-                assert xl[i] == 2 * offset - xl[s] and yl[i] == yl[s]
-            else:
-                assert xl[i] == xl[s] and yl[i] == yl[s] + offset and abs(offset) == y1 - y0
+    walls = 0
+    for image, src in plan.images:
+        i = np.arange(k, k + src.size)
+        assert np.array_equal(gl[i], gl[src]) and np.array_equal(tl[i], tl[src])
+        if isinstance(image, Wall):
+            walls += 1
+            at = x0 if xl[src].mean() < 0.5 * (x0 + x1) else x1
+            assert np.array_equal(xl[i], 2 * at - xl[src]) and np.array_equal(yl[i], yl[src])
+            assert np.array_equal(ul[i], -ul[src]) and np.array_equal(wl[i], wl[src])
+            flip = np.array([1.0, -1.0, -1.0, 1.0])
+            assert np.array_equal(tt[i], tt[src] * flip)
+            assert np.array_equal(mm[i], mm[src] * flip[[0, 1, 3]])
+        else:
+            assert isinstance(image, Shift)
+            shift = yl[i] - yl[src]
+            assert np.allclose(np.abs(shift), y1 - y0, rtol=0, atol=1e-9)
+            assert np.array_equal(xl[i], xl[src])
+            for a in (ul, wl, tt, mm):
+                assert np.array_equal(a[i], a[src])
         k += src.size
     assert k == plan.n_local
     # the x walls image only on the end strips
-    walls = [a for a, *_ in plan.images if a == 0]
-    assert len(walls) == (dom.rank == 0) + (dom.rank == dom.size - 1)
+    assert walls == (dom.rank == 0) + (dom.rank == dom.size - 1)
 
 
 def test_migration_keeps_each_particle_once():
@@ -526,7 +547,7 @@ def test_every_support_is_local_after_the_depth_solve(shape):
 
 @pytest.mark.parametrize("ring", [False, True])
 def test_halo_limits_keep_every_pair_local(ring):
-    """Domain.near_widths / ghost_plan(near=...) / halo_limits, geometry alone: random points
+    """GhostLayer.near_widths / plan(near=...) / halo_limits, geometry alone: random points
     with random reaches r_i (some owned points outside their strip by up to drift) and every
     support then as large as its limit allows, l_i a_i = min(halo_limits, the rank's largest
     r): every pair within 2 max(l_i a_i, l_j a_j) of each other (across the periodic seam on a
@@ -551,12 +572,12 @@ def test_halo_limits_keep_every_pair_local(ring):
     r[0] = 3.0 if rank == size - 1 else 1.5        # one large support (a front) mid-strip
     x[0] = 0.5 * (lo + hi)
     gid = rank * n + np.arange(n)
-    near = dom.near_widths(x, r, drift)
+    near = dom.ghosts.near_widths(x, r, drift)
     plan, xl, yl, gl = dom.ghost_plan(x, y, 2.0 * r.max(), drift, (gid.astype(float), "s"),
                                       near=near)
-    halo, full = dom.edge_widths(2.0 * r.max(), drift, near)
+    halo, full = dom.ghosts.edge_widths(2.0 * r.max(), drift, near)
     assert np.all(halo <= full) and halo.sum() < 0.8 * full.sum()
-    left, right = dom.halo_limits(plan, x, drift)
+    left, right = dom.ghosts.halo_limits(plan, x, drift)
     lim = np.minimum(np.minimum(left, right), r.max())
     assert np.all(lim >= r * (1.0 - 1e-12))             # every support keeps its own reach
     have = set(zip(gl.astype(np.int64).tolist(), xl.tolist(), yl.tolist()))

@@ -6,6 +6,7 @@ import pytest
 
 from parsw import config
 from parsw.config import CaseError
+from parsw.images import Mirror
 from parsw.obstacles import Obstacles
 from parsw.parallel.halo import GhostPlan
 from tests.conftest import CASES
@@ -63,7 +64,7 @@ def test_push_out_moves_inside_and_too_close_points_to_the_gap():
 def test_ghost_plan_reflects_vectors_and_tensors_across_a_line():
     n = np.array([np.cos(0.7), np.sin(0.7)])
     plan = GhostPlan(None, np.empty(0, int), np.empty(0, int), 1, 0, 0, None, None)
-    plan.images.append((None, "line", (1.0, 2.0, n[0], n[1]), np.array([0])))
+    plan.images.append((Mirror((1.0, 2.0, n[0], n[1])), np.array([0])))
     p = np.array([1.5, 2.5])
     v = np.array([0.3, -1.1])
     m = np.array([[2.0, 0.5], [0.5, 0.625]])                    # a stretched metric, det 1.

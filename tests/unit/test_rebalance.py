@@ -99,7 +99,8 @@ def test_the_chain_skips_empty_strips():
     dom = Domain(np.array([-np.inf, 3.0, 6.0, 6.0, np.inf]), comm=comm)
     assert list(dom.active) == [0, 1, 3] and (dom.left, dom.right) == (0, 3)
     assert list(dom.chain_edges) == [-np.inf, 3.0, 6.0, np.inf]
-    assert dom.boundaries.holders == (0, 3)
+    lo, hi = dom.boundaries.x_lo, dom.boundaries.x_hi     # the end strips hold the ends' sides
+    assert not dom.holds(lo) and not dom.holds(hi)        # (rank 1 is neither)
     comm.Get_rank = lambda: 2
     dom = Domain(np.array([-np.inf, 3.0, 6.0, 6.0, np.inf]), comm=comm)
     assert dom.empty and dom.left is None and dom.right is None

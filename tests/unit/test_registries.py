@@ -1,12 +1,15 @@
 """The registries are the one list of what exists: every scene module and momentum form is offered
 by the case schema, the scene sections are the scenes' own, and the shorthand keys resolve as
 documented. Boundary sides do what their kind says."""
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
 from parsw import config
 from parsw.boundaries import Boundaries, Open, Periodic, Wall
 from parsw.forms import FORMS
+from parsw.parallel.ghosts import GhostLayer
 from parsw.particles import FIELDS, Particles
 from parsw.scenes import SCENES
 from tests.conftest import CASES
@@ -64,6 +67,13 @@ def _particles(x, y, vx, vy):
     return Particles(**d)
 
 
+def _groups(b, rank, size, width):
+    """(axis, image kind) of the side images rank `rank` of `size` strips along x adds (the
+    ghost layer's side policy, without MPI)."""
+    dom = SimpleNamespace(boundaries=b, axis=0, rank=rank, active=np.arange(size))
+    return [(a, type(img).__name__) for a, img, _ in GhostLayer(dom).image_groups(width)]
+
+
 def test_walls_reflect_and_periodic_sides_wrap():
     b = Boundaries(Wall(0, 0, 0.0), Wall(0, 1, 10.0), Periodic(1, 0, 0.0, 4.0),
                    Periodic(1, 1, 0.0, 4.0), gap=0.25)
@@ -73,11 +83,10 @@ def test_walls_reflect_and_periodic_sides_wrap():
     assert np.allclose(p.x, [1.0, 0.4, 5.0, 9.3]) and np.allclose(p.vx, [1.0, 2.0, 0.0, -3.0])
     assert np.allclose(p.y, [1.0, 0.5, 3.5, 2.0])
     # images: x walls only on the strips that hold them, y sides on every strip, x first
-    kinds = [(a, k) for a, k, _, _ in b.image_groups(0, 2, 1.0)]
-    assert kinds == [(0, "wall"), (1, "periodic"), (1, "periodic")]
-    assert [(a, k) for a, k, _, _ in b.image_groups(1, 2, 1.0)][0] == (0, "wall")
+    assert _groups(b, 0, 2, 1.0) == [(0, "Wall"), (1, "Shift"), (1, "Shift")]
+    assert _groups(b, 1, 2, 1.0)[0] == (0, "Wall")
     ring = Boundaries(Periodic(0, 0, 0.0, 10.0), Periodic(0, 1, 0.0, 10.0))
-    assert len(ring.image_groups(0, 1, 1.0)) == 2 and ring.image_groups(0, 2, 1.0) == []
+    assert len(_groups(ring, 0, 1, 1.0)) == 2 and _groups(ring, 0, 2, 1.0) == []
     assert ring.x_period == (0.0, 10.0)
 
 
@@ -85,16 +94,17 @@ def test_open_sides_leave_particles_alone():
     b = Boundaries(Open(0, 0, 0.0), Open(0, 1, 1.0))
     p = _particles([-3.0, 4.0], [0.0, 0.0], [-1.0, 1.0], [0.0, 0.0])
     b.confine(p)
-    assert np.array_equal(p.x, [-3.0, 4.0]) and b.image_groups(0, 1, 1.0) == []
+    assert np.array_equal(p.x, [-3.0, 4.0]) and _groups(b, 0, 1, 1.0) == []
 
 
 @pytest.mark.parametrize("kind", ["wall", "periodic"])
 def test_image_selection_of_a_side(kind):
     side = Wall(0, 1, 10.0) if kind == "wall" else Periodic(0, 1, 0.0, 10.0)
-    axis, k, offset, select = side.image_group(1.0)
+    image, select = side.image_group(1.0)
     x = np.array([8.5, 9.2, 9.99])
     assert list(select(x, np.zeros(3))) == [1, 2]
-    assert offset == (10.0 if kind == "wall" else -10.0)
+    ix, _ = image.positions(x, np.zeros(3))
+    assert np.array_equal(ix, 20.0 - x if kind == "wall" else x - 10.0)
 
 
 def test_the_default_momentum_is_the_balanced_form_for_a_lake_over_a_bed():
