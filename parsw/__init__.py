@@ -3,6 +3,7 @@
 `parsw.run_case(path, out)` (what `parsw run` does) and `parsw.Simulation(case)` (a run in
 memory) are imported on first use, so that `import parsw` loads neither numba nor MPI; see
 docs/api.md."""
+import importlib
 
 __version__ = "0.1.0"
 GRAVITY = 9.81
@@ -12,7 +13,6 @@ _LAZY = {"run_case": ("parsw.cli", "run_case"), "Simulation": ("parsw.simulation
 
 def __getattr__(name):
     if name in _LAZY:
-        import importlib
         module, attr = _LAZY[name]
         value = getattr(importlib.import_module(module), attr)
         globals()[name] = value

@@ -27,9 +27,17 @@ the well-balancing all see the buildings.
 
 Bed.at(x, y) returns (b, bx, by, bxx, bxy, byy) as arrays. A flat bed (no shapes, no DEM) is
 `Bed.flat` and costs nothing: the physics skips every bed term."""
+import hashlib
 from pathlib import Path
 
 import numpy as np
+
+from parsw.checks import beside_case
+from parsw.footprints import cell_outlines
+from parsw.io.raster import (BAND, RasterError, column_span, raster_header, read_raster,
+                             read_raster_window, scan)
+from parsw.kernels.raster import bilinear, bilinear_bed
+from parsw.obstacles import inside_polygon
 
 SHAPES = {
     "plane": {"z0": 0.0, "slope": None},
@@ -179,7 +187,6 @@ class Raster:
 
     def value(self, x, y):
         """The raster's value only, at the points (kernels/raster.bilinear)."""
-        from parsw.kernels.raster import bilinear
         out = np.empty(np.shape(x))
         bilinear(self.z, self.x0, self.y0, self.cell, self.cy, np.ascontiguousarray(x, dtype=float),
                  np.ascontiguousarray(y, dtype=float), out)
@@ -187,7 +194,6 @@ class Raster:
 
     def values(self, x, y, out):
         """Add (b, grad b, Hessian) at the points to out (6, n) (kernels/raster.bilinear_bed)."""
-        from parsw.kernels.raster import bilinear_bed
         flat = out.reshape(6, -1)
         bilinear_bed(self.z, self.gx, self.gy, self.x0, self.y0, self.cell, self.cy,
                      np.ascontiguousarray(x, dtype=float).ravel(),
@@ -223,7 +229,6 @@ def read_dem(path):
 
 
 def _read_dem(path):
-    from parsw.io.raster import RasterError, read_raster
     try:
         z, x0, y0, cell = read_raster(path, "DEM")
     except RasterError as e:
@@ -279,7 +284,6 @@ def dem_nodata(path):
 
 
 def _scan_nodata(path):
-    from parsw.io.raster import BAND, RasterError, raster_header, read_raster_window
     try:
         header = raster_header(path, "DEM")
         nx, ny = header[0], header[1]
@@ -335,7 +339,6 @@ class Lift:
         self.polygons = [np.asarray(v, dtype=float) for v in polygons]
         self.box = [(v[:, 0].min(), v[:, 0].max(), v[:, 1].min(), v[:, 1].max())
                     for v in self.polygons]
-        import hashlib
         h = hashlib.sha256(repr(self.height).encode())
         for v in self.polygons:
             h.update(np.ascontiguousarray(v).tobytes())
@@ -344,7 +347,6 @@ class Lift:
     def apply(self, z, x0, y0, cell, cy):
         """Raise, in place, the cells of the tile z (centre of [0, 0] at (x0, y0)) whose centres
         lie inside a footprint (each cell once, also where footprints overlap)."""
-        from parsw.obstacles import inside_polygon
         nx, ny = z.shape
         up = np.zeros(z.shape, dtype=bool)
         for v, (bx0, bx1, by0, by1) in zip(self.polygons, self.box):
@@ -381,7 +383,6 @@ class DemRaster:
 
     def __init__(self, path, lift=None):
         """lift: raised buildings (Lift) or None."""
-        from parsw.io.raster import RasterError, raster_header
         self.path = Path(path)
         self.lift = lift
         try:
@@ -402,7 +403,6 @@ class DemRaster:
         """Hold the DEM's columns over x in [lo, hi] (all rows; axis 1: its rows over y in
         [lo, hi], all columns) instead of the last ones held (a rank's strip, anew when the
         strips move)."""
-        from parsw.io.raster import column_span
         if axis == 0:
             a, b = column_span(self.x0, self.cell, self.nx, lo, hi, self.PAD)
             box = (a, b, 0, self.ny)
@@ -414,7 +414,6 @@ class DemRaster:
         self.held = self._read(*box)
 
     def _read(self, ix0, ix1, iy0, iy1):
-        from parsw.io.raster import read_raster_window
         z = read_raster_window(self.path, ix0, ix1, iy0, iy1)
         if np.isnan(z).any():
             dem_nodata(self.path).fill(z, ix0, iy0)
@@ -509,7 +508,6 @@ def _check_dem(path):
     a band of rows at a time (never whole): a readable header, as many numbers as it says, every
     cell finite or NODATA (a second pass where there are NODATA cells: dem_nodata). Raises
     BedError naming the file."""
-    from parsw.io.raster import RasterError, scan
     src = DemRaster(path)
     try:
         found = scan(Path(path), "DEM")
@@ -544,7 +542,6 @@ def nodata_everywhere(nodata, box):
 def nodata_walls(nodata, box):
     """The NODATA cells as obstacle polygons: the outlines of the cells within two cells of the
     box (x0, x1, y0, y1) (footprints.cell_outlines), [(k, 2) vertex arrays]."""
-    from parsw.footprints import cell_outlines
     x0, x1, y0, y1 = box
     c = nodata.cell
     ia, ib = np.floor((x0 - nodata.x0) / c + 0.5) - 2, np.floor((x1 - nodata.x0) / c + 0.5) + 3
@@ -574,7 +571,6 @@ def hold_dem(case, lo, hi, axis=0):
     """Hold the case's DEM (if any) over x in [lo, hi] (axis 1: y): this rank's strip (or
     set-up block)."""
     if case.bed.dem:
-        from parsw.checks import beside_case
         dem_source(beside_case(case.path, case.bed.dem), lift_of(case)).hold(lo, hi, axis)
 
 
@@ -614,10 +610,8 @@ def bed_of(case):
     b = case.bed
     dim = case.case.dim
     shapes = [check_shape(k, s, dim) for k, s in enumerate(b.shapes or [])]
-    from parsw.scenes import scene_of
-    shapes += list(scene_of(case).bed_shapes(case))   # beds a scene sets itself (Thacker)
+    shapes += list(case.scene_shapes)        # beds a scene sets itself (Thacker)
     raster = None
     if b.dem:
-        from parsw.checks import beside_case
         raster = dem_source(beside_case(case.path, b.dem), lift_of(case))
     return Bed(dim, shapes, raster)

@@ -1,8 +1,19 @@
 """Checks of case-file values: each is a predicate with an `expected` text for the error message
-(config.py builds the messages; scenes declare their sections with these)."""
+(the case's readers build the messages; scenes declare their sections with these), and the
+CaseError a wrong case raises."""
 import math
+from pathlib import Path
 
 REQUIRED = object()
+
+
+class CaseError(ValueError):
+    """A case file is wrong; the message names the file, the key and what was expected."""
+
+
+def case_error(path, where, msg):
+    """The CaseError of case file `path` at `where` (a key, "[section] key = value"): msg."""
+    return CaseError(f"{path}: {where}: {msg}")
 
 
 def number(v):
@@ -104,6 +115,5 @@ safe_name.expected = ("letters, digits, '_', '-' and '.' (not first), at most 64
 def beside_case(case_path, name):
     """A file named in a case: as given when absolute, else relative to the case file's folder
     (the DEM, the Manning map, a measured record)."""
-    from pathlib import Path
     p = Path(name)
     return p if p.is_absolute() else Path(case_path).parent / p

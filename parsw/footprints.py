@@ -25,6 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
+from parsw.obstacles import inside_polygon
+
 TOL = 1e-6      # [m] points closer than this are one point
 EPS = 1e-4      # [m] offset of the outside test of an edge piece (> TOL)
 
@@ -220,7 +222,6 @@ def check_polygon(v, where):
 
 def inside(v, x, y):
     """Points strictly inside polygon v (even-odd ray casting; parsw.obstacles.inside_polygon)."""
-    from parsw.obstacles import inside_polygon
     return inside_polygon(v, np.asarray(x, dtype=float), np.asarray(y, dtype=float))
 
 

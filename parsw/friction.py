@@ -19,6 +19,10 @@ from pathlib import Path
 
 import numpy as np
 
+from parsw.checks import beside_case
+from parsw.io.raster import (RasterError, column_span, raster_header, read_raster_window,
+                             scan)
+from parsw.kernels.raster import bilinear, nearest
 from parsw.obstacles import inside_polygon
 
 SAMPLINGS = ("nearest", "bilinear")
@@ -34,7 +38,6 @@ def map_path(case):
     name = case.friction.manning_map
     if not name:
         return None
-    from parsw.checks import beside_case
     return beside_case(case.path, name)
 
 
@@ -42,7 +45,6 @@ def check_manning_map(path):
     """The map's header (nx, ny, x0, y0, cell) after one pass through the file a band of rows at
     a time (io/raster.scan; never whole). Raises FrictionMapError naming the file where it is
     missing or unreadable, or has non-finite (other than NODATA) or negative cells."""
-    from parsw.io.raster import RasterError, raster_header, scan
     path = Path(path)
     try:
         head = raster_header(path, "Manning map")
@@ -68,7 +70,6 @@ class MapColumns:
 
     def __init__(self, path, fill):
         """fill: the n of NODATA cells (the scalar [friction] manning)."""
-        from parsw.io.raster import raster_header
         self.path = Path(path)
         self.fill = float(fill)
         self.nx, self.ny, self.x0, self.y0, self.cell = raster_header(self.path, "Manning map")
@@ -77,13 +78,11 @@ class MapColumns:
 
     def _span(self, lo, hi, axis):
         """The cells (ix0, ix1, iy0, iy1) covering [lo, hi] along `axis`, all of the other."""
-        from parsw.io.raster import column_span
         if axis == 0:
             return (*column_span(self.x0, self.cell, self.nx, lo, hi, self.PAD), 0, self.ny)
         return (0, self.nx, *column_span(self.y0, self.cell, self.ny, lo, hi, self.PAD))
 
     def _read(self, box):
-        from parsw.io.raster import read_raster_window
         z = read_raster_window(self.path, *box)
         # NODATA is the scalar: for the holding cell and for a bilinear neighbour alike
         z = np.ascontiguousarray(np.where(np.isnan(z), self.fill, z))
@@ -169,7 +168,6 @@ class FrictionMap:
         out = np.full(x.shape, self.manning)
         m = self.source
         if m is not None:
-            from parsw.kernels.raster import bilinear, nearest
             sample = nearest if self.sampling == "nearest" else bilinear
             yy = (np.ascontiguousarray(y, dtype=float) if self.dim == 2
                   else np.full(x.shape, m.y0))

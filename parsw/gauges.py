@@ -14,9 +14,11 @@ threshold). A point never wet has no peaks (null). Only the particles whose kern
 images at the domain's sides) can reach a point take part in the readings."""
 from pathlib import Path
 
+import h5py
 import numpy as np
 
 from parsw.io.atomic import atomic_path
+from parsw.kernels.anisotropic import inverse_metric
 from parsw.sampling import interpolate_global
 
 QUANTITIES = ("eta", "depth", "vx", "vy")
@@ -96,7 +98,6 @@ class Gauges:
         if x.size == 0:
             return np.zeros(0, dtype=bool)
         if self.case.numerics.kernel_shape == "elliptic":
-            from parsw.kernels.anisotropic import inverse_metric
             m = np.column_stack([getattr(p, k) for k in _METRIC])
             inv, amax = np.empty((x.size, 3)), np.empty(x.size)
             inverse_metric(m, inv, amax)
@@ -150,7 +151,6 @@ class Gauges:
         """gauges.csv (time, then eta, depth, vx, vy per gauge) and gauges.h5. Rank 0 only."""
         if not self.names:
             return []
-        import h5py
         t, val = self.arrays()
         out = Path(out)
         cols = ["time"] + [f"{g}_{q}" for g in self.names for q in QUANTITIES]

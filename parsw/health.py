@@ -14,6 +14,8 @@ every rank alike (after a collective reduction: a redistribution that found no w
 rank writes its own particles and ends every rank (MPI Abort), as no collective can be reached."""
 import numpy as np
 
+from parsw.parallel.mpi import MPI
+
 CHECKED = ("x", "y", "vx", "vy", "depth", "hsml", "alpha", "volume", "mxx", "mxy", "myy")
 POSITIVE = ("depth", "hsml", "volume")
 DT_MIN_FRACTION = 1e-4
@@ -58,7 +60,6 @@ def describe(p, i):
 
 
 def _lor():
-    from parsw.parallel.mpi import MPI
     return MPI.LOR
 
 

@@ -6,6 +6,8 @@ from collections import namedtuple
 
 import numpy as np
 
+from parsw.kernels.smoothing import KERNEL_IDS, kernel_w
+from parsw.obstacles import obstacles_of
 from parsw.particles import Particles
 
 
@@ -94,7 +96,6 @@ def wet(case, x, y, area, h, u=None, v=None):
     obstacles and at least the wall gap away from them: (x, y, h, area, u, v) arrays."""
     keep = h > case.particles.wet_depth
     if case.obstacles:
-        from parsw.obstacles import obstacles_of
         keep &= obstacles_of(case).clear(x, y, wall_gap(case))
     u = np.zeros_like(x) if u is None else np.broadcast_to(u, x.shape)
     v = np.zeros_like(x) if v is None else np.broadcast_to(v, x.shape)
@@ -106,7 +107,6 @@ def lattice_sum(kind, dim, hsml, dx, dy):
 
     The summation depth of a lattice of volumes m = w h0 is S h0, not h0 (S = 1.0034 for the cubic
     spline at l = 1.3 dx in 1D): volumes are set to w h0 / S so that still water starts at h0."""
-    from parsw.kernels.smoothing import kernel_w
     k = int(np.ceil(2.0 * hsml / min(dx, dy))) + 1
     offs = np.arange(-k, k + 1)
     if dim == 1:
@@ -135,7 +135,6 @@ def hsml_floor(case):
 def make_particles(case, x, y, depth0, area, vx, vy):
     """Particles on lattice nodes with volumes area h / S (S: lattice_sum), the circular kernel
     shape and global ids 0..n-1 (callers offset them where ids must stay unique)."""
-    from parsw.kernels.smoothing import KERNEL_IDS
     dim = case.case.dim
     dx, dy = spacing(case)
     hsml0 = initial_hsml(case)

@@ -4,6 +4,7 @@ after every step, and asking for steps that end exactly at snapshot and checkpoi
 import time
 from pathlib import Path
 
+import h5py
 import numpy as np
 
 from parsw.floodmap import FloodMap
@@ -139,8 +140,7 @@ class Output:
                                    q_last=a.get("section_q_last", []),
                                    next_t=s.get("section_next", 0.0)))
         if self.flood is not None and "flood_max_depth" in ck.get("output_layers", ()):
-            import h5py                 # each rank reads its own columns of each layer
-            with h5py.File(ck["path"], "r") as f:
+            with h5py.File(ck["path"], "r") as f:    # each rank reads its own columns of each layer
                 def read(name, c0, c1):
                     key = f"output/flood_{name}"
                     return f[key][c0:c1] if key in f else None

@@ -24,11 +24,10 @@ from parsw.parallel.ghosts import SKIN
 
 CELL_QUANTILE = 0.9  # cells are CELL_SCALE (1 + SKIN) l_q wide, l_q this quantile of this rank's
 CELL_SCALE = 0.7     # own l: a support box (half-width 2 l) spans 5-7 cells a side, so it overlaps
-                     # little more than itself (2.2 l cells: 30 % fewer candidates than 0.77 l
-                     # cells cost, and the sweeps ran 10 % slower on the bench and the island);
-                     # a quantile of each rank's own particles, so that a strip of deep still
-                     # water is not binned for the large particles of a front on another strip
-                     # (the global largest quantile cost that strip 20 % more candidates)
+                     # little more than itself (wider cells give more candidates per pair, finer
+                     # ones more cells to visit); a quantile of each rank's own particles, so
+                     # that a strip of deep still water is not binned for the large particles of
+                     # a front on another strip (docs/scaling.md, the cell size)
 
 
 FORCE_TERMS = 1.6    # a force sweep's cost per neighbour of a particle in depth-solve kernel terms
@@ -157,20 +156,25 @@ class ShallowWater:
         if not lq > 0.0:               # no water here yet (a dry start, water to come in)
             lq = self.l0
         cell = CELL_SCALE * (1.0 + SKIN) * lq
-        layer.begin(p.x, p.y, p.hsml * amax, self.cap, st)
+        clock = dom.clock
+        with clock("ghosts"):
+            layer.begin(p.x, p.y, p.hsml * amax, self.cap, st)
         held = np.zeros(p.n, np.bool_)
         cost = np.empty((p.n, 2), np.int64)
         while True:
             t0 = time.perf_counter()
-            plan, xl, yl, (ml, cl), limit = layer.build(p.x, p.y, p.hsml * amax,
-                                                        (p.volume, "s", "volume"),
-                                                        (p.hsml_coef, "s", "hsml_coef"))
-            grid = make_grid(xl, yl, fit_cell(cell, xl, yl))
+            with clock("ghosts"):
+                plan, xl, yl, (ml, cl), limit = layer.build(p.x, p.y, p.hsml * amax,
+                                                            (p.volume, "s", "volume"),
+                                                            (p.hsml_coef, "s", "hsml_coef"))
+            with clock("cells"):
+                grid = make_grid(xl, yl, fit_cell(cell, xl, yl))
             t1 = time.perf_counter()
-            worst, nfail, nheld, iters = solve_depth(xl, yl, ml, cl, guess, p.n, self.kind, self.dim,
-                                              self.tol, self.maxiter, self.cap, limit, minv, amax,
-                                              self.aniso, grid, p.depth, p.hsml, p.alpha,
-                                              self.floor, held, cost)
+            with clock("depth"):
+                worst, nfail, nheld, iters = solve_depth(
+                    xl, yl, ml, cl, guess, p.n, self.kind, self.dim, self.tol, self.maxiter,
+                    self.cap, limit, minv, amax, self.aniso, grid, p.depth, p.hsml, p.alpha,
+                    self.floor, held, cost)
             t2 = time.perf_counter()
             st["ghost_s"] += t1 - t0
             st["depth_s"] += t2 - t1
@@ -201,8 +205,15 @@ class ShallowWater:
         """Solve the depth of the owned particles at their current positions (updates p.depth,
         p.hsml, p.alpha; dt: the time since the last evaluation, for the first guess) and return
         their accelerations (ax, ay)."""
-        st = self.stats
         plan, xl, yl, ml, grid = self.solve(p, dt)
+        with self.domain.clock("forces"):
+            return self._forces(p, plan, xl, yl, ml, grid)
+
+    def _forces(self, p, plan, xl, yl, ml, grid):
+        """The accelerations of the owned particles from their solved depths (evaluate); the
+        gathers of the ghosts' fields are booked to the clock's "ghosts"."""
+        st = self.stats
+        clock = self.domain.clock
         t0 = time.perf_counter()
         form = self.form
         fields = [(p.vx, "vx", "vx"), (p.vy, "vy", "vy"), (p.depth, "s", "depth"),
@@ -212,7 +223,8 @@ class ShallowWater:
             fields.append((p.depth + bed[0], "s", "eta"))
         if self.aniso:
             fields.append((p.metric(), "m", "metric"))
-        vx, vy, hl, ll, al, *rest = plan.gather(*fields)
+        with clock("ghosts"):
+            vx, vy, hl, ll, al, *rest = plan.gather(*fields)
         el = rest.pop(0) if form.surface else None
         minv_l = self.shape(rest[0])[0] if self.aniso else self.circle(plan.n_local)[0]
         sup = make_support(ll, minv_l, self.aniso)
@@ -250,20 +262,22 @@ class ShallowWater:
                 compression = self.dlnh
             else:
                 compression = np.full(p.n, np.inf)
-            (sl,) = plan.gather((self.switch(p, compression), "s", "switch"))
+            with clock("ghosts"):
+                (sl,) = plan.gather((self.switch(p, compression), "s", "switch"))
             t3 = time.perf_counter()
             ghost_s += t3 - t2
             t2 = t3
         else:
             sl = np.ones(plan.n_local)
         bl = gl = dhl = None
-        if form.ghost_b:
-            (bl,) = plan.gather((b, "t", "renorm"))
-        if form.reconstruct:
-            gl, dhx, dhy = plan.gather((grad, "t", "grad"),
-                                       (np.ascontiguousarray(dh[:, 0]), "vx", "dhx"),
-                                       (np.ascontiguousarray(dh[:, 1]), "vy", "dhy"))
-            dhl = np.column_stack([dhx, dhy])
+        with clock("ghosts"):
+            if form.ghost_b:
+                (bl,) = plan.gather((b, "t", "renorm"))
+            if form.reconstruct:
+                gl, dhx, dhy = plan.gather((grad, "t", "grad"),
+                                           (np.ascontiguousarray(dh[:, 0]), "vx", "dhx"),
+                                           (np.ascontiguousarray(dh[:, 1]), "vy", "dhy"))
+                dhl = np.column_stack([dhx, dhy])
         if form.ghost_b or form.reconstruct:
             t3 = time.perf_counter()
             ghost_s += t3 - t2                 # the ghosts' B is ghost work

@@ -1,21 +1,21 @@
 """Pictures of a run: depth and velocity along the channel against the exact solution, and a
 planform map of the particles coloured by a field (2D), a flood-map layer, gauge series."""
+import tomllib
 from pathlib import Path
 
+import h5py
 import numpy as np
 
 from parsw.io.atomic import atomic_path
+from parsw.io.measured import read_gauge_table
 
 
 def plot_dam_break(path, case, parts, profile, t, n=None):
     """PNG with the profile against the analytic solution (and a particle map in 2D of `parts`:
     all the particles, or a sample of the run's n). Returns False (and writes nothing) when
     matplotlib is not installed."""
-    try:
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError:
+    plt = pyplot()
+    if plt is None:
         return False
     rows = 3 if case.case.dim == 2 else 2
     fig, ax = plt.subplots(rows, 1, figsize=(9, 2.6 * rows), constrained_layout=True)
@@ -42,7 +42,8 @@ def plot_dam_break(path, case, parts, profile, t, n=None):
 
 
 def pyplot():
-    try:
+    """matplotlib's pyplot on the Agg backend, or None where matplotlib is not installed."""
+    try:                          # optional (parsw[plot]), and slow to import: to draw only
         import matplotlib
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
@@ -53,7 +54,6 @@ def pyplot():
 
 def save_png(plt, fig, png, dpi=110):
     """Write a figure whole or not at all (a temporary name, then renamed), and close it."""
-    from parsw.io.atomic import atomic_path
     with atomic_path(png) as tmp:
         fig.savefig(tmp, format="png", dpi=dpi)
     plt.close(fig)
@@ -63,10 +63,10 @@ def _bed_map(case_text, n=160):
     """(X, Y, B) of the case's bed over its whole domain for contours, from the case text stored
     with a snapshot (analytic shapes; a DEM where its path still resolves), or None (a flat bed,
     a 1D case, a DEM not found)."""
-    import tomllib
     if isinstance(case_text, bytes):
         case_text = case_text.decode()
     try:
+        # lazy: the case is read for its bed only; a flood map's picture loads no numba
         from parsw import config
         from parsw.bathymetry import bed_of
         case = config.from_dict(tomllib.loads(case_text), "<snapshot>")
@@ -84,7 +84,6 @@ def _bed_map(case_text, n=160):
 
 def _domain_of(case_text):
     """(x0, x1, y0, y1) of the case text's domain, or None."""
-    import tomllib
     if isinstance(case_text, bytes):
         case_text = case_text.decode()
     try:
@@ -96,7 +95,6 @@ def _domain_of(case_text):
 
 def _obstacles_in(case_text):
     """The [obstacles] polygons of the case text stored with a snapshot ({} if none)."""
-    import tomllib
     if isinstance(case_text, bytes):
         case_text = case_text.decode()
     try:
@@ -166,10 +164,9 @@ PARTICLE_FIELDS = {
 
 def plot_flood(png, flood_h5, field="max_depth"):
     """PNG of one layer of flood.h5 (max_depth, max_eta, max_speed, max_depth_speed,
-    arrival_time, wet_duration, hazard_aidr, hazard_rating, hazard_rating_class: floodmap.LAYERS)
+    arrival_time, wet_duration, hazard_aidr, hazard_rating, hazard_rating_class: flood_grid.LAYERS)
     on its raster, in metres, NODATA blank, with a colour bar (in the layer's unit).
     Returns False without matplotlib; raises ValueError naming the layers for an unknown one."""
-    import h5py
     plt = pyplot()
     if plt is None:
         return False
@@ -227,7 +224,6 @@ def plot_snapshot(png, snapshot, field="depth"):
     """PNG map of the particles of a snapshot (snapshots/snap_*.h5 or final.h5) coloured by
     `field` (PARTICLE_FIELDS: depth, eta, speed, hazard, bed); a channel (all y = 0) is drawn as
     the field against x. Returns False without matplotlib."""
-    import h5py
     if pyplot() is None:
         return False
     with h5py.File(snapshot, "r") as f:
@@ -309,8 +305,7 @@ def plot_gauges(png, gauges_csv, measured=None, shift=0.0, quantity="eta", datum
     usually elevations about still water: the parsw surface is drawn less `datum` (default with a
     measured file: each gauge's first reading, the still-water level). Returns False without
     matplotlib."""
-    from parsw.gauges import QUANTITIES, read_gauges_csv
-    from parsw.io.measured import read_gauge_table
+    from parsw.gauges import QUANTITIES, read_gauges_csv   # lazy: gauges.py loads numba
     plt = pyplot()
     if plt is None:
         return False

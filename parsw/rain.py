@@ -3,13 +3,20 @@ time series (parsw/series.py: a number, [[t, r], ...] or a file), or per cell fr
 (mm/h, constant in time; ESRI ASCII or GeoTIFF, the holding cell's value, NODATA: no rain);
 and a constant infiltration rate f [mm/h] taken where the ground is wet.
 
-The rain is one Zone of parsw/sources.py: node k of the lattice gets w r_k dt (w the node
+The rain is one Zone (parsw/zones.py) of the feeds of parsw/sources.py: node k of the lattice gets w r_k dt (w the node
 area), which on dry ground is held until it makes a particle, and on wet ground goes to the
 particles in proportion to r_i a_i (a_i = m_i / h_i, a particle's planform area): each particle
 gets the rain over its own area, to the share of the wet nodes' total."""
 from pathlib import Path
 
 import numpy as np
+
+from parsw.checks import beside_case, polygon
+from parsw.io.raster import RasterError, read_raster
+from parsw.lattice import spacing
+from parsw.obstacles import inside_polygon
+from parsw.series import Series, SeriesError, check_covers, read_series
+from parsw.zones import Zone, new_depth, zone_nodes
 
 MM_H = 1.0 / 3.6e6        # 1 mm/h in m/s
 
@@ -24,7 +31,6 @@ series_value.expected = "a number, [[t, value], ...] pairs or a file name"
 
 
 def polygon_list(v):
-    from parsw.checks import polygon
     return isinstance(v, list) and len(v) >= 1 and all(polygon(p) for p in v)
 
 
@@ -33,8 +39,6 @@ polygon_list.expected = "a list of polygons [[[x, y], [x, y], [x, y], ...], ...]
 
 def _raster(case):
     """(z, x0, y0, cell) of the rain raster, NaN (NODATA) as 0."""
-    from parsw.checks import beside_case
-    from parsw.io.raster import read_raster
     z, x0, y0, cell = read_raster(beside_case(case.path, case.rain.raster), "rain raster")
     return np.nan_to_num(np.asarray(z, float), nan=0.0), x0, y0, cell
 
@@ -64,7 +68,6 @@ def spatial(case):
         grid = _raster(case)
         return lambda x, y: np.where(inside(x, y), _cell_values(grid, x, y), 0.0)
     if r.polygons:
-        from parsw.obstacles import inside_polygon
         polys = [np.asarray(p, float) for p in r.polygons]
 
         def field(x, y):
@@ -78,18 +81,15 @@ def spatial(case):
 
 def rain_series(case):
     """The intensity series [mm/h] (a raster's: the constant 1)."""
-    from parsw.series import Series, read_series
     if case.rain.raster is not None:
         return Series([0.0], [1.0], "raster")
     return read_series(case.rain.rate, Path(case.path).parent, "[rain] rate")
 
 
 def rain_zone(case):
-    """The Zone of the rain (parsw/sources.py), or None without rain."""
+    """The Zone of the rain (parsw/zones.py), or None without rain."""
     if case.rain.rate is None and case.rain.raster is None:
         return None
-    from parsw.lattice import spacing
-    from parsw.sources import Zone, new_depth, zone_nodes
     field = spatial(case)
     x, y = zone_nodes(case, lambda a, b: field(a, b) > 0.0)
     dx, dy = spacing(case)
@@ -107,8 +107,6 @@ def infiltration_rate(case):
 
 def check_rain(c, err):
     """Rain values that can be used over the run (err(where, msg) -> the CaseError to raise)."""
-    from parsw.io.raster import RasterError
-    from parsw.series import SeriesError, check_covers, read_series
     r = c.rain
     if r.rate is not None and r.raster is not None:
         raise err("[rain] rate, raster", "both given; expected one: an intensity [mm/h] (over "
@@ -138,7 +136,6 @@ def check_rain(c, err):
             raise err(f"[rain] raster = {r.raster!r}", f"a negative rate ({np.min(z):g} mm/h); "
                       "expected values >= 0 [mm/h] (NODATA: no rain)")
     if r.rate is not None or r.raster is not None:
-        from parsw.sources import zone_nodes
         field = spatial(c)
         x, _ = zone_nodes(c, lambda a, b: field(a, b) > 0.0)
         if x.size == 0 and (r.polygons is not None or r.raster is not None):

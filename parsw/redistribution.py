@@ -33,11 +33,13 @@ particles line up in columns and part), checked every `redistribution.check_ever
 strips are rebalanced (Domain.rebalance) so every rank owns the same number of new particles."""
 import numpy as np
 
-from parsw.lattice import axes, make_particles, wall_gap
-from parsw.particles import Particles
 from parsw.kernels.anisotropic import inverse_metric
-from parsw.kernels.mls import mls_points
+from parsw.kernels.mls import mls_points, remap_shares
 from parsw.kernels.neighbours import make_grid
+from parsw.kernels.smoothing import KERNEL_IDS
+from parsw.lattice import axes, initial_hsml, lattice_sum, make_particles, wall_gap
+from parsw.parallel.mpi import MPI
+from parsw.particles import Particles
 
 RCOND = 1e-3        # det M / prod diag M below this: Shepard instead of the linear MLS
 
@@ -112,7 +114,6 @@ class Redistribution:
         used = np.zeros(px.size, np.int64)
         t = np.zeros((px.size, 3))
         if xl.size:
-            from parsw.kernels.smoothing import KERNEL_IDS
             mls_points(np.ascontiguousarray(px, dtype=float), np.ascontiguousarray(py, dtype=float),
                        xl, yl, f, ml, hl, ll, minv, aniso, KERNEL_IDS[self.case.numerics.kernel],
                        self.case.case.dim, self.case.particles.spacing, RCOND,
@@ -138,9 +139,6 @@ class Redistribution:
         to all the moving water), and a bore over thin water then runs late: Stoker's bore at
         depth ratio 0.01 runs late and its plateau stands too deep (docs/physics.md 8).
         Returns (h, val, keep)."""
-        from parsw.kernels.mls import remap_shares
-        from parsw.kernels.smoothing import KERNEL_IDS
-        from parsw.lattice import initial_hsml, lattice_sum
         xl, yl, f, ml, hl, ll, minv, aniso, grid, reach, n_real = local
         case = self.case
         nm = case.numerics
@@ -246,7 +244,6 @@ class Redistribution:
 
     def __call__(self, p):
         """The new particles of this rank (collective; before rebalancing)."""
-        from parsw.parallel.mpi import MPI
         dom = self.domain
         case = self.case
         local = self._local(p)

@@ -1,18 +1,22 @@
 """The run loop: the one place that wires case, particles, domain, physics and integrator."""
+import resource
 import time
 
 import numpy as np
 
 from parsw import health
+from parsw.bathymetry import hold_dem
 from parsw.boundaries import boundaries_of
 from parsw.integrator import INTEGRATORS
 from parsw.kernels.cfl import NO_RATE, min_cfl_time, viscous_signal
 from parsw.lattice import Window, axes, column_index, row_index
 from parsw.parallel.domain import DecompositionError, Domain
 from parsw.parallel.initial import strip_particles
+from parsw.parallel.mpi import MPI
+from parsw.parallel.strip_raster import StripRaster
 from parsw.parallel.strips import owner_of
-from parsw.particles import FIELDS, Particles
 from parsw.parallel.ghosts import SKIN
+from parsw.particles import FIELDS, Particles
 from parsw.physics import DepthSolveError, ShallowWater
 from parsw.redistribution import Redistribution
 from parsw.sampling import interpolate_global
@@ -24,7 +28,6 @@ def make_domain(case, comm=None, edges=None, axis=0):
     """The strips along `axis` (0: x, 1: y) of `comm` (None: a duplicate of COMM_WORLD) with the
     case's boundaries: the given edges, or provisional ones (equal shares of the domain's extent
     along the axis) that the caller moves (Domain.rebalance)."""
-    from parsw.parallel.mpi import MPI
     comm = MPI.COMM_WORLD.Dup() if comm is None else comm
     if edges is None:
         size = comm.Get_size()
@@ -52,7 +55,6 @@ FEED_BOOKS = dict(sources=0.0, rain=0.0, infiltration=0.0)
 
 def peak_rss_mb():
     """This process's peak resident memory so far [MB] (getrusage: kB on Linux)."""
-    import resource
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
@@ -71,7 +73,6 @@ class Simulation:
         self.rebalances = 0
         self.dt_first = self.dt_min = None      # the first CFL step of this process, run.dt_min
         self.dry_step = False                   # the last step had no water to limit it
-        from parsw.parallel.mpi import MPI
         comm = MPI.COMM_WORLD.Dup() if comm is None else comm
         given = caller_edges = edges is not None
         if restart is None:        # each rank makes its own strip (parallel/initial.py)
@@ -218,7 +219,6 @@ class Simulation:
         held = self.feeds.held() if self.feeds is not None and self.domain.rank == 0 else 0.0
         loc = np.array([float(self.state.volume.sum()), held] + [led[k] for k in keys])
         if self.domain.size > 1:
-            from parsw.parallel.mpi import MPI
             tot = np.empty_like(loc)
             self.domain.comm.Allreduce(loc, tot, op=MPI.SUM)
         else:
@@ -264,7 +264,6 @@ class Simulation:
         and holds only its strip's lattice lines (columns, or rows for strips along y), and a
         window of the lines its particles reach, given to install(rasters) now and after every
         rebalance."""
-        from parsw.parallel.strip_raster import StripRaster
         dom = self.domain
         xs, ys, dx, dy = axes(self.case)
         lines = (xs, ys)[dom.axis]
@@ -314,7 +313,6 @@ class Simulation:
         if mine.any():
             out[mine] = ph.bed(x[mine], y[mine])
         if dom.size > 1:
-            from parsw.parallel.mpi import MPI
             total = np.empty_like(out)
             dom.comm.Allreduce(out, total, op=MPI.SUM)
             return total
@@ -325,7 +323,6 @@ class Simulation:
         strip and a few smoothing lengths beyond (set-up and after every rebalance); a read
         beyond them (a particle that travelled further, a buffer side's band) reads a tile or
         window of its own (bathymetry.DemRaster, friction.MapColumns)."""
-        from parsw.bathymetry import hold_dem
         dom = self.domain
         margin = 2.0 * self.physics.l0 + 4.0 * self.case.particles.spacing
         lo, hi = dom.edges[dom.rank] - margin, dom.edges[dom.rank + 1] + margin
@@ -436,26 +433,31 @@ class Simulation:
         or carried from the integrator's last evaluation)."""
         p = self.state
         ph, dom = self.physics, self.domain
+        clock = dom.clock
         # (grad: the velocity gradient at the start of the step)
-        p, acc, grad = self._step_widening(p, dt)
-        ph.post_step(p, dt, grad)
-        dom.boundaries.confine(p)
-        carried = self._carry(p, acc)
-        if dom.boundaries.buffers:              # water entering and leaving through the sides
-            carried, created, v_in, v_out = dom.boundaries.exchange(
-                carried, dt, self.next_gid, dom, time=self.t)
-            self.next_gid += created
-            self.ledger["inflow"] += v_in
-            self.ledger["outflow"] += v_out
-        if self.feeds is not None:              # sources and rain inside the domain
-            carried, created, booked = self.feeds.apply(
-                carried, self.t, dt, dom.rank, dom.size, dom.edges, self.next_gid, dom.comm,
-                dom.axis)
-            self.next_gid += created
-            self.n_global += created
-            for k, v in booked.items():
-                self.ledger[k] += v
-        carried = dom.migrate(carried, dom.along(carried["x"], carried["y"]))
+        with clock("integrator"):
+            p, acc, grad = self._step_widening(p, dt)
+        with clock("post_step"):
+            ph.post_step(p, dt, grad)
+        with clock("boundaries"):
+            dom.boundaries.confine(p)
+            carried = self._carry(p, acc)
+            if dom.boundaries.buffers:              # water entering and leaving through the sides
+                carried, created, v_in, v_out = dom.boundaries.exchange(
+                    carried, dt, self.next_gid, dom, time=self.t)
+                self.next_gid += created
+                self.ledger["inflow"] += v_in
+                self.ledger["outflow"] += v_out
+            if self.feeds is not None:              # sources and rain inside the domain
+                carried, created, booked = self.feeds.apply(
+                    carried, self.t, dt, dom.rank, dom.size, dom.edges, self.next_gid, dom.comm,
+                    dom.axis)
+                self.next_gid += created
+                self.n_global += created
+                for k, v in booked.items():
+                    self.ledger[k] += v
+        with clock("migration"):
+            carried = dom.migrate(carried, dom.along(carried["x"], carried["y"]))
         p = Particles.from_dict(carried)
         ph.dlnh = carried.get("_dlnh")
         if dom.boundaries.buffers:
@@ -470,7 +472,8 @@ class Simulation:
             redist = dom.any(bool(p.n) and not dom.boundaries.past_open(p.x, p.y).all())
         if redist:
             try:
-                p = self.redistribution(p)
+                with clock("redistribution"):
+                    p = self.redistribution(p)
             except RuntimeError as e:        # no wet node: raised on every rank (after a sum)
                 raise health.error_fault(e, self.step, self.t, p, cause="redistribution",
                                          collective=True) from None
@@ -497,7 +500,9 @@ class Simulation:
                 need = max(need, 1.5 * float(dom.ghosts.last_halo.max()))
                 if dom.ghosts.last_over is not None:
                     need = max(need, 1.5 * max(dom.ghosts.last_over))
-            carried = dom.rebalance(carried, dom.along(p.x, p.y), weights=work, min_width=need)
+            with clock("rebalance"):
+                carried = dom.rebalance(carried, dom.along(p.x, p.y), weights=work,
+                                        min_width=need)
             p = Particles.from_dict(carried)
             ph.dlnh = carried.get("_dlnh")
             self.rebalances += 1
@@ -507,10 +512,13 @@ class Simulation:
         if acc is None:
             # new particles (a redistribution): the buffers read them once their depths are
             # solved (the remap's depth is eta - b over the uncorrected bed), as at the start
-            self.acc = self._evaluate_widening()
-            self.update_buffers()
+            with clock("redistribution"):
+                self.acc = self._evaluate_widening()
+            with clock("boundaries"):
+                self.update_buffers()
         else:
-            self.update_buffers()
+            with clock("boundaries"):
+                self.update_buffers()
             self.acc = (carried["_ax"], carried["_ay"])
             if "_grad" in carried:
                 ph.grad = carried["_grad"]
@@ -595,9 +603,14 @@ class Simulation:
         hooks = list(hooks) + ([self.progress] if self.progress is not None else [])
         stops = [h.next_stop for h in hooks if hasattr(h, "next_stop")]
         start = time.perf_counter()
+        clock = self.domain.clock
         while self.t < t_end * (1 - 1e-12) and self.step < max_steps:
-            dt_cfl = self.time_step()
-            self.check_step(dt_cfl)
+            t_step = time.perf_counter()
+            booked = clock.total()
+            with clock("time_step"):
+                dt_cfl = self.time_step()
+            with clock("health"):
+                self.check_step(dt_cfl)
             dt = min(dt_cfl, t_end - self.t)
             for stop in stops:
                 ts = stop()
@@ -616,9 +629,13 @@ class Simulation:
                 # (collective on one rank; on several, only the rank that raised knows of it)
                 raise health.error_fault(e, self.step + 1, self.t + dt, self.state,
                                          collective=self.domain.size == 1) from e
-            health.check_state(self.state, self.domain.comm, self.step, self.t)
-            for h in hooks:
-                h(self, dt)
+            with clock("health"):
+                health.check_state(self.state, self.domain.comm, self.step, self.t)
+            with clock("output"):
+                for h in hooks:
+                    h(self, dt)
+            # the Python between the phases: the step's wall time no phase holds
+            clock.add("other", time.perf_counter() - t_step - (clock.total() - booked))
         self.wall += time.perf_counter() - start
         return self
 

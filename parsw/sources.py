@@ -1,7 +1,7 @@
 """Water that enters inside the domain: sources (a discharge Q(t) over a disc or a polygon,
 `[sources.<name>]`) and rain (`[rain]`, parsw/rain.py), with the losses to infiltration.
 
-Both come to the ground over a zone: the case's lattice nodes k (the initial lattice's, spacing
+Both come to the ground over a zone (parsw/zones.py): the case's lattice nodes k (the initial lattice's, spacing
 dx, dy, node area w = dx dy; dx in 1D) inside the area, clear of the obstacles. Over a step
 [t, t + dt] node k receives the volume v_k = f_k int_t^{t+dt} s(t') dt' (s the series, its
 interpolant integrated exactly: parsw/series.py; a source: f_k = 1 / N over its N nodes, so
@@ -40,10 +40,15 @@ from pathlib import Path
 
 import numpy as np
 
-from parsw.lattice import axes, column_index, initial_hsml, lattice_sum, row_index, spacing
+from parsw.kernels.smoothing import KERNEL_IDS
+from parsw.lattice import column_index, initial_hsml, lattice_sum, row_index, spacing, wall_gap
+from parsw.obstacles import inside_polygon, obstacles_of
+from parsw.parallel.strips import owner_of
+from parsw.rain import infiltration_rate, rain_zone
+from parsw.series import read_series
+from parsw.zones import Zone, new_depth, zone_nodes
 
 AREA_MIN = 1e-300       # a particle's depth floor in its planform area m / h
-REACH = 4               # a particle covers the nodes within its support, up to REACH supports at l0
 SPLIT = 2.0             # a fed particle wider than this many lattice cells is split in two
 # the fewest lattice nodes a source may hold (1D, 2D): a particle and its neighbours (a particle
 # alone has no depth gradient to spread by, and its summation depth degenerates)
@@ -51,7 +56,7 @@ NODES_MIN = {1: 3, 2: 9}
 
 
 def source_check(v):
-    """A [sources.<name>] value (config._sources checks its keys)."""
+    """A [sources.<name>] value (named_tables.read_sources checks its keys)."""
     return isinstance(v, dict)
 
 
@@ -59,27 +64,10 @@ source_check.expected = ("a table {center = [x, y], radius = r, discharge = Q} o
                          "[[x, y], ...], discharge = Q}")
 
 
-def grow(mask, k):
-    """mask (2D bool) dilated by a square of half-width k cells: True where any cell within k
-    (along each axis) is True (a box sum from the summed-area table)."""
-    if k <= 0:
-        return mask.copy()
-    ni, nj = mask.shape
-    c = np.zeros((ni + 1, nj + 1), np.int64)
-    c[1:, 1:] = np.cumsum(np.cumsum(mask, axis=0), axis=1)
-    i = np.arange(ni)
-    j = np.arange(nj)
-    i0, i1 = np.clip(i - k, 0, ni), np.clip(i + k + 1, 0, ni)
-    j0, j1 = np.clip(j - k, 0, nj), np.clip(j + k + 1, 0, nj)
-    box = (c[i1][:, j1] - c[i0][:, j1] - c[i1][:, j0] + c[i0][:, j0])
-    return box > 0
-
-
 def in_area(spec, x, y, dim):
     """Mask of the points inside a source's area: a disc (2D) or an interval (1D) of `center`,
     `radius`, or a `polygon`."""
     if "polygon" in spec:
-        from parsw.obstacles import inside_polygon
         return inside_polygon(np.asarray(spec["polygon"], float), np.asarray(x, float),
                               np.asarray(y, float))
     cx, cy = centre(spec, dim)
@@ -103,99 +91,6 @@ def area_of(spec, dim):
     if dim == 1:
         return (cx - r, 0.0), (cx + r, 0.0)
     return (cx - r, cy - r), (cx + r, cy + r)
-
-
-def zone_nodes(case, inside):
-    """(x, y) of the case's lattice nodes where inside(x, y) holds, clear of the obstacles (as
-    the initial lattice: parsw/lattice.wet)."""
-    from parsw.lattice import nodes, wall_gap
-    x, y, _ = nodes(case)
-    keep = inside(x, y)
-    if case.obstacles:
-        from parsw.obstacles import obstacles_of
-        keep &= obstacles_of(case).clear(x, y, wall_gap(case))
-    return x[keep], y[keep]
-
-
-def new_depth(case, value):
-    """h*: the depth a particle made on dry ground has (at least particles.wet_depth)."""
-    wet = case.particles.wet_depth
-    return wet if value is None else max(float(value), wet)
-
-
-class Zone:
-    """The nodes of one source or of the rain: positions (x, y), lattice indices, the factor f_k
-    of each node's volume, the series s(t), the weight rho(x, y) of the particles on wet ground,
-    the held volume H_k, the threshold m*. `book`: the ledger entry ("sources", "rain");
-    `loss`: the infiltration rate [m/s] on what its dry nodes hold."""
-
-    def __init__(self, case, name, book, x, y, factor, series, weight, depth, loss=0.0):
-        self.name, self.book = name, book
-        self.x, self.y = np.asarray(x, float), np.asarray(y, float)
-        self.ix = column_index(case, self.x)
-        self.iy = row_index(case, self.y)
-        self.factor = np.asarray(factor, float)
-        self.series, self.weight = series, weight
-        self.dim = case.case.dim
-        dx, dy = spacing(case)
-        self.w = dx * dy if self.dim == 2 else dx
-        from parsw.kernels.smoothing import KERNEL_IDS
-        self.norm = lattice_sum(KERNEL_IDS[case.numerics.kernel], self.dim, initial_hsml(case),
-                                dx, dy)
-        self.threshold = self.w * depth / self.norm
-        self.l0 = initial_hsml(case)
-        self.loss = float(loss)
-        self.held = np.zeros(self.x.size)
-        # the cells whose particles can cover a node: the nodes' box grown by K cells
-        self.dn = min(dx, dy) if self.dim == 2 else dx
-        self.k = max(int(np.floor(2.0 * self.l0 / self.dn + 1e-9)), 1)
-        xs, ys, _, _ = axes(case)
-        far = REACH * self.k
-        self.i0 = max(int(self.ix.min()) - far, 0)
-        self.i1 = min(int(self.ix.max()) + far + 1, xs.size)
-        self.j0 = max(int(self.iy.min()) - far, 0)
-        self.j1 = min(int(self.iy.max()) + far + 1, ys.size)
-        self.cells = (self.i1 - self.i0) * (self.j1 - self.j0)
-
-    def occupancy(self, ci, cj, hsml):
-        """The cells of the zone's box (flat, 1 or 0) that this rank's particles cover: those
-        within a particle's kernel support of its lattice cell (ci, cj), 2 l / dx cells
-        rounded up, at least K and at most REACH K."""
-        ni, nj = self.i1 - self.i0, self.j1 - self.j0
-        a, b = ci - self.i0, cj - self.j0
-        m = (a >= 0) & (a < ni) & (b >= 0) & (b < nj)
-        reach = np.clip(np.ceil(2.0 * hsml[m] / self.dn - 1e-9), self.k,
-                        REACH * self.k).astype(np.int64)
-        cover = np.zeros((ni, nj), bool)
-        flat = a[m] * nj + b[m]
-        for k in np.unique(reach):
-            cells = np.bincount(flat[reach == k], minlength=ni * nj).reshape(ni, nj) > 0
-            cover |= grow(cells, int(k))
-        return cover.ravel().astype(np.float64)
-
-    def covered(self, counts):
-        """Mask of the nodes some particle covers, from the sum over ranks of occupancy."""
-        ni, nj = self.i1 - self.i0, self.j1 - self.j0
-        return (counts.reshape(ni, nj) > 0.0)[self.ix - self.i0, self.iy - self.j0]
-
-    def coming_time(self, t, t_end):
-        """m* over the fastest a node can receive water over [t, t_end] (inf: none comes)."""
-        from parsw.boundaries import series_max
-        top = float(self.factor.max(initial=0.0)) * series_max(self.series, t, t_end)
-        return self.threshold / top if top > 0.0 else np.inf
-
-    def state(self):
-        k = np.flatnonzero(self.held)
-        return dict(nodes=k.tolist(), held=self.held[k].tolist())
-
-    def restore(self, s):
-        held = np.zeros(self.x.size)
-        k = np.asarray(s["nodes"], np.int64)
-        if k.size and (k.min() < 0 or k.max() >= held.size):
-            raise ValueError(f"water held by {self.name}: a node index outside its "
-                             f"{held.size} nodes")
-        held[k] = np.asarray(s["held"], float)
-        self.held = held
 
 
 class Feeds:
@@ -236,7 +131,7 @@ class Feeds:
                              + [np.array([float((w * area).sum()) for w in weights]
                                          + [float(vol[w > 0.0].sum()) for w in weights])])
         if size > 1:
-            from parsw.parallel.mpi import MPI
+            from parsw.parallel.mpi import MPI      # lazy: reading a case (config) starts no MPI
             tot = np.empty_like(loc)
             comm.Allreduce(loc, tot, op=MPI.SUM)
         else:
@@ -353,9 +248,7 @@ class Feeds:
             ok &= (y > y0) & (y < y1)
             if case.obstacles:
                 if getattr(self, "_obstacles", None) is None:
-                    from parsw.obstacles import obstacles_of
                     self._obstacles = obstacles_of(case)
-                from parsw.lattice import wall_gap
                 ok &= self._obstacles.clear(x, y, wall_gap(case))
         return ok
 
@@ -363,7 +256,6 @@ class Feeds:
     def _make(fields, made, rank, edges, next_gid, axis):
         """Particles at rest on the nodes made wet, of volumes m (depth m S / w on the lattice),
         those of this rank's strip appended to fields (carried stage data 0)."""
-        from parsw.parallel.strips import owner_of
         add = {k: [] for k in fields}
         order = 0
         for z, k, m in made:
@@ -400,7 +292,6 @@ class Feeds:
 
 def source_zone(case, name, spec):
     """The Zone of `[sources.<name>]`: its nodes, each 1 / N of the discharge."""
-    from parsw.series import read_series
     dim = case.case.dim
     x, y = zone_nodes(case, lambda a, b: in_area(spec, a, b, dim))
     q = read_series(spec["discharge"], Path(case.path).parent, f"[sources.{name}] discharge")
@@ -414,7 +305,6 @@ def source_zone(case, name, spec):
 
 def feeds_of(case):
     """The Feeds of a case, or None when it has no source, no rain and no infiltration."""
-    from parsw.rain import rain_zone, infiltration_rate
     zones = [source_zone(case, name, spec) for name, spec in case.sources.items()]
     rain = rain_zone(case)
     if rain is not None:
@@ -430,10 +320,9 @@ def feeds_of(case):
 def _film(case):
     """m* of the rain's new_depth: the volume infiltration leaves a particle."""
     dx, dy = spacing(case)
-    from parsw.kernels.smoothing import KERNEL_IDS
     norm = lattice_sum(KERNEL_IDS[case.numerics.kernel], case.case.dim, initial_hsml(case), dx, dy)
     w = dx * dy if case.case.dim == 2 else dx
     return w * new_depth(case, case.rain.new_depth) / norm
 
 
-__all__ = ["Feeds", "Zone", "feeds_of", "source_zone", "in_area", "zone_nodes", "grow"]
+__all__ = ["Feeds", "feeds_of", "source_zone", "in_area", "area_of", "source_check"]

@@ -9,6 +9,7 @@ import sys
 import time
 
 from parsw.io.atomic import remove_temporaries
+from parsw.parallel.mpi import MPI
 
 
 class StopRun(Exception):
@@ -56,7 +57,6 @@ class StopRequests:
     def __call__(self, sim, dt):
         """Collective: raise StopRun on every rank if any rank got a signal or the wall limit
         is reached."""
-        from parsw.parallel.mpi import MPI
         over = self.wall_limit is not None and time.perf_counter() - self.start > self.wall_limit
         code = 128 + self.signum if self.signum else (4 if over else 0)
         code = self.comm.allreduce(code, op=MPI.MAX)

@@ -29,15 +29,23 @@ Restarted at the same rank count, each rank takes back its own block in its own 
 run continues bit for bit. At another rank count each rank reads an equal share of the rows and the particles
 are re-partitioned by reductions and one exchange (no rank reads the whole file; same physics,
 summation order differs at round-off)."""
+import hashlib
 import json
 import os
 import tomllib
 from pathlib import Path
 
+import h5py
 import numpy as np
 
+from parsw import config
+from parsw.boundaries import SIDE_KEYS
+from parsw.checks import beside_case
 from parsw.io.parallel_h5 import DIGESTS, attrs_digest, verify, write_blocks
+from parsw.named_tables import footprint_files
+from parsw.parallel.mpi import MPI
 from parsw.particles import FIELDS
+from parsw.schema import SCHEMA
 
 FORMAT = "parsw-checkpoint-4"          # 4: the datasets' digests in a table of datasets
 FORMAT_3 = "parsw-checkpoint-3"        # the datasets' digests as attributes, the attributes and
@@ -86,9 +94,6 @@ def input_files(case):
     value is a file relative to the case file ([bed] dem, [friction] manning_map, [measured]
     gauges, ...) with the .prj beside an ESRI grid, and the boundary sides' series given as file
     names."""
-    from parsw.boundaries import SIDE_KEYS
-    from parsw.checks import beside_case
-    from parsw.config import SCHEMA
     out = []
     for section, table in SCHEMA.items():
         values = getattr(case, section, None)
@@ -115,8 +120,7 @@ def input_files(case):
             out.append((f"[friction.zones] {name}", beside_case(case.path, v)))
     b = getattr(case, "buildings", None)
     if b is not None and (b.files or b.folder):
-        from parsw.config import _footprint_files
-        for f in _footprint_files(b, case.path):
+        for f in footprint_files(b, case.path):
             out.append((f"[buildings] {os.path.relpath(f, Path(case.path).parent)}", Path(f)))
     return out
 
@@ -126,7 +130,6 @@ _DIGESTS = {}        # (path, inode, size, mtime) -> SHA-256: each file read onc
 
 def file_digest(path):
     """SHA-256 (hex) of a file's contents, or None where it cannot be read."""
-    import hashlib
     try:
         st = Path(path).stat()
         key = (str(Path(path).resolve()), st.st_ino, st.st_size, st.st_mtime_ns)
@@ -151,7 +154,6 @@ def _differences(case, text):
     (the [run] and [output] sections may differ: a restart may run longer or write otherwise).
     The checkpoint's case is read as if beside `case`'s file: its relative files ([bed] dem,
     [friction] manning_map) are found where the run finds them, whatever the working folder."""
-    from parsw import config
     try:
         where = str(Path(case.path).parent / "<checkpoint case>")
         old = config.from_dict(tomllib.loads(text), where).as_dict()
@@ -177,7 +179,6 @@ def check_checkpoint(path, case, comm=None):
     and the invariants of its share of the rows, then the global ids' uniqueness by one exchange
     (each id checked on the rank id % P). Collective. Returns its attributes; raises
     CheckpointError on every rank, saying what is wrong."""
-    from parsw.parallel.mpi import MPI
     comm = MPI.COMM_SELF if comm is None else comm
     rank, size = comm.Get_rank(), comm.Get_size()
     path = Path(path)
@@ -207,7 +208,6 @@ def check_checkpoint(path, case, comm=None):
 def _check_layout(path, case):
     """The checkpoint's attributes, after checking its format, datasets and their lengths (no
     data read)."""
-    import h5py
     if not path.exists():
         raise CheckpointError(f"{path}: no such checkpoint file")
     if not path.is_file():
@@ -242,7 +242,6 @@ def _check_layout(path, case):
 def _check_format(path, f, attrs):
     """The format attribute: the current one with its attributes' digest matching, or an older
     one that the file's contents do not contradict (no digests where that format had none)."""
-    import h5py
     fmt = attrs.get("format")
     if fmt != FORMAT and fmt not in OLD_FORMATS:
         raise CheckpointError(f"{path}: not a parsw checkpoint (format attribute {fmt!r}, "
@@ -315,7 +314,6 @@ def _check_inputs(path, attrs, case):
 def _check_share(path, attrs, rank, size):
     """This rank's share: the digests of the blocks b with b % size == rank (formats 2-4), and the
     invariants of the rows n rank / size .. n (rank + 1) / size; returns those rows' ids."""
-    import h5py
     counts = attrs["_counts"]
     n = int(counts.sum())
     lo, hi = n * rank // size, n * (rank + 1) // size
@@ -371,7 +369,6 @@ def read_checkpoint(path, comm):
     """Collective, after check_checkpoint: this rank's share (its own block at the same rank
     count, an equal share of the rows at another). Returns dict(fields, ax, ay, grad, dlnh,
     edges (None when re-partitioned), time, step, output arrays, schedule)."""
-    import h5py
     rank, size = comm.Get_rank(), comm.Get_size()
     with h5py.File(path, "r") as f:
         counts = f["ranks/counts"][...]

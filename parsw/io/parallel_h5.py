@@ -15,11 +15,14 @@ carry a `crc32` attribute on each dataset): the CRC-32 of each rank's block of r
 order) with the blocks' row counts, or of the whole array for datasets written by rank 0 alone;
 `verify` recomputes them, so a file damaged after it was written is found (checkpoint restarts
 refuse it); `attrs_digest` is the digest of a file's attributes (checkpoints carry it)."""
+import hashlib
+import json
 import os
 import sys
 import zlib
 from pathlib import Path
 
+import h5py
 import numpy as np
 
 from parsw.io.atomic import TEMPORARY, CollectiveOSError, open_for_writing, temporary_beside
@@ -28,7 +31,6 @@ _noticed = False
 
 
 def has_mpio():
-    import h5py
     return bool(h5py.get_config().mpi)
 
 
@@ -47,7 +49,6 @@ def write_blocks(path, comm, blocks, attrs=None, extra=None, parallel=None, data
     `dataset_attrs` (name -> {attribute: value}, the same on every rank). Collective; returns
     the row offset of this rank's block. A dataset name may contain '/' (groups). `parallel`:
     None = mpio when available (and more than one rank)."""
-    import h5py
     path = Path(path)
     rank, size = comm.Get_rank(), comm.Get_size()
     # rows of every block on every rank: blocks may differ in length (particles, raster columns)
@@ -177,7 +178,6 @@ def _in_turn(comm, tmp, create, own):
     attributes and datasets, own(f) writes rank 0's part; then each rank in rank order opens it
     and writes its own part (own(f)), passing a token to the next. After a failure the ranks
     behind skip their writes. Returns this rank's error text or None (_settle joins them)."""
-    import h5py
     rank, size = comm.Get_rank(), comm.Get_size()
     failed = np.zeros(1, dtype=np.int64)        # 1: a rank before this one failed
     if rank > 0:
@@ -231,7 +231,6 @@ def write_columns(path, comm, blocks, first, total, attrs=None, dataset_attrs=No
     A block may be a Deferred one, made only when its dataset is written (one at a time).
     With mpio each rank writes its own columns; without it the ranks write them in turn (one
     notice). Collective; whole or not at all."""
-    import h5py
     path = Path(path)
     size = comm.Get_size()
     tmp = _temporary(comm, path)
@@ -280,7 +279,7 @@ def write_columns(path, comm, blocks, first, total, attrs=None, dataset_attrs=No
 
 # HDF5 on a full disk fails badly: the write errors surface at close, as "Exception ignored"
 # tracebacks from h5py's deallocators, and the process may then crash (a segmentation fault
-# measured on this machine's h5py 3.7 / HDF5 1.10, the temporary file and the lock left behind).
+# with some h5py / HDF5 versions, the temporary file and the lock left behind).
 # So the disk is checked before a file is begun, and a file written by one rank alone is built in
 # memory and written with plain file I/O, where a full disk is one OSError (files up to
 # IMAGE_MAX: the image costs about twice the file in memory for the moment it is written).
@@ -337,7 +336,6 @@ def _write_alone(tmp, fill, size, image_max=None):
     and written to disk in one plain write (flushed and synced), so that a full disk gives one
     OSError; above image_max (default IMAGE_MAX) by HDF5 directly (the free space was checked).
     Returns an error text or None."""
-    import h5py
     if size > (IMAGE_MAX if image_max is None else min(image_max, IMAGE_MAX)):
         try:
             with h5py.File(tmp, "w") as f:
@@ -410,7 +408,6 @@ def verify(f, counts, share=(0, 1)):
     attribute is read first); datasets without one are listed as missing in the second list.
     share = (k, n): check only blocks b with b % n == k, and whole-array digests only for k = 0
     (n ranks verify a file together, each reading 1 / n of it); default: everything."""
-    import h5py
     k, n = share
     bad, missing = [], []
     table = _read_table(f)
@@ -452,8 +449,6 @@ def attrs_digest(attrs, skip=("digest",)):
     same for the values as written (Python or numpy scalars, strings) and as h5py reads them
     back: each value by its kind (text; integers; floats by their exact hexadecimal form) and
     shape, names sorted."""
-    import hashlib
-    import json
 
     def canonical(v):
         if isinstance(v, bytes):

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from parsw.io.atomic import atomic_path
+from parsw.io.atomic import atomic_path, open_for_writing
 
 NODATA = -9999.0
 
@@ -57,7 +57,7 @@ def raster_header(path, what=None):
                                           else "no such ") + f"{what + ' ' if what else ''}file")
     if path.suffix.lower() in (".tif", ".tiff"):
         try:
-            import rasterio
+            import rasterio   # optional (parsw[geo]): GeoTIFF only
         except ImportError:
             raise RasterError(f"{path}: a GeoTIFF needs rasterio (pip install rasterio), "
                               "or convert it to an ESRI ASCII grid") from None
@@ -101,7 +101,7 @@ def read_raster_window(path, ix0, ix1, iy0, iy1):
     nx, ny, *_ = raster_header(path)
     r0, r1 = ny - iy1, ny - iy0                   # file rows run from the north
     if path.suffix.lower() in (".tif", ".tiff"):
-        import rasterio
+        import rasterio   # optional (parsw[geo]): GeoTIFF only
         from rasterio.windows import Window
         with rasterio.open(path) as src:
             flip = src.transform.e < 0
@@ -246,7 +246,6 @@ def _make_cache(path, npy, meta_path, stamp, lock):
     record `meta_path` (written last: the record's presence says the cache is whole), refreshing
     `lock` as it goes. Returns the record, or None where the cache cannot be written. Raises
     RasterError as scan does."""
-    from parsw.io.atomic import atomic_path, open_for_writing
     nx, ny, *_ = raster_header(path)
     head, skip = _ascii_header(path)
     nodata = head.get("nodata_value")
@@ -503,7 +502,7 @@ def write_geotiff(path, a, x0, y0, cell, crs_wkt=None):
 def write_geotiff_rows(path, nx, ny, rows, x0, y0, cell, crs_wkt=None):
     """write_geotiff of a raster given by bands of rows (write_esri_ascii_rows), each band
     written as a window."""
-    import rasterio
+    import rasterio   # optional (parsw[geo]): GeoTIFF only
     from rasterio.crs import CRS
     from rasterio.transform import Affine
     from rasterio.windows import Window
@@ -532,7 +531,7 @@ def _crs_source(path):
     path = Path(path)
     if path.suffix.lower() in (".tif", ".tiff"):
         try:
-            import rasterio
+            import rasterio   # optional (parsw[geo]): GeoTIFF only
         except ImportError:
             raise RasterError(f"{path}: a GeoTIFF needs rasterio (pip install rasterio), "
                               "or convert it to an ESRI ASCII grid") from None
@@ -567,7 +566,7 @@ def same_crs(a, b):
     same: rasterio's CRS equality where rasterio is installed (the same CRS in either WKT form
     compares equal), else the texts compared without white space and letter case."""
     try:
-        from rasterio.crs import CRS
+        from rasterio.crs import CRS   # optional (parsw[geo]): else the texts
     except ImportError:
         return _normalised(a) == _normalised(b)
     try:
@@ -580,7 +579,7 @@ def crs_name(wkt):
     """A short name of a CRS given as WKT, for messages: its EPSG code where rasterio finds one,
     else the first quoted name in the text."""
     try:
-        from rasterio.crs import CRS
+        from rasterio.crs import CRS   # optional (parsw[geo]): else the text
         epsg = CRS.from_user_input(wkt).to_epsg()
         if epsg:
             return f"EPSG:{epsg}"

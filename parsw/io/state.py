@@ -1,11 +1,14 @@
 """The particle state as an HDF5 file written by all ranks together (io/parallel_h5.py: each
 rank its own rows, in rank order; nothing is gathered to one rank) with its XDMF index, and
 profiles as CSV."""
+import json
 from pathlib import Path
 
+import h5py
 import numpy as np
 
 from parsw.io.atomic import atomic_path
+from parsw.io.parallel_h5 import block_offset, write_blocks
 from parsw.particles import FIELDS
 
 # datasets written for the XDMF index only (what a user plots), left out by read_state:
@@ -23,7 +26,6 @@ def write_state(path, comm, p, t, step, case_text, bed=None, parallel=None):
     plus `xyz` (x, y, surface elevation: bed(x, y) + depth, bed 0 where None) and `vertex` for
     the XDMF index written beside it (final.xdmf), and the fields a user plots there (PLOTTED:
     eta, bed, speed, velocity). Rows are in rank order (read_state sorts them by global id)."""
-    from parsw.io.parallel_h5 import block_offset, write_blocks
     first = block_offset(comm, p.n)
     blocks, meta = {}, {}
     for name, (dtype, unit, meaning) in FIELDS.items():
@@ -76,7 +78,6 @@ def read_state(path):
     """(fields dict, attrs dict) of a file written by write_state, rows sorted by global id;
     the fields include `bed`, the bed under each particle (its surface elevation minus its
     depth)."""
-    import h5py
     with h5py.File(path, "r") as f:
         g = f["particles"]
         fields = {k: g[k][...] for k in g if k not in ("vertex", "xyz", *PLOTTED)}
@@ -100,7 +101,6 @@ def write_profile_csv(path, profile):
 
 def write_json(path, obj):
     """A small JSON document, whole or not at all."""
-    import json
     with atomic_path(path) as tmp:
         with open(tmp, "w") as f:
             json.dump(obj, f, indent=1)

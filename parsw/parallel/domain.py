@@ -6,10 +6,14 @@ strips' axis (`along`).
 
 A serial run is a 1-rank communicator on the same code path: it has no neighbour strips, and
 its ghosts are only the boundary images."""
+import sys
+
 import numpy as np
+
 from parsw.parallel.mpi import MPI
 
 from parsw.boundaries import Boundaries, Open
+from parsw.clock import PhaseClock
 from parsw.parallel.ghosts import GhostLayer
 from parsw.parallel.halo import GhostPlan
 from parsw.parallel.strips import DecompositionError, owner_of
@@ -51,6 +55,7 @@ class Domain:
         self.period = boundaries.period(self.axis)     # the ring's (lo, hi), or None
         self.rebalance_every = rebalance_every
         self.ghosts = GhostLayer(self)
+        self.clock = PhaseClock()      # this rank's wall time by phase (parsw/clock.py)
         # where the end strips end: the sides across the strips unless open (a wall's images and
         # a buffer side's rows are made on its end strip only), a ring's period
         lo_side, hi_side = (boundaries.x_lo, boundaries.x_hi) if self.axis == 0 else \
@@ -90,16 +95,25 @@ class Domain:
 
     # ----------------------------------------------------------------- reductions
     def min(self, value):
-        return self.comm.allreduce(float(value), op=MPI.MIN)
+        with self.clock("collectives"):
+            return self.comm.allreduce(float(value), op=MPI.MIN)
 
     def max(self, value):
-        return self.comm.allreduce(float(value), op=MPI.MAX)
+        with self.clock("collectives"):
+            return self.comm.allreduce(float(value), op=MPI.MAX)
 
     def sum(self, value):
-        return self.comm.allreduce(value, op=MPI.SUM)
+        with self.clock("collectives"):
+            return self.comm.allreduce(value, op=MPI.SUM)
 
     def any(self, flag):
-        return bool(self.comm.allreduce(bool(flag), op=MPI.LOR))
+        with self.clock("collectives"):
+            return bool(self.comm.allreduce(bool(flag), op=MPI.LOR))
+
+    def allgather(self, obj):
+        """Every rank's obj, in rank order (a collective)."""
+        with self.clock("collectives"):
+            return self.comm.allgather(obj)
 
     # ----------------------------------------------------------------- ghosts
     def along(self, x, y):
@@ -148,7 +162,8 @@ class Domain:
             reqs.append(self.comm.Irecv(got[1:2], source=self.right, tag=21))
             reqs.append(self.comm.Isend(out[1:2], dest=self.right, tag=22))
         if reqs:
-            MPI.Request.Waitall(reqs)
+            with self.clock("exchange"):
+                MPI.Request.Waitall(reqs)
         return int(got[0]), int(got[1])
 
     # ----------------------------------------------------------------- migration
@@ -425,7 +440,6 @@ class Domain:
     def _tell_empty(self, k, min_width):
         """Rank 0 says once that some ranks hold empty strips."""
         if k < self.size and not self.told_empty and self.rank == 0:
-            import sys
             strips = f"{k} strip" + ("s" if k != 1 else "")
             print(f"parsw: {self.size - k} of {self.size} ranks hold empty strips (idle): the "
                   f"domain has room for {strips} of the {min_width:.4g} m the ghost layer needs "

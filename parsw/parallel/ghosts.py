@@ -17,7 +17,7 @@ their images are (Side.image_group)."""
 import numpy as np
 
 from parsw import images
-from parsw.boundaries import Buffer
+from parsw.buffers import Buffer
 from parsw.parallel.halo import GhostPlan
 from parsw.parallel.strips import DecompositionError
 
@@ -175,7 +175,7 @@ class GhostLayer:
         past the side beyond an end strip (DecompositionError.width: that layer or support)."""
         near_left, near_right = (reach, reach) if near is None else near
         over_left, over_right = (-np.inf, -np.inf) if over is None else over
-        every = np.array(self.dom.comm.allgather((float(reach), float(near_left), float(near_right),
+        every = np.array(self.dom.allgather((float(reach), float(near_left), float(near_right),
                                               float(over_left), float(over_right))),
                          dtype=np.float64).reshape(self.dom.size, 5)
         rows = every[self.dom.active]                    # the active strips (empty ones hold nothing)
@@ -328,6 +328,7 @@ class GhostLayer:
         plan = GhostPlan(self.dom.comm, send_left, send_right, n, n_from_left, n_from_right,
                          self.dom.left, self.dom.right)
         plan.w_left, plan.w_right, plan.width = float(w_left), float(w_right), float(width)
+        plan.clock = self.dom.clock
         dom = self.dom
         if dom.ring:                # rows across the seam arrive shifted by the period
             period = dom.period[1] - dom.period[0]

@@ -12,6 +12,8 @@ tensors as (n, 3) rows): each image group is one parsw.images.Image (a wall's Wa
 side's Shift, an obstacle edge's Mirror) with the indices of the local particles it images, and
 that object transforms every kind.
 """
+from contextlib import nullcontext
+
 import numpy as np
 
 from parsw.images import WIDTHS
@@ -36,6 +38,7 @@ class GhostPlan:
         self.seam_left = None
         self.seam_right = None
         self.buffer = None        # boundaries.Buffer rows after the halo, or None
+        self.clock = None         # a parsw.clock.PhaseClock the messages are booked to, or None
 
     @property
     def n_buffer(self):
@@ -56,6 +59,10 @@ class GhostPlan:
     def exchange(self, cols):
         """Send rows of the owned (n_owned, k) matrix to the neighbours; return the received rows
         (from the left first, then from the right)."""
+        with self.clock("exchange") if self.clock is not None else nullcontext():
+            return self._exchange(cols)
+
+    def _exchange(self, cols):
         k = cols.shape[1]
         from_left = np.empty((self.n_from_left, k))
         from_right = np.empty((self.n_from_right, k))

@@ -15,8 +15,10 @@ set at set-up (a cluster run of 1e8 particles starts on ranks that each hold 1 /
    whole set cut into strips."""
 import numpy as np
 
+from parsw.bathymetry import hold_dem
 from parsw.lattice import Window, axes, column_index, line_index, row_index
 from parsw.parallel.strips import owner_of
+from parsw.scenes import check_not_empty, initial_particles, scene_of
 
 CHUNK = 1 << 18        # lattice nodes made at once while counting
 
@@ -25,9 +27,7 @@ def line_counts(case, comm):
     """Collective: the scene's wet nodes at t = 0 counted per lattice column and per lattice row
     over all ranks: (columns, rows), each a pair (counts, centre) per line (the line's x or y;
     -inf where the line is dry). One pass over the lattice, dealt out in blocks of columns."""
-    from parsw.bathymetry import hold_dem
-    from parsw.parallel.mpi import MPI
-    from parsw.scenes import scene_of
+    from parsw.parallel.mpi import MPI   # start-up: --dry-run counts without starting MPI
     xs, ys, dx, _ = axes(case)
     ncol, nrow = xs.size, ys.size
     rank, size = comm.Get_rank(), comm.Get_size()
@@ -105,7 +105,6 @@ def strip_particles(case, comm, edges=None, axis=None):
     axis). edges: given strip edges (None: balanced on the count); axis: 0 or 1 (None: the
     case's [parallel] axis, strip_axis). Raises scenes.EmptyScene (on every rank) where no node
     is wet and no side brings water."""
-    from parsw.scenes import check_not_empty, initial_particles
     columns, rows = line_counts(case, comm)
     n = int(columns[0].sum())
     check_not_empty(case, n)
@@ -119,7 +118,6 @@ def strip_particles(case, comm, edges=None, axis=None):
     own = wet[owner_of(centre[wet], edges) == rank]   # contiguous: centres increase with the index
     window = Window(int(own[0]), int(own[-1]) + 1, axis) if own.size else Window(0, 0, axis)
     if own.size:
-        from parsw.bathymetry import hold_dem
         xs, ys, dx, dy = axes(case)
         lines, d = (xs, dx) if axis == 0 else (ys, dy)
         hold_dem(case, lines[window.i0] - d, lines[window.i1 - 1] + d, axis)

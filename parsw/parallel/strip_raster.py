@@ -12,6 +12,7 @@ strip holds each point (Simulation.bed_points)."""
 import numpy as np
 
 from parsw.bathymetry import Raster
+from parsw.parallel.mpi import MPI
 
 
 class OutsideWindow(RuntimeError):
@@ -102,5 +103,4 @@ class StripRaster:
 
 
 def _max():
-    from parsw.parallel.mpi import MPI
     return MPI.MAX

@@ -29,6 +29,9 @@ import pkgutil
 from dataclasses import dataclass
 from typing import Callable
 
+from parsw.bathymetry import bed_of
+from parsw.lattice import line_index, make_particles, nodes, wet, window_of
+
 
 def _none(case, *args):
     return None
@@ -89,7 +92,6 @@ def _cut_to_window(make):
         arrays = make(case)
         if window is None:
             return arrays
-        from parsw.lattice import line_index, window_of
         w = window_of(window)
         i = line_index(case, arrays[0], arrays[1], w.axis)
         keep = (i >= w.i0) & (i < w.i1)
@@ -114,7 +116,6 @@ def initial_particles(case, window=None):
     or on the lines of a lattice.Window: global ids in lattice order over the whole lattice,
     0 .. n - 1 over a window (parsw/parallel/initial.py numbers strips). Raises EmptyScene if
     no lattice node is wet (whole lattice only)."""
-    from parsw.lattice import make_particles
     p = make_particles(case, *scene_of(case).particles(case, window))
     if window is None:
         check_not_empty(case, p.n)
@@ -152,7 +153,5 @@ def rest_level(case):
 def rest_particles(case, level, window=None):
     """The particles of still water at surface `level` over the case's bed (a lake), on the
     whole lattice or the lines of a lattice.Window."""
-    from parsw.bathymetry import bed_of
-    from parsw.lattice import make_particles, nodes, wet
     x, y, area = nodes(case, window)
     return make_particles(case, *wet(case, x, y, area, level - bed_of(case)(x, y)))

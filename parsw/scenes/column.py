@@ -2,6 +2,7 @@
 cylindrical dam break)."""
 import numpy as np
 
+from parsw.bathymetry import bed_of
 from parsw.checks import REQUIRED, point, positive
 from parsw.lattice import nodes, wet
 
@@ -13,7 +14,6 @@ SECTION = {
 
 
 def particles(case, window=None):
-    from parsw.bathymetry import bed_of
     c = case.column
     x, y, area = nodes(case, window)
     r2 = (x - c.center[0]) ** 2 + ((y - c.center[1]) ** 2 if case.case.dim == 2 else 0.0)

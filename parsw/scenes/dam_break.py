@@ -9,8 +9,11 @@ mean the same. The upstream side needs one of its pair; the downstream side may 
 (a dry bed in front of the dam)."""
 import numpy as np
 
+from parsw.analytic import stoker
+from parsw.bathymetry import bed_of
 from parsw.checks import REQUIRED, finite, nonneg, positive
 from parsw.lattice import column_index, columns, spacing, wet, window_of
+from parsw.sampling import interpolate, interpolate_global
 
 SECTION = {
     "dam_x": (finite, REQUIRED, "position of the dam [m]"),
@@ -82,7 +85,6 @@ def lattice(case, window=None):
 def particles(case, window=None):
     x, y, h, area, is_level = lattice(case, window)
     if not _flat(case):
-        from parsw.bathymetry import bed_of
         # a level is a surface elevation: the depth is what lies above the bed
         h = np.where(is_level, h - bed_of(case)(x, y), h)
     elif is_level.any():
@@ -130,8 +132,6 @@ def profile(case, parts, t, n_points=2000, n_lines=4, comm=None):
     lines across a 2D channel) with the exact solution (Ritter/Stoker): dict of arrays.
     parts: all the particles, or with `comm` this rank's own (each rank adds its particles'
     share of the kernel sums at every point, one sum over the ranks finishes them)."""
-    from parsw.analytic import stoker
-    from parsw.sampling import interpolate, interpolate_global
     x0, x1 = case.domain.x
     px = x0 + (np.arange(n_points) + 0.5) * (x1 - x0) / n_points
     if case.case.dim == 1:

@@ -2,6 +2,7 @@
 well-balancing; with gauges and a measured record, e.g. a wave's basin before the wave)."""
 import numpy as np
 
+from parsw.bathymetry import bed_of
 from parsw.checks import REQUIRED, finite
 from parsw.lattice import nodes, wet
 
@@ -11,7 +12,6 @@ SECTION = {
 
 
 def particles(case, window=None):
-    from parsw.bathymetry import bed_of
     x, y, area = nodes(case, window)
     return wet(case, x, y, area, case.lake.eta - bed_of(case)(x, y))
 
@@ -42,7 +42,7 @@ def errors(case, parts, t, bed, comm=None):
     top = np.array([np.max(np.hypot(parts["vx"], parts["vy"]), initial=-np.inf),
                     np.max(np.abs(eta - case.lake.eta), initial=-np.inf)])
     if comm is not None:
-        from parsw.parallel.mpi import MPI
+        from parsw.parallel.mpi import MPI      # lazy: reading a case (config) starts no MPI
         largest = np.empty(2)
         comm.Allreduce(top, largest, op=MPI.MAX)
         top = largest

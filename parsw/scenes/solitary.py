@@ -1,5 +1,7 @@
 """Solitary wave: a first-order solitary wave of height H on still water of level h0 over the bed,
 travelling towards +x (analytic.solitary)."""
+from parsw.analytic import solitary
+from parsw.bathymetry import bed_of
 from parsw.checks import REQUIRED, finite, positive
 from parsw.lattice import nodes, wet
 
@@ -11,8 +13,6 @@ SECTION = {
 
 
 def particles(case, window=None):
-    from parsw.analytic import solitary
-    from parsw.bathymetry import bed_of
     s = case.solitary
     x, y, area = nodes(case, window)
     e, u = solitary(x, 0.0, s.depth, s.height, s.x0, case.numerics.gravity)

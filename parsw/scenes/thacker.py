@@ -2,6 +2,7 @@
 (Thacker 1981; analytic.thacker), exact at all times: the moving-shoreline test."""
 import numpy as np
 
+from parsw.analytic import thacker
 from parsw.checks import REQUIRED, point, positive
 from parsw.lattice import nodes, wet
 
@@ -14,7 +15,6 @@ SECTION = {
 
 
 def particles(case, window=None):
-    from parsw.analytic import thacker
     t = case.thacker
     x, y, area = nodes(case, window)
     _, h, u, v = thacker(x, y, 0.0, t.center, t.radius, t.depth, t.amplitude, case.case.dim,
@@ -41,7 +41,6 @@ def errors(case, parts, t, bed, comm=None):
     """Particle surface and velocity against Thacker's solution, relative to z0 and zeta omega,
     over the particles deeper than 5 % of z0 in the exact solution. With `comm`, parts are this
     rank's own particles: sums, counts and maxima are taken over the ranks (collective)."""
-    from parsw.analytic import thacker
     th = case.thacker
     b = bed(parts["x"], parts["y"]) if bed is not None else 0.0
     eta_e, h_e, u_e, v_e = thacker(parts["x"], parts["y"], t, th.center, th.radius, th.depth,
@@ -54,7 +53,7 @@ def errors(case, parts, t, bed, comm=None):
     sums = np.array([np.sum(np.abs(eta - eta_e)[deep]), np.sum(du[deep]), np.count_nonzero(deep)])
     top = np.array([np.max(du[deep], initial=-np.inf)])
     if comm is not None:
-        from parsw.parallel.mpi import MPI
+        from parsw.parallel.mpi import MPI      # lazy: reading a case (config) starts no MPI
         total, largest = np.empty(3), np.empty(1)
         comm.Allreduce(sums, total, op=MPI.SUM)
         comm.Allreduce(top, largest, op=MPI.MAX)

@@ -12,21 +12,26 @@ over the box of 2 l_max, cubic spline; compare ../shared/tools/ref_kernel.c) in 
 per second, and the snapshot and checkpoint cost."""
 import os
 import resource
+import shutil
 import subprocess
 import sys
 import tempfile
 import time
-
+import tomllib
 from pathlib import Path
 
 import numpy as np
 
 from parsw import config
+from parsw.io.checkpoint import CheckpointError, check_checkpoint, read_checkpoint, write_checkpoint
 from parsw.io.parallel_h5 import has_mpio
+from parsw.io.snapshots import Snapshots
 from parsw.kernels.depth import sum_depth
 from parsw.kernels.neighbours import count_candidates, make_grid
 from parsw.kernels.records import make_support
+from parsw.parallel.mpi import MPI
 from parsw.physics import FORCE_TERMS
+from parsw.simulation import Simulation
 
 CASE = """
 [case]
@@ -70,8 +75,6 @@ def developed(case, comm, t_dev, folder="out/bench"):
     (made here the first time with the leapfrog at CFL 0.5, whatever the case's integrator: the
     state is the flow's, not the stepper's; on these ranks; any rank count reads it). Returns
     (sim, made_s): the seconds it took to make the checkpoint, or 0 when it was there."""
-    from parsw.io.checkpoint import CheckpointError, check_checkpoint, read_checkpoint, write_checkpoint
-    from parsw.simulation import Simulation
     maker = case.replace("numerics", integrator="leapfrog", cfl=0.5)
     path = Path(folder) / (f"developed_{case.domain.y[1]:g}m_{case.numerics.momentum}_"
                            f"t{t_dev:g}.h5")
@@ -94,7 +97,6 @@ def developed(case, comm, t_dev, folder="out/bench"):
 
 
 def _toml(text):
-    import tomllib
     return tomllib.loads(text)
 
 
@@ -118,7 +120,8 @@ def cold_compile_seconds():
 
 
 def reference_sweep(sim, repeats=3):
-    """The issue's reference depth sweep on this rank's particles and ghosts: candidate pairs/s."""
+    """The reference depth sweep (the plain summation of the module docstring) on this rank's
+    particles and ghosts: candidate pairs/s."""
     p = sim.state
     phys = sim.physics
     dom = sim.domain
@@ -150,9 +153,6 @@ def force_candidates(sim):
 
 def output_cost(sim, comm, repeats=3):
     """Seconds to write one snapshot and one checkpoint of sim (best of `repeats`, all ranks)."""
-    from parsw.parallel.mpi import MPI
-    from parsw.io.checkpoint import write_checkpoint
-    from parsw.io.snapshots import Snapshots
     d = tempfile.mkdtemp(prefix="parsw-bench-") if comm.Get_rank() == 0 else None
     d = comm.bcast(d, root=0)
     snaps = Snapshots(d, sim.domain.comm, "bench")
@@ -168,20 +168,17 @@ def output_cost(sim, comm, repeats=3):
         best_c = min(best_c, comm.allreduce(t2 - t1, op=MPI.MAX))
     comm.Barrier()
     if comm.Get_rank() == 0:
-        import shutil
         shutil.rmtree(d, ignore_errors=True)
     return best_s, best_c
 
 
 def bench(args, comm):
-    from parsw.simulation import Simulation
     rank, size = comm.Get_rank(), comm.Get_size()
     say = print if rank == 0 else (lambda *a, **k: None)
-    from parsw.parallel.mpi import MPI as mpi
     t0 = time.perf_counter()
     warm = Simulation(bench_case(2000, args.momentum, args.integrator, args.cfl), comm=comm.Dup())
     warm.advance(warm.time_step())
-    warm_s = comm.allreduce(time.perf_counter() - t0, op=mpi.MAX)
+    warm_s = comm.allreduce(time.perf_counter() - t0, op=MPI.MAX)
     rss0 = _rss_mb()
     case = bench_case(args.particles, args.momentum, args.integrator, args.cfl,
                       getattr(args, "balance", "work"))
@@ -206,7 +203,7 @@ def bench(args, comm):
     comm.Barrier()
     cold = cold_compile_seconds() if rank == 0 else None   # last: it would slow the other ranks
     tot = lambda v: comm.allreduce(v)
-    mx = lambda v: comm.allreduce(v, op=mpi.MAX)
+    mx = lambda v: comm.allreduce(v, op=MPI.MAX)
     owned = comm.allgather(sim.state.n)
     solves = tot(d["solves"])
     pairs = tot(d["pairs"])

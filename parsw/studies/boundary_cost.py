@@ -1,4 +1,5 @@
-"""Cost of the buffer sides, like for like (issue 9: at most 10 % more per particle-step).
+"""Cost of the buffer sides, like for like: wall time per particle-step with the buffer sides
+against walls in their place.
 
 The same developed flow (a 20 m x 4 m channel, 1 m deep, 4 m^3/s entering through x = 0 and a
 1 m stage at x = 20 m, run to t = 5 s) is continued 40 steps with its buffer sides and 40 steps
@@ -6,9 +7,7 @@ with walls in their place (same particles, same Newton iterations), alternating,
 Run on one core:
 
     taskset -c 0 .venv/bin/python -m parsw.studies.boundary_cost
-
-Measured 2026-12-15 on this machine: 1.38 against 1.33 us per particle-step (+4.6 %), 38k
-particles."""
+"""
 import copy
 import time
 

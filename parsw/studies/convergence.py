@@ -9,12 +9,13 @@ import argparse
 import math
 import time
 
+from parsw import config
+from parsw.parallel.mpi import MPI
+from parsw.scenes.dam_break import l1 as dam_break_l1
+from parsw.simulation import Simulation
+
 
 def main(argv=None):
-    from parsw.parallel.mpi import MPI
-    from parsw import config
-    from parsw.scenes.dam_break import l1 as dam_break_l1
-    from parsw.simulation import Simulation
     ap = argparse.ArgumentParser(prog="python -m parsw.studies.convergence")
     ap.add_argument("case")
     ap.add_argument("spacing", type=float, nargs="+")

@@ -35,6 +35,11 @@ import time
 from collections import Counter
 from pathlib import Path
 
+import numpy as np
+
+from parsw import config
+from parsw.lattice import axes
+
 DEFAULT_SETS = ["particles.spacing=0.5", "output.snapshot_every=0", "output.checkpoint_every=0",
                 "redistribution.every=0"]
 P2P = ("Isend", "Irecv", "Send", "Recv")
@@ -70,7 +75,6 @@ class CountingComm:
 def _network(comm, repeats=200):
     """(latency [s] of an 8-byte message one way, bandwidth [B/s] of 4 MB messages, Allreduce of
     one double [s]) between ranks 0 and 1."""
-    import numpy as np
     rank = comm.Get_rank()
     out = {}
     for size, key in ((1, "latency_s"), (1 << 19, "bandwidth")):
@@ -88,7 +92,7 @@ def _network(comm, repeats=200):
         one_way = (time.perf_counter() - t0) / (2 * n)
         out[key] = one_way if size == 1 else buf.nbytes / max(one_way - out["latency_s"], 1e-12)
     x, y = np.ones(1), np.empty(1)
-    from parsw.parallel.mpi import MPI
+    from parsw.parallel.mpi import MPI      # lazy: the driver (main) launches mpirun, starts no MPI
     comm.Barrier()
     t0 = time.perf_counter()
     for _ in range(repeats):
@@ -99,8 +103,7 @@ def _network(comm, repeats=200):
 
 def measure(case_path, sets, steps, out):
     """One rank count (under mpirun): the counts per step and the times, as JSON in `out`."""
-    from parsw import config
-    from parsw.lattice import axes
+    # lazy: the driver (main) launches mpirun and starts no MPI itself; only --measure does
     from parsw.parallel.mpi import MPI
     from parsw.simulation import Simulation, peak_rss_mb
     world = MPI.COMM_WORLD

@@ -1,4 +1,4 @@
-"""What the paper's two devices buy (issue: anisotropic kernel and redistribution): a case run
+"""What the paper's two devices buy (the anisotropic kernel and redistribution): a case run
 with the circular and the elliptic kernel, each with and without periodic redistribution, with
 its error and its cost per step (also under mpirun).
 
@@ -17,13 +17,20 @@ from pathlib import Path
 
 import numpy as np
 
+from parsw import config
+from parsw.gauges import Gauges
+from parsw.io.measured import read_gauge_table
+from parsw.parallel.mpi import MPI
+from parsw.plot import pyplot, save_png
+from parsw.scenes import scene_of
+from parsw.simulation import Simulation
+
 VARIANTS = (("circular", 0), ("circular", 1), ("elliptic", 0), ("elliptic", 1))
 
 
 def gauge_errors(names, t, vals, measured, shift, which, level):
     """Mean over the gauges `which` of |arrival error| [s], |peak ratio - 1| and the RMS error
     [m] of the surface elevation against the measured table (model time = lab - shift)."""
-    from parsw.io.measured import read_gauge_table
     mn, mt, mv = read_gauge_table(measured)
     tm = mt - shift
     arr, peak, rms = [], [], []
@@ -41,11 +48,6 @@ def gauge_errors(names, t, vals, measured, shift, which, level):
 
 
 def main(argv=None):
-    from parsw.parallel.mpi import MPI
-    from parsw import config
-    from parsw.gauges import Gauges
-    from parsw.scenes import scene_of
-    from parsw.simulation import Simulation
     ap = argparse.ArgumentParser(prog="python -m parsw.studies.devices")
     ap.add_argument("case")
     ap.add_argument("--every", type=int, default=20, help="steps between redistributions")
@@ -112,7 +114,6 @@ def main(argv=None):
 
 
 def _plot(png, rows, title):
-    from parsw.plot import pyplot, save_png
     plt = pyplot()
     if plt is None:
         return False

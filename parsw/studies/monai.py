@@ -9,14 +9,15 @@ from pathlib import Path
 
 import numpy as np
 
+from parsw.bathymetry import read_dem
+from parsw.io.raster import read_esri_ascii
+
 DEM = Path(__file__).resolve().parents[2] / "cases/data/okushiri_monai_bp7/Benchmark_2_Bathymetry.asc"
 
 
 def figures(out, dem=DEM, rise=0.005, wet=(0.001, 0.005)):
     """dict: gauges {name: (first time eta > rise, peak, time of peak)}, limits {threshold:
     (bed, x, y)} from OUT/gauges.csv and OUT/flood_max_depth.asc."""
-    from parsw.bathymetry import read_dem
-    from parsw.io.raster import read_esri_ascii
     out = Path(out)
     g = np.genfromtxt(out / "gauges.csv", delimiter=",", names=True)
     t = g["time"]

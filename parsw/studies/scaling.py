@@ -21,6 +21,10 @@ import subprocess
 import sys
 from pathlib import Path
 
+from parsw import config
+from parsw.io.raster import plain
+from parsw.plot import pyplot
+
 
 def _run(mpirun, ranks, case, out, sets, steps):
     cmd = shlex.split(mpirun) + ["-n", str(ranks), sys.executable, "-m", "parsw", "run", str(case),
@@ -34,7 +38,6 @@ def _run(mpirun, ranks, case, out, sets, steps):
 
 
 def main(argv=None):
-    from parsw import config
     ap = argparse.ArgumentParser(prog="python -m parsw.studies.scaling", description=__doc__.split("\n")[0])
     ap.add_argument("case")
     ap.add_argument("--ranks", default=None, help="comma-separated rank counts (default 1..cores, powers of 2)")
@@ -62,8 +65,7 @@ def main(argv=None):
         for p in ranks:
             extra = list(sets)
             if mode == "weak":
-                from parsw.io.raster import plain   # a plain number, also for a numpy scalar
-                extra.append("particles.spacing="
+                extra.append("particles.spacing="      # plain: also for a numpy scalar
                              + plain(case.particles.spacing * p ** (-1.0 / case.case.dim)))
             s = _run(args.mpirun, p, args.case, out / f"{mode}_{p}", extra, args.steps)
             t = s["wall_per_step_s"]
@@ -98,11 +100,8 @@ def main(argv=None):
 
 
 def plot_scaling(png, rows, name):
-    try:
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError:
+    plt = pyplot()
+    if plt is None:
         return None
     fig, ax = plt.subplots(1, 2, figsize=(10, 4), constrained_layout=True)
     for mode, style in (("strong", "o-"), ("weak", "s--")):

@@ -33,7 +33,19 @@ from pathlib import Path
 
 import numpy as np
 
+from parsw import config
 from parsw.checks import beside_case
+from parsw.gauges import Gauges
+from parsw.io.atomic import atomic_path
+from parsw.io.measured import read_gauge_table
+from parsw.io.raster import plain
+from parsw.parallel.mpi import MPI
+from parsw.plot import pyplot, save_png
+from parsw.radial_reference import radial_dam_break
+from parsw.sampling import interpolate, interpolate_global
+from parsw.scenes import scene_of
+from parsw.scenes.dam_break import l1 as dam_break_l1
+from parsw.simulation import Simulation
 
 GAUGES = ("G6", "G9", "G16", "G22")
 
@@ -67,7 +79,6 @@ def _split_sets(text):
 def error_kind(case):
     """Which error measure fits the case (see the module docstring), or None: the scene's own
     (scenes/<scene>.error_measure), else the gauges against a measured record."""
-    from parsw.scenes import scene_of
     kind = scene_of(case).error_measure(case)
     if kind is None and case.measured.gauges and all(g in case.gauges for g in GAUGES):
         kind = "gauges"
@@ -105,7 +116,6 @@ class Tracker:
         self.gauges = None
         self.samples = []
         if kind == "gauges":
-            from parsw.gauges import Gauges
             self.gauges = Gauges(case, sim.physics.bed_at if sim.physics.has_bed else None)
             self.gauges.sample(sim, force=True)
         self.next_t = 0.0
@@ -128,7 +138,6 @@ class Tracker:
             self.sample(sim)
 
     def sample(self, sim):
-        from parsw.sampling import interpolate_global
         case = self.case
         xs = np.linspace(*case.domain.x, 8001)
         h, _, _ = interpolate_global(case, sim.domain.comm, sim.state, xs, 0 * xs)
@@ -158,7 +167,6 @@ class Tracker:
         if sim.domain.rank != 0:
             return None
         if self.kind == "ritter_l1":
-            from parsw.scenes.dam_break import l1 as dam_break_l1
             l1h, l1u, _ = dam_break_l1(case, parts, sim.t)
             return dict(error=l1h, l1_velocity_over_c0=l1u)
         if self.kind == "radial":
@@ -166,7 +174,6 @@ class Tracker:
         return dict(error=float("nan"))
 
     def _gauge_errors(self):
-        from parsw.io.measured import read_gauge_table
         g = self.gauges
         m = self.case.measured
         if m.gauges is None:
@@ -189,8 +196,6 @@ class Tracker:
 
 def radial_error(case, parts, t):
     """Mean over radii (out to the reference front) of |mean over 16 rays of h - h_ref| / depth."""
-    from parsw.radial_reference import radial_dam_break
-    from parsw.sampling import interpolate
     col = case.column
     cx, cy = col.center
     r_max = min(case.domain.x[1] - cx, cx - case.domain.x[0], case.domain.y[1] - cy,
@@ -236,8 +241,6 @@ def read_peer(path):
 
 def run_one(case, comm, kind):
     """Warm-up (compile), then the timed run. Returns the row (on rank 0; None elsewhere)."""
-    from parsw.parallel.mpi import MPI
-    from parsw.simulation import Simulation
     Simulation(case, comm=comm.Dup()).run(max_steps=2)
     sim = Simulation(case, comm=comm.Dup())
     tr = Tracker(case, sim, kind)
@@ -258,8 +261,6 @@ def run_one(case, comm, kind):
 
 
 def main(argv=None):
-    from parsw.parallel.mpi import MPI
-    from parsw import config
     ap = argparse.ArgumentParser(prog="parsw workprecision", description=__doc__.split("\n\n")[0])
     ap.add_argument("case")
     ap.add_argument("--spacing", type=float, nargs="+", required=True)
@@ -300,7 +301,7 @@ def main(argv=None):
     rows = []
     for name, sets in configs:
         for dx in args.spacing:
-            from parsw.io.raster import plain       # a plain number, also for a numpy scalar
+            # plain: a plain number, also for a numpy scalar
             c = config.with_overrides(cases[name], [f"particles.spacing={plain(dx)}"])
             row = run_one(c, comm, kind)
             if row is not None:
@@ -321,7 +322,6 @@ def main(argv=None):
     keys = []
     for r in rows + peer:
         keys += [k for k in r if k not in keys]
-    from parsw.io.atomic import atomic_path
     with atomic_path(out / "workprecision.csv") as tmp, open(tmp, "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=keys)
         w.writeheader()
@@ -348,7 +348,6 @@ def main(argv=None):
 
 
 def _plot(png, rows, peer, title, ylabel):
-    from parsw.plot import pyplot, save_png
     plt = pyplot()
     if plt is None:
         return False

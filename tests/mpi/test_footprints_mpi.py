@@ -15,8 +15,7 @@ def test_file_buildings_across_a_strip_edge_equal_one_rank(tmp_path):
     comm = MPI.COMM_WORLD
     if comm.size > 2:
         pytest.skip("the town's strips at 3 and more ranks are rebalanced narrower than the "
-                    "ghost layer of its front (a DecompositionError: strips that never abort are "
-                    "issue 25)")
+                    "ghost layer of its front (a DecompositionError)")
     # (each rank its own copy of the files)
     case = town(tmp_path, parallel={"balance": "count", "axis": "x"})
     assert len(case.footprints) == 2

@@ -36,8 +36,8 @@ def test_hard_cases_run_through_on_strips(text):
 
 def test_strips_widen_before_a_spreading_film_outgrows_them():
     # the colliding fronts from the count-balanced set-up: the reservoir's strips (50 m at 2
-    # ranks) are outgrown by the ghost layer of the thin film as it spreads (52 m at t = 4.2 s,
-    # which stopped the run before): the strips widen when the layer comes within 1/1.2 of one,
+    # ranks) are outgrown by the ghost layer of the thin film as it spreads (52 m at t = 4.2 s):
+    # the strips widen when the layer comes within 1/1.2 of one,
     # and the run ends as the 1-rank run does
     comm = MPI.COMM_WORLD
     if comm.Get_size() > 2:

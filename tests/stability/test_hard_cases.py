@@ -90,19 +90,19 @@ def analytic(name, case_file, sets, bound):
 
 
 analytic("stoker_cfl0.9_alpha1.0", "stoker_1d.toml", ["numerics.cfl=0.9", "viscosity.alpha=1.0"],
-         0.0013)                                            # measured 0.099 %
+         0.0013)
 analytic("stoker_cfl1.0_alpha0.5", "stoker_1d.toml", ["numerics.cfl=1.0", "viscosity.alpha=0.5"],
-         0.0013)                                            # measured 0.105 %
+         0.0013)
 analytic("ritter_cfl0.9_alpha1.0", "dambreak_1d.toml", ["numerics.cfl=0.9", "viscosity.alpha=1.0"],
-         0.0014)                                            # measured 0.103 %
+         0.0014)
 analytic("ritter_cfl1.0_alpha0.3", "dambreak_1d.toml", ["numerics.cfl=1.0", "viscosity.alpha=0.3"],
-         0.0014)                                            # measured 0.113 %
+         0.0014)
 analytic("ritter_2d_cfl0.9", "dambreak_2d.toml", ["particles.spacing=10.0", "numerics.cfl=0.9"],
-         0.0033)                                            # measured 0.255 %
-# particles in the bore used to overrun each other (the sound-speed CFL does not see a pair
-# closing in); the depth-rate step limit (simulation.DEPTH_RATE) does
+         0.0033)
+# particles in the bore can overrun each other: the sound-speed CFL does not see a pair
+# closing in; the depth-rate step limit (simulation.DEPTH_RATE) does
 analytic("stoker_cfl0.8_alpha0.3", "stoker_1d.toml", ["numerics.cfl=0.8", "viscosity.alpha=0.3"],
-         0.003)                                             # measured 0.103 % (alpha 1: 0.094 %)
+         0.003)                                             # 0.094 %)
 
 
 @hard("stoker_alpha0")
@@ -111,7 +111,7 @@ def stoker_without_the_linear_viscosity(folder):
     # overrunning each other (with beta = 0 too the step collapses and the run stops, exit 3:
     # tests/unit/test_health.py); the bore is noisier, not lost
     return (shipped("stoker_1d.toml", ["viscosity.alpha=0"]), None,
-            against_analytic(0.005))                        # measured 0.31 % (alpha 1: 0.094 %)
+            against_analytic(0.005))                        # 0.094 %)
 
 
 # -- colliding fronts ------------------------------------------------------------------------
@@ -144,8 +144,8 @@ def colliding_fronts(folder):
         s = np.linspace(5.0, 195.0, 40)
         left, _, _ = interpolate(sim.case, g, np.mod(50.0 - s, 400.0), np.full(s.size, 20.0))
         right, _, _ = interpolate(sim.case, g, 50.0 + s, np.full(s.size, 20.0))
-        assert np.mean(np.abs(left - right)) < 1e-10                  # measured 1.7e-13 m
-        assert np.max(g["depth"]) < 5.0                               # measured 2.7 m: no spike
+        assert np.mean(np.abs(left - right)) < 1e-10
+        assert np.max(g["depth"]) < 5.0                               # no spike
     return text_case(COLLIDE), None, check
 
 
@@ -181,15 +181,14 @@ def beach_runup(low, high):
 def solitary_beach(folder):
     # H/d = 0.2 on a 1:20 slope breaks (Synolakis' criterion H/d > 0.818 cot(b)^(-10/9) = 0.029)
     # and runs up the beach above still water, near Synolakis' (1987)
-    # breaking law R/d = 0.918 (H/d)^0.606 = 0.35 (the non-breaking law would give 1.69):
-    # measured 0.40 m
+    # breaking law R/d = 0.918 (H/d)^0.606 = 0.35 (the non-breaking law would give 1.69)
     return text_case(SOLITARY_BEACH), None, beach_runup(0.3, 0.6)
 
 
 @hard("beach_eta_form")
 def solitary_beach_eta_form(folder):
-    # the eta-gradient form stopped at the shoreline (t = 12.2 s) until the quadratic viscosity
-    # acted on supersonic pairs only (kernels/momentum.viscosity_pi): measured run-up 0.52 m
+    # the eta-gradient form runs up the beach past the shoreline: the quadratic viscosity acts
+    # on supersonic pairs only (kernels/momentum.viscosity_pi)
     return (config.with_overrides(text_case(SOLITARY_BEACH), ['numerics.momentum="eta_gradient"']),
             None, beach_runup(0.3, 0.6))
 
@@ -218,9 +217,9 @@ t_end = 20.0
 def thin_film(folder):
     # a reservoir 2-8 m deep (surface 32 m over a bed 30 - 0.3 x, a DEM) released down the 0.3
     # slope: a sheet 0.2-0.5 m thin at 24 m/s (Mach 10) slams into the end wall at t = 4.4 s.
-    # Without the supersonic quadratic viscosity its front particles bounced through each other
-    # (a 32 m depth spike, the step down to 1 % of the first; measured now: 0.27). The water must
-    # pool against the wall: its 100 m^2 fill the wedge h^2 / (2 * 0.3), 7.75 m deep there
+    # The supersonic quadratic viscosity keeps its front particles from bouncing through each
+    # other (a depth spike, a collapsing step). The water must pool against the wall: its
+    # 100 m^2 fill the wedge h^2 / (2 * 0.3), 7.75 m deep there
     n = 401
     cells = " ".join(f"{30.0 - 0.3 * k * 0.25:.6f}" for k in range(n))
     (folder / "slope.asc").write_text(f"ncols {n}\nnrows 1\nxllcorner -0.125\nyllcorner -0.125\n"
@@ -234,8 +233,8 @@ def thin_film(folder):
     def check(sim, g):
         wall = float(g["depth"][np.argmax(g["x"])])
         pool = np.sqrt(2 * 0.3 * g["volume"].sum())
-        assert abs(wall / pool - 1.0) < 0.2, (wall, pool)          # measured 8.17 m against 7.73
-        assert seen["peak"] < 2.0 * pool, seen                       # measured 11.0 m (32 before)
+        assert abs(wall / pool - 1.0) < 0.2, (wall, pool)
+        assert seen["peak"] < 2.0 * pool, seen
     return text_case(FILM, folder=folder), hook, check
 
 
@@ -245,7 +244,7 @@ def thin_film(folder):
 def slam(folder):
     # a redistribution while the thin sheet slams into the end wall puts a lattice node moving
     # back from the wall (-7.7 m/s) next to one coming in (+18.6 m/s), one spacing apart: the
-    # pair used to close within two CFL steps; the depth-rate step limit resolves it
+    # pair can close within two CFL steps; the depth-rate step limit resolves it
     def check(sim, g):
         assert g["x"].max() < 2000.0                       # none through the wall
         assert g["depth"][g["x"] > 1950.0].max() > 3.0     # the sheet piled up against it (6.1 m)
@@ -276,8 +275,8 @@ def island(folder):
 
     def check(sim, g):
         assert sim.redistribution.last                        # it redistributed (every 20 steps)
-        assert height < seen["front"] < 0.21, seen             # measured 0.112 m
-        assert seen["lee"] > 0.3 * height, seen                # measured 0.045 m
+        assert height < seen["front"] < 0.21, seen
+        assert seen["lee"] > 0.3 * height, seen
     case = shipped("conical_island.toml", ["particles.spacing=0.25", "solitary.height=0.0579",
                                            "run.t_end=12.0"])
     return case, hook, check

@@ -46,7 +46,7 @@ def test_thacker_solves_the_shallow_water_equations(dim):
         wet = field(x, y, t)[1] > 0.05
         assert wet.sum() > 100
         rc, rx, ry = residuals(field, x[wet], y[wet], t, dim)
-        assert max(rc, rx, ry) < 1e-6, (t, rc, rx, ry)     # measured ~1e-9: truncation e^2
+        assert max(rc, rx, ry) < 1e-6, (t, rc, rx, ry)     # truncation e^2
 
 
 def test_thacker_fails_the_equations_when_a_formula_is_wrong():

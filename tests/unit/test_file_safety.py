@@ -175,12 +175,12 @@ def test_a_closed_pipe_is_quiet(tmp_path):
 
 def test_the_first_run_after_install_says_it_is_compiling_once(tmp_path, capsys, monkeypatch):
     import hashlib
-    import parsw.cli as cli
+    import parsw.runner as runner
     import parsw.kernels
     cache = tmp_path / "numba-cache"
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(cache))
     monkeypatch.delenv("NUMBA_DISABLE_JIT", raising=False)
-    monkeypatch.setattr(cli, "_compile_noticed", False)
+    monkeypatch.setattr(runner, "_compile_noticed", False)
     case = tmp_path / "case.toml"
     case.write_text(LAKE)
     assert run_case(case, tmp_path / "a") == 0
@@ -190,10 +190,10 @@ def test_the_first_run_after_install_says_it_is_compiling_once(tmp_path, capsys,
     # with the kernels in Numba's cache (an index file where Numba keeps them): nothing said
     here = os.path.dirname(os.path.abspath(parsw.kernels.__file__))
     folder = cache / f"kernels_{hashlib.sha1(here.encode()).hexdigest()}"
-    assert cli._kernels_uncompiled()
+    assert runner._kernels_uncompiled()
     folder.mkdir(parents=True)
     (folder / "neighbours.cell_list-10.py311.nbi").write_bytes(b"")
-    assert not cli._kernels_uncompiled()
-    monkeypatch.setattr(cli, "_compile_noticed", False)
+    assert not runner._kernels_uncompiled()
+    monkeypatch.setattr(runner, "_compile_noticed", False)
     assert run_case(case, tmp_path / "c") == 0
     assert "compiling the kernels" not in capsys.readouterr().out

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from parsw import config
-from parsw.floodmap import (AIDR_LIMITS, MAXIMA, FloodMap, aidr_class, fd2320_class,
-                            fd2320_rating)
+from parsw.flood_grid import AIDR_LIMITS, MAXIMA, aidr_class, fd2320_class, fd2320_rating
+from parsw.floodmap import FloodMap
 
 
 @pytest.mark.parametrize("k, d, v", [

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from parsw.cli import run_case
-from parsw.floodmap import LAYERS
+from parsw.flood_grid import LAYERS
 
 rasterio = pytest.importorskip("rasterio")
 
@@ -121,7 +121,7 @@ def check_rasters(out, suffix, dem_t, dem_crs, prj_text=PRJ):
 def test_hazard_layers_of_a_still_lake(asc_run):
     # still water up to 0.6 m deep: AIDR H3 where deeper than 0.5 m, H2 to 0.5 m, H1 to 0.3 m;
     # FD2320 HR = d (v + 0.5) + 0.5 beyond 0.25 m (moderate, 2, where HR >= 0.75), d / 2 above
-    from parsw.floodmap import aidr_class, fd2320_class, fd2320_rating
+    from parsw.flood_grid import aidr_class, fd2320_class, fd2320_rating
     _, out = asc_run
     with h5py.File(out / "flood.h5") as f:
         d, v = f["max_depth"][...], f["max_speed"][...]

@@ -256,7 +256,8 @@ def test_cli_refuses_a_bad_footprint_with_exit_2_and_no_output(tmp_path):
 def test_box_pruned_obstacle_queries_equal_every_edge_looked_at():
     """A town of many small buildings: the queries that look only at the polygons near the
     points (Obstacles._near_box) give what looking at every edge of every polygon gives."""
-    from parsw.obstacles import Obstacles, inside_polygon, mirror
+    from parsw.images import mirror
+    from parsw.obstacles import Obstacles, inside_polygon
     rng = np.random.default_rng(7)
     polys = {}
     for k in range(40):

@@ -32,9 +32,9 @@ def test_manning_matches_the_exact_decay_at_any_step(nsteps):
     # (1/s grows by exactly k dt per step; the direction is kept), so the scheme has no truncation
     # error: one 10 s step and 1000 steps of 0.01 s both land on v0 / (1 + k |v0| t). Particles:
     # deep (h = 1 m, k|v0|t = 0.18), shallow (0.05 m, 7.6), below the dry threshold (held at
-    # h_dry: 441, the speed falls to 0.2 %) and at rest. Measured relative error: <= 8e-16 at 1
-    # and 10 steps, 3.1e-15 at 1000 (round-off compounding per step); bound 1e-13 (30x), where a
-    # first-order scheme would be off by ~k|v0|dt / 2: 0.09 to 200 (one step), 1e-4 (1000 steps).
+    # h_dry: 441, the speed falls to 0.2 %) and at rest. The relative error is round-off,
+    # compounding per step; bound 1e-13, where a first-order scheme would be off by
+    # ~k|v0|dt / 2: 0.09 to 200 (one step), 1e-4 (1000 steps).
     g, n, hdry, t = 9.81, 0.03, 1e-3, 10.0
     vx = np.array([2.0, -1.5, 0.3, 0.0])
     vy = np.array([0.0, 0.5, -0.4, 0.0])
@@ -51,7 +51,7 @@ def test_manning_matches_the_exact_decay_at_any_step(nsteps):
 
 def test_manning_error_does_not_depend_on_the_step():
     # the convergence check exactness implies: from 1 to 256 steps over 2 s (dt halved, then
-    # quartered) the error stays at round-off (measured <= 1.6e-15, bound 1e-14) instead of
+    # quartered) the error stays at round-off (bound 1e-14) instead of
     # falling with dt; an explicit (first-order) update of the same ODE is off by 0.16 at one
     # step and 4e-4 at 256. k |v0| t = 0.40: the flow slows to 71 % of v0.
     g, n, t, h = 9.81, 0.04, 2.0, 0.2

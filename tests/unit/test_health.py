@@ -1,5 +1,5 @@
 """A run that goes wrong stops and says so (parsw/health.py): a collapsing time step (Stoker with
-no viscosity: dt fell from 0.13 s to 1e-5 s in 106 steps, and crawled on before), a field gone
+no viscosity: dt falls by orders of magnitude within a hundred steps), a field gone
 non-finite or non-positive, and a depth solve that does not converge each stop the run with exit
 3, a message naming the step, the time and the particle, and a diagnostic snapshot."""
 import h5py

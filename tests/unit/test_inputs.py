@@ -5,7 +5,8 @@ import tomllib
 
 import pytest
 
-from parsw import config
+from parsw import config, output_budget
+from parsw.case_toml import toml_value
 from parsw.cli import run_case
 from tests.conftest import CASES
 
@@ -53,7 +54,7 @@ def _raw_text(name, **sets):
     lines = []
     for section, table in raw.items():
         lines.append(f"[{section}]")
-        lines += [f"{k} = {config._toml_value(v)}" for k, v in table.items()]
+        lines += [f"{k} = {toml_value(v)}" for k, v in table.items()]
     return "\n".join(lines) + "\n"
 
 
@@ -120,7 +121,7 @@ def _raw_from(raw):
     lines = []
     for section, table in raw.items():
         lines.append(f"[{section}]")
-        lines += [f"{k if k.isidentifier() else config._toml_value(k)} = {config._toml_value(v)}"
+        lines += [f"{k if k.isidentifier() else toml_value(k)} = {toml_value(v)}"
                   for k, v in table.items()]
     return "\n".join(lines) + "\n"
 
@@ -138,11 +139,9 @@ def test_the_memory_check_counts_this_nodes_share_of_a_job(monkeypatch):
     """Each rank sets up its own strip: a lattice far too large for one node is accepted in a
     job that spreads it over enough ranks (Open MPI's and SLURM's variables), and refused when
     this node would hold too much of it."""
-    from parsw import config
-    from tests.conftest import CASES
-    assert config.launch_ranks({}) == (1, 1)
-    assert config.launch_ranks({"OMPI_COMM_WORLD_SIZE": "64", "OMPI_COMM_WORLD_LOCAL_SIZE": "16"}) == (64, 16)
-    assert config.launch_ranks({"SLURM_NTASKS": "256", "SLURM_NTASKS_PER_NODE": "32"}) == (256, 32)
+    assert output_budget.launch_ranks({}) == (1, 1)
+    assert output_budget.launch_ranks({"OMPI_COMM_WORLD_SIZE": "64", "OMPI_COMM_WORLD_LOCAL_SIZE": "16"}) == (64, 16)
+    assert output_budget.launch_ranks({"SLURM_NTASKS": "256", "SLURM_NTASKS_PER_NODE": "32"}) == (256, 32)
     big = ["particles.spacing=0.01"]            # 1e9 nodes, about 550 GB in all
     for k in ("OMPI_COMM_WORLD_SIZE", "OMPI_COMM_WORLD_LOCAL_SIZE", "PMI_SIZE", "PMIX_SIZE",
               "SLURM_NTASKS", "SLURM_NTASKS_PER_NODE", "MPI_LOCALNRANKS"):

@@ -112,7 +112,7 @@ def test_flood_map_holds_the_maxima(full_run):
     from parsw.analytic import stoker
     below = (xc > 1000) & (xc < 1100)
     ritter, _ = stoker(xc[below] - 0.5 * cell, 10.0, 1000.0, 10.0, 0.0)
-    assert np.allclose(a[below].max(axis=1), ritter, rtol=0.1)    # measured within 4 %
+    assert np.allclose(a[below].max(axis=1), ritter, rtol=0.1)
     assert np.array_equal(np.isnan(a), np.isnan(e))
     with h5py.File(out / "flood.h5") as f:
         full = f["max_depth"][...].T                  # full precision; the grid has 6 digits
@@ -155,7 +155,7 @@ def test_flood_map_speed_hazard_and_arrival(full_run):
     assert np.all(arr[xc < 900] == 0.0)                            # the reservoir: at t = 0
     c0 = np.sqrt(9.81 * 10.0)
     front = (xc > 1000) & np.isfinite(arr).all(axis=1)
-    assert front.sum() >= 5                                         # measured 7 cells by 10 s
+    assert front.sum() >= 5
     tip = (xc[front] - 0.5 * cell - 1000.0) / (2 * c0)              # the exact tip's arrival
     first = arr[front].min(axis=1)
     assert np.all(first >= tip) and np.all(first <= 10.0)          # not before the exact tip

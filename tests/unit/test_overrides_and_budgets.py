@@ -84,16 +84,16 @@ def test_output_that_does_not_fit_on_the_disk_is_refused(tmp_path, monkeypatch):
 def test_the_memory_check_and_dry_run_count_the_flood_map(tmp_path, monkeypatch, capsys):
     fine = ["output.flood_cell=0.0005"]           # 1.5e9 cells of 0.5 mm over monai's basin
     case = config.with_overrides(config.load(CASES / "monai.toml"), fine)
-    total, parts = config.memory_need(case)
-    cells = config.flood_cells(case)
+    total, parts = output_budget.memory_need(case)
+    cells = output_budget.flood_cells(case)
     assert cells == pytest.approx(5.488 * 3.402 / 0.0005 ** 2, rel=1e-3)
-    assert parts["flood map"] == cells * config.flood_bytes_per_cell()
+    assert parts["flood map"] == cells * output_budget.flood_bytes_per_cell()
     assert main(["run", str(CASES / "monai.toml"), "--dry-run", "--set", fine[0]]) == 0
     out = capsys.readouterr().out
     mb = float(out.split("memory: about ")[1].split(" MB")[0])
     assert mb == pytest.approx(total / 1e6, rel=0.05)
     # a node with 1 GB: refused before anything is allocated, naming the flood map's key
-    monkeypatch.setattr(config, "_available_memory", lambda: 1e9)
+    monkeypatch.setattr(output_budget, "available_memory", lambda: 1e9)
     with pytest.raises(config.CaseError) as e:
         config.with_overrides(config.load(CASES / "monai.toml"), fine)
     assert "[output] flood_cell" in str(e.value) and "flood map" in str(e.value)
@@ -114,4 +114,4 @@ def test_a_clamped_fine_dem_is_refused_by_the_memory_check_before_allocating(tmp
         config.load(case)
     assert "[output] flood_cell" in str(e.value) and "2.4e+09 cells" in str(e.value)
     case.write_text(case.read_text().replace("[run]", "[output]\nflood_cell = 1.0\n[run]"))
-    assert config.flood_cells(config.load(case)) == 60 * 40
+    assert output_budget.flood_cells(config.load(case)) == 60 * 40

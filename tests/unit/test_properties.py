@@ -14,6 +14,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from parsw import config
+from parsw.case_toml import toml_value
 from parsw.cli import run_case
 from tests.conftest import CASES
 
@@ -40,7 +41,7 @@ def _toml(raw):
     for section, table in raw.items():
         lines.append(f"[{section}]")
         for k, v in table.items():
-            key = k if k.isidentifier() else config._toml_value(k)
+            key = k if k.isidentifier() else toml_value(k)
             lines.append(f"{key} = {_value(v)}")
     return "\n".join(lines) + "\n"
 
@@ -50,7 +51,7 @@ def _value(v):
         return "nan" if math.isnan(v) else ("inf" if v > 0 else "-inf")
     if isinstance(v, list):
         return "[" + ", ".join(_value(t) for t in v) + "]"
-    return config._toml_value(v)
+    return toml_value(v)
 
 
 def _files(folder):

@@ -105,10 +105,10 @@ sys.exit(main(sys.argv[1:]))
 
 def test_a_write_failing_inside_hdf5_is_one_line_and_leaves_nothing(tmp_path):
     """A real failing write (a file-size limit: the writes past 150 kB fail as on a full disk)
-    of the final state, 430 kB: h5py used to print its deallocators' tracebacks and the process
-    crashed (a segmentation fault on a full tmpfs, the temporary file and the lock left behind).
-    Now the file is built in memory and written in one plain write: exit 2, one line, no
-    temporary file, no lock, no final.h5."""
+    of the final state, 430 kB (inside HDF5 such a failure surfaces as h5py's deallocators'
+    tracebacks, or a crash that leaves the temporary file and the lock behind): the file is
+    built in memory and written in one plain write, so it is exit 2, one line, no temporary
+    file, no lock, no final.h5."""
     case = tmp_path / "case.toml"
     case.write_text('[case]\ndim = 2\nscene = "dam_break"\n[domain]\nx = [0.0, 100.0]\n'
                     'y = [0.0, 50.0]\n[dam_break]\ndam_x = 50.0\ndepth_upstream = 1.0\n'
@@ -128,7 +128,7 @@ def test_a_write_failing_inside_hdf5_is_one_line_and_leaves_nothing(tmp_path):
 
 def test_a_full_disk_at_the_final_output_is_one_line_and_no_partial_file(tmp_path, capsys,
                                                                           monkeypatch):
-    """ENOSPC while the final state is written (8 h5py tracebacks before): exit 2, one line naming
+    """ENOSPC while the final state is written: exit 2, one line naming
     the folder and the cause; final.h5 is not left half written, no temporary file stays."""
     import errno
     import parsw.io.state as state

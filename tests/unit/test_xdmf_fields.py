@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from parsw.cli import run_case
-from parsw.floodmap import LAYERS
+from parsw.flood_grid import LAYERS
 from parsw.io.state import read_state
 
 PLOTTED = {"depth", "eta", "bed", "speed", "velocity"}

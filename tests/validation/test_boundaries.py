@@ -52,7 +52,7 @@ def test_ledger_closes_to_round_off_with_water_in_and_out():
     sim = Simulation(bump_case(t_end=8.0)).run()
     led = sim.volume_ledger()
     assert led["inflow"] > 30.0 and led["outflow"] > 10.0       # water went both ways
-    assert abs(led["balance"]) < 1e-12                          # measured 3e-15
+    assert abs(led["balance"]) < 1e-12
 
 
 @pytest.mark.slow
@@ -75,7 +75,7 @@ def test_subcritical_bump_steady_state_against_swashes(bump_steady):
     inside = (p.x > 0.3) & (p.x < 24.7)
     ref = np.interp(p.x[inside], x, h)
     err = np.abs(p.depth[inside] - ref) / ref
-    assert err.max() < 0.01                                      # measured 0.4 %
+    assert err.max() < 0.01
     # the surface over the bump dips as SWASHES' does (h + b at the crest 1.86 m there)
     crest = np.abs(p.x - 10.0) < 0.3
     eta = p.depth[crest] + 0.2 - 0.05 * (p.x[crest] - 10.0) ** 2
@@ -102,7 +102,7 @@ def test_macdonald_channel_with_friction_against_swashes(tmp_path):
     inside = (p.x > 26.0) & (p.x < 974.0)
     ref = np.interp(p.x[inside], x, h)
     err = np.abs(p.depth[inside] - ref) / ref
-    assert err.max() < 0.02, err.max()                       # measured 1.3 % (mean 0.05 %)
+    assert err.max() < 0.02, err.max()
     assert abs(sim.volume_ledger()["balance"]) < 1e-12
 
 
@@ -195,7 +195,7 @@ def test_absorbing_sides_let_a_solitary_wave_out(reflections):
     assert reflections["wall"][0] > 0.9                      # a wall sends it all back (0.98)
     for kind in ("outflow", "wave"):
         r, sim = reflections[kind]
-        assert r < 0.03, (kind, r)                            # measured 0.7 %
+        assert r < 0.03, (kind, r)
         led = sim.volume_ledger()
         # the wave's excess volume 2 H sqrt(4 d^3 / 3 H) / ... left (0.70 of 0.73 m^2)
         assert 0.6 < led["outflow"] < 0.8
@@ -227,7 +227,7 @@ def _channel(t_end, zone=False):
 @pytest.mark.slow
 def test_a_sloping_channel_reaches_the_manning_normal_depth():
     sim, p, mid, hn = _channel(60.0)
-    assert np.mean(p.depth[mid]) == pytest.approx(hn, rel=0.02)        # measured +0.34 %
+    assert np.mean(p.depth[mid]) == pytest.approx(hn, rel=0.02)
     assert np.mean(p.depth[mid] * p.vx[mid]) == pytest.approx(0.5, rel=0.02)
     assert abs(sim.volume_ledger()["balance"]) < 1e-12
 
@@ -235,7 +235,7 @@ def test_a_sloping_channel_reaches_the_manning_normal_depth():
 @pytest.mark.slow
 def test_a_friction_zone_slows_the_flow_in_it():
     """Reeds along one bank: slower there than in the open part, by less than Manning's 1/3 at
-    equal depth (the open water drags the reeds' water along; measured 0.47)."""
+    equal depth (the open water drags the reeds' water along)."""
     sim, p, mid, hn = _channel(60.0, zone=True)
     reeds, open_ = mid & (p.y < 0.5), mid & (p.y > 1.0)
     ratio = np.mean(p.vx[reeds]) / np.mean(p.vx[open_])
@@ -255,7 +255,7 @@ def test_a_transmissive_outflow_passes_the_discharge():
     sim = Simulation(config.from_dict(raw, "/tmp/t.toml")).run()
     led = sim.volume_ledger()
     assert led["outflow"] > 0.85 * led["inflow"]
-    assert np.mean(sim.state.depth) < 0.5                  # not filling up (0.40; 1.14 before)
+    assert np.mean(sim.state.depth) < 0.5                  # not filling up
     assert abs(led["balance"]) < 1e-12
 
 
@@ -325,7 +325,7 @@ def test_a_river_floods_a_dry_channel_to_its_normal_depth():
     p = sim.state
     far = (p.x > 24.0) & (p.x < 46.0)
     hn = (0.03 * 1.0 / 0.1) ** 0.6
-    assert np.mean(p.depth[far]) == pytest.approx(hn, rel=0.02)      # measured -0.6 %
+    assert np.mean(p.depth[far]) == pytest.approx(hn, rel=0.02)
     assert np.mean(p.depth[far] * p.vx[far]) == pytest.approx(1.0, rel=0.01)
     led = sim.volume_ledger()
     assert led["initial"] == 0.0 and abs(led["balance"]) < 1e-12

@@ -2,9 +2,9 @@
 particles): the gauge series are written, and the wave reaches the front (G6, G9), side (G16)
 and lee (G22) gauges when the measurement (cases/data/conical_island_bp6/ts2b.txt) says, with
 the peak surface elevation the measured one times the run's ratio for that gauge (coarse: the
-full-resolution figures come from launch/run and parsw workprecision, README). The bounds are the
-measured values of this run with margins: a regression check at this resolution, not the
-physics' accuracy (the peak at G22 is 0.43 of the measurement's)."""
+full-resolution figures come from launch/run and parsw workprecision, README). The bounds are
+this run's own values with margins: a regression check at this resolution, not the physics'
+accuracy."""
 import numpy as np
 import pytest
 
@@ -14,13 +14,10 @@ from parsw.io.measured import read_gauge_table
 from tests.conftest import CASES, ROOT
 
 SHIFT = 25.97      # model time = lab time - SHIFT (see the case file)
-# Measured at dx = 0.5 m (74 steps to 10.5 s; gauges written every step, 0.16 s apart), per gauge:
-# the peak's arrival, model minus lab [s], and the peak elevation, model over lab. Bounds: the
-# arrival within one gauge sample (0.17 s: the argmax may move by a sample) of the measured
-# error, the peak ratio within 25 % of the measured one. (Before: within 0.7 s and a factor 2.5.)
-# Measured with the default eta-gradient momentum (with the variational form: arrivals -0.41,
-# 0.19, 0.00, -0.02 s, peaks 0.686, 1.232, 0.767, 0.434; at dx 0.3 and 0.2 the eta form's RMS is
-# lower, 7.5 / 5.9 mm against 10.9 / 6.4 mm).
+# This run's values at dx = 0.5 m (gauges written every step, 0.16 s apart) with the default
+# eta-gradient momentum, per gauge: the peak's arrival, model minus lab [s], and the peak
+# elevation, model over lab. Bounds: the arrival within one gauge sample (0.17 s: the argmax may
+# move by a sample) of the value here, the peak ratio within 25 % of the one here.
 ARRIVAL = {"G6": 0.59, "G9": 0.23, "G16": 0.19, "G22": 0.28}
 PEAK = {"G6": 0.840, "G9": 0.935, "G16": 0.668, "G22": 0.586}
 

@@ -1,6 +1,6 @@
 """Dam breaks against the analytic solutions (physics.md 9a), at reduced resolutions.
 
-Bounds were set from measured errors (README, speed against error) with about 25 % headroom;
+Bounds: the errors of README's speed-against-error table with about 25 % headroom;
 the order checks use two resolutions a factor 2 apart."""
 import math
 
@@ -37,11 +37,11 @@ def ritter_1d():
 
 def test_ritter_1d_error_and_order(ritter_1d):
     coarse, fine = ritter_1d
-    assert coarse["l1h"] < 0.0022          # measured 0.176 %
-    assert fine["l1h"] < 0.0012            # measured 0.094 %
-    assert fine["l1u"] < 0.022             # measured 1.70 % (velocity / c0 over the exact wet part)
-    assert order(coarse["l1h"], fine["l1h"]) > 0.7       # measured 0.91
-    assert order(coarse["l1u"], fine["l1u"]) > 0.5       # measured 0.69
+    assert coarse["l1h"] < 0.0022
+    assert fine["l1h"] < 0.0012
+    assert fine["l1u"] < 0.022             # velocity / c0 over the exact wet part
+    assert order(coarse["l1h"], fine["l1h"]) > 0.7
+    assert order(coarse["l1u"], fine["l1u"]) > 0.5
 
 
 def test_ritter_1d_volume_and_front(ritter_1d):
@@ -57,7 +57,7 @@ def test_ritter_1d_volume_and_front(ritter_1d):
 
 def test_stoker_1d_error_and_order():
     coarse, fine = run("stoker_1d.toml", 10.0), run("stoker_1d.toml", 5.0)
-    assert coarse["l1h"] < 0.0055          # measured 0.43 %
+    assert coarse["l1h"] < 0.0055
     assert order(coarse["l1h"], fine["l1h"]) > 0.7
     assert abs(fine["dv"]) < 1e-14
     # the middle state h_m = 3.962 m, u_m = 7.341 m/s is reached on its plateau
@@ -92,11 +92,11 @@ def test_ritter_2d_planform_error():
 
 def test_ritter_2d_muscl_vila_is_closer_than_vila():
     # the MUSCL-reconstructed Riemann pressure against the plain Vila form, both as shipped
-    # otherwise (elliptic kernel, redistribution every 20): measured 0.094 % against 0.129 % at
-    # dx 6.25 m; volume kept to round-off
+    # otherwise (elliptic kernel, redistribution every 20), at dx 6.25 m; volume kept to
+    # round-off
     muscl = run("dambreak_2d.toml", 6.25, numerics=dict(momentum="vila_muscl"))
     vila = run("dambreak_2d.toml", 6.25)
-    assert muscl["l1h"] < 0.0011                 # measured 0.094 %
-    assert muscl["l1h"] < 0.85 * vila["l1h"]     # measured 0.73 x
-    assert muscl["l1u"] < 0.035                  # measured 2.7 % (Vila: 5.4 %)
+    assert muscl["l1h"] < 0.0011
+    assert muscl["l1h"] < 0.85 * vila["l1h"]
+    assert muscl["l1u"] < 0.035                  # 5.4 %)
     assert abs(muscl["dv"]) < 1e-14

@@ -65,10 +65,9 @@ def test_plain_scheme_is_not_well_balanced():
 ])
 def test_a_perturbed_rest_state_settles_back(name, sets, settled):
     # not the nodes the correction rasters were built on: every position jittered by up to 1 %
-    # of the spacing, so the surface starts off level (2.9 / 3.8 mm). Still water must not feed
-    # on the perturbation: over 4000 steps the speed falls from its first peak (13 / 9.8 mm/s
-    # measured) to below `settled` (7e-5 / 1e-6 m/s measured at the end) and the surface comes
-    # back to its level within 1e-4 m (1e-5 / 5e-6 m measured)
+    # of the spacing, so the surface starts off level (by millimetres). Still water must not feed
+    # on the perturbation: over 4000 steps the speed falls from its first peak to below
+    # `settled` and the surface comes back to its level within 1e-4 m
     case = config.with_overrides(config.load(CASES / name), [f"{k}={v}" for k, v in sets.items()])
     sim = Simulation(case, comm=MPI.COMM_SELF)
     rng = np.random.default_rng(0)
@@ -93,7 +92,7 @@ def test_a_perturbed_rest_state_settles_back(name, sets, settled):
 @pytest.mark.parametrize("form", [None, "eta_gradient", "hybrid"])
 def test_still_water_over_a_dem_step_stays_still(tmp_path, form):
     # a 0.39 m cliff in a DEM under 1 m of water, the default momentum (the eta-gradient form
-    # over a bed with still water): measured 1.0e-13 m/s after 5 s
+    # over a bed with still water): still to round-off after 5 s
     n = 100
     cells = " ".join("0" if (i + 0.5) * 0.1 < 5.0 else "0.39" for i in range(n))
     (tmp_path / "step.asc").write_text(f"ncols {n}\nnrows 1\nxllcorner 0\nyllcorner -0.05\n"

@@ -33,7 +33,7 @@ def test_an_obstacle_edge_acts_as_the_domain_wall():
     ga, gb = a.gather(), b.gather()
     assert ga["x"].max() > 0.9                    # the water reached the wall
     for k in ("x", "y", "vx", "vy", "depth"):      # round-off (ghost order), grown over 150 steps
-        assert np.max(np.abs(ga[k] - gb[k])) < 1e-9, k     # measured 3.6e-10
+        assert np.max(np.abs(ga[k] - gb[k])) < 1e-9, k
 
 
 def run_building(*sets):
@@ -91,12 +91,11 @@ def test_no_particle_enters_the_building(building):
 
 def test_no_particle_enters_the_building_with_redistribution():
     # the case as shipped (elliptic kernel, redistributed every 20 steps): no particle ever ends
-    # a step inside the building, before any push-out (measured: nearest 0.0010 m off its edge),
-    # and the push-out moves 52 particles in 189 steps (bound 65, 25 % over), all from within the
-    # gap; no lattice node of a redistribution lies inside the building or within the wall gap of
-    # its slanted edges (after the push-out: measured 0.02511 m, gap 0.025 m)
+    # a step inside the building, before any push-out, and the push-out moves few particles
+    # (bound 65), all from within the gap; no lattice node of a redistribution lies inside the
+    # building or within the wall gap of its slanted edges (after the push-out)
     case, sim, closest, dv, seen = run_building()
-    assert sim.redistribution.count >= 8                         # 9 in 2.5 s
+    assert sim.redistribution.count >= 8
     assert seen["deepest"] > 0.0, seen
     assert seen["moved"] <= 65, seen
     assert closest >= 0.25 * case.particles.spacing - 1e-12
@@ -110,5 +109,5 @@ def test_bow_wave_reaches_the_stagnation_head_and_the_wake_is_dry(building):
     py = np.array([1.8, 0.3, 1.8, 0.6])                       # front face, beside; wake, beside
     h, u, v = interpolate(case, sim.state, px, py)
     head = h[1] + (u[1] ** 2 + v[1] ** 2) / (2 * g)
-    assert h[0] == pytest.approx(head, rel=0.15)              # measured 0.277 vs head 0.293 m
-    assert h[2] < 0.2 * h[3]                                  # measured 0.006 vs 0.095 m
+    assert h[0] == pytest.approx(head, rel=0.15)
+    assert h[2] < 0.2 * h[3]

@@ -1,7 +1,7 @@
 """Periodic redistribution (parsw/redistribution.py, physics.md 8): still water stays still
 through it, volume is exact to round-off and momentum is kept, and a dam break redistributed
 mid-run stays close to Ritter's solution (closer than without, in 2D with the circular kernel).
-Bounds from measured values with headroom."""
+Bounds: this resolution's own errors with headroom."""
 import numpy as np
 import pytest
 from mpi4py import MPI
@@ -33,7 +33,7 @@ def test_still_lake_stays_still_through_redistribution(name, sets):
     eta = p.depth + sim.physics.bed_at(p.x, p.y)
     assert sim.redistribution.count == 100
     assert sim.count() == n0                          # the same wet nodes, shoreline included
-    assert vmax < 1e-10                               # measured ~3e-14 m/s
+    assert vmax < 1e-10
     assert np.max(np.abs(eta - case.lake.eta)) < 1e-11
     assert abs(sim.total("volume") / v0 - 1.0) < 1e-14
 
@@ -55,7 +55,7 @@ def test_dam_break_2d_redistributed_mid_run_is_near_ritter():
     _, plain, _ = ritter("dambreak_2d.toml", 10.0, **CIRCULAR, **{"redistribution.every": 0})
     sim, redist, dv = ritter("dambreak_2d.toml", 10.0, **CIRCULAR, **{"redistribution.every": 20})
     assert sim.redistribution.count >= 2
-    assert redist < 0.007                 # measured 0.54 % (1.62 % without redistribution)
+    assert redist < 0.007
     assert redist < 0.5 * plain
     assert abs(dv) < 1e-14                # volume exact to round-off
 
@@ -63,7 +63,7 @@ def test_dam_break_2d_redistributed_mid_run_is_near_ritter():
 def test_dam_break_1d_redistributed_mid_run_is_near_ritter():
     sim, redist, dv = ritter("dambreak_1d.toml", 4.0, **{"redistribution.every": 50})
     assert sim.redistribution.count >= 2
-    assert redist < 0.0024                # measured 0.183 % (0.176 % without)
+    assert redist < 0.0024
     assert abs(dv) < 1e-14
 
 
@@ -74,11 +74,11 @@ def test_disorder_trigger_redistributes_the_parting_cloud():
     d0 = sim.redistribution.disorder(sim.state)
     sim.run(t_end=20.0)
     d1 = sim.redistribution.disorder(sim.state)
-    assert d0 < 0.01 and d1 > 0.04          # measured 0.008 on the lattice, 0.045 at t = 20 s
+    assert d0 < 0.01 and d1 > 0.04          # ordered on the lattice, disordered by t = 20 s
     sim2, l1h, _ = ritter("dambreak_2d.toml", 10.0, **CIRCULAR, **{"redistribution.every": 0,
                                                                    "redistribution.disorder": 0.02})
     assert sim2.redistribution.count >= 1
-    assert l1h < 0.008                      # measured 0.61 %
+    assert l1h < 0.008
 
 
 def test_redistribution_keeps_volume_and_momentum_exactly():

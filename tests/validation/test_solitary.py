@@ -41,7 +41,7 @@ def test_solitary_wave_celerity_and_amplitude():
     assert c < crest < u_crest + c
     loss = 1 - r[-1, 3] / s.height
     assert np.all(np.diff(r[:, 3]) < 0)          # falls at every sample, never grows back
-    assert 0.020 < loss < 0.033                  # measured 0.0264 (0.26 % of it at t = 0): +-25 %
+    assert 0.020 < loss < 0.033                  # +-25 % about this spacing's loss
     print(f"celerity: centroid {centroid / c - 1:+.2%}, crest {crest / c - 1:+.2%} of sqrt(g(h0+H)); "
           f"amplitude loss over 10 s {loss:.1%}")
 
@@ -68,6 +68,6 @@ def test_periodic_channel_carries_the_wave_over_the_seam():
     ha, _, _ = interpolate(per, a.state, xs - 80.0, 0 * xs)
     hb, _, _ = interpolate(long, b.state, xs, 0 * xs)
     assert xs[np.argmax(ha)] == xs[np.argmax(hb)] and xs[np.argmax(ha)] > 90.0
-    assert np.max(np.abs(ha - hb)) < 1e-3                 # measured 3.8e-4 m
+    assert np.max(np.abs(ha - hb)) < 1e-3
     assert a.state.x.min() >= 0.0 and a.state.x.max() < 80.0
     assert abs(a.total("volume") / v0 - 1.0) < 1e-14

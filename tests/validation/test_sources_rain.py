@@ -141,8 +141,8 @@ def test_rain_on_macdonalds_long_channel_against_swashes(tmp_path):
     ref_h, ref_q = np.interp(p.x[inside], x, h), np.interp(p.x[inside], x, q)
     l1_h = np.sum(np.abs(p.depth[inside] - ref_h)) / np.sum(ref_h)
     l1_q = np.sum(np.abs(p.depth[inside] * p.vx[inside] - ref_q)) / np.sum(ref_q)
-    assert l1_h < 0.005, l1_h                    # measured 0.28 %
-    assert l1_q < 0.005, l1_q                    # measured 0.24 %
+    assert l1_h < 0.005, l1_h
+    assert l1_q < 0.005, l1_q
     assert abs(sim.volume_ledger()["balance"]) < 1e-12
 
 

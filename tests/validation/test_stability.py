@@ -2,8 +2,8 @@
 walls. The exact solutions bound the speed by the dry-bed front speed 2 sqrt(g h0) (the Riemann
 invariant u + 2c never exceeds 2 c0); SPH particles at a thin front overshoot it a little, and a
 particle pair clumping at a wall (the failure these tests catch) runs at 10-1000 times it with a
-diverging depth. Measured with the defaults (leapfrog at CFL 0.5, cubic spline, compression switch):
-the bounds below have headroom; CFL 0.7 or the Wendland kernel fail the first or the second case."""
+diverging depth. With the defaults (leapfrog at CFL 0.5, cubic spline, compression switch) the
+bounds below hold with headroom; CFL 0.7 or the Wendland kernel fail the first or the second case."""
 import numpy as np
 import pytest
 from mpi4py import MPI
@@ -33,8 +33,8 @@ def test_column_slamming_into_the_corners_of_a_box(dx):
     sim, vmax, hmax = run_extremes(config.from_dict(raw, "box.toml"), 3.0)
     assert sim.t == pytest.approx(3.0)
     front = 2.0 * np.sqrt(9.81 * 1.0)
-    assert vmax < front, vmax            # measured 4.54 m/s (dx 0.04), 5.05 (0.025); bound 6.26
-    assert hmax < 1.2, hmax              # measured 1.03, 1.03
+    assert vmax < front, vmax
+    assert hmax < 1.2, hmax
 
 
 def test_dam_break_front_hitting_the_end_wall():
@@ -43,5 +43,5 @@ def test_dam_break_front_hitting_the_end_wall():
     case = config.with_overrides(config.load(CASES / "dambreak_2d.toml"), ["particles.spacing=10.0"])
     sim, vmax, hmax = run_extremes(case, 150.0)
     front = 2.0 * np.sqrt(9.81 * 10.0)
-    assert vmax < 1.25 * front, vmax     # measured 20.5 m/s against 19.8
-    assert hmax < 10.5, hmax             # measured 10.1 m: the reservoir, never higher
+    assert vmax < 1.25 * front, vmax
+    assert hmax < 10.5, hmax             # the reservoir, never higher

@@ -41,11 +41,11 @@ def bore(ratio, spacing=0.1, **sets):
 @pytest.mark.parametrize("ratio", [0.01, 0.05])
 def test_a_bore_over_thin_water_runs_at_its_speed(ratio):
     late, deep = bore(ratio)
-    assert abs(late) < 0.025, late          # measured -1.4 % (0.01), -0.06 % (0.05)
-    assert abs(deep) < 0.04, deep           # measured +2.0 %, +0.7 %
+    assert abs(late) < 0.025, late
+    assert abs(deep) < 0.04, deep
 
 
 def test_without_the_conservative_blend_the_remap_makes_it_late():
     late, deep = bore(0.01, **{"redistribution.bore_onset": 100.0,
                                "redistribution.bore_full": 101.0})
-    assert late < -0.05 and deep > 0.1, (late, deep)       # measured -7.6 %, +17 %
+    assert late < -0.05 and deep > 0.1, (late, deep)

@@ -56,12 +56,12 @@ def test_the_default_form_holds_the_hydraulic_jump_over_a_bump():
     assert case.numerics.momentum == "eta_mean"
     sim = Simulation(case).run()
     l1h, l1q = _errors(sim, xr, hr, 0.18)
-    assert l1h < 0.005, l1h                                   # measured 0.45 %
-    assert l1q < 0.01, l1q                                    # measured 0.91 %
+    assert l1h < 0.005, l1h
+    assert l1q < 0.01, l1q
     p = sim.state
-    assert abs(_jump_at(p.x, p.depth) - _jump_at(xr, hr)) < 2 * SPACING    # measured 0.12 m
+    assert abs(_jump_at(p.x, p.depth) - _jump_at(xr, hr)) < 2 * SPACING
     pool = np.median(p.depth[(p.x > 2.0) & (p.x < 7.0)])
-    assert pool == pytest.approx(np.interp(5.0, xr, hr), rel=2e-3)      # measured 0.07 %
+    assert pool == pytest.approx(np.interp(5.0, xr, hr), rel=2e-3)
     assert abs(sim.volume_ledger()["balance"]) < 1e-12
 
 
@@ -70,8 +70,8 @@ def test_the_default_form_reaches_the_transcritical_flow_without_a_shock():
     xr, hr, ur, topo = _swashes_steady(1, 1, 1, 2, 1000)
     sim = Simulation(bump_case(1.53, 0.66, 80.0)).run()     # the stage holds while subcritical
     l1h, l1q = _errors(sim, xr, hr, 1.53)
-    assert l1h < 0.005, l1h                                   # measured 0.36 %
-    assert l1q < 0.01, l1q                                    # measured 0.36 %
+    assert l1h < 0.005, l1h
+    assert l1q < 0.01, l1q
 
 
 @pytest.mark.slow      # ~15 s
@@ -80,7 +80,7 @@ def test_the_hybrid_form_holds_the_hydraulic_jump_too():
     sim = Simulation(bump_case(0.18, 0.33, 120.0, form="hybrid")).run()
     p = sim.state
     pool = np.median(p.depth[(p.x > 2.0) & (p.x < 7.0)])
-    assert pool == pytest.approx(np.interp(5.0, xr, hr), rel=3e-3)     # measured 0.15 %
-    assert abs(_jump_at(p.x, p.depth) - _jump_at(xr, hr)) < 2 * SPACING    # measured 0.02 m
+    assert pool == pytest.approx(np.interp(5.0, xr, hr), rel=3e-3)
+    assert abs(_jump_at(p.x, p.depth) - _jump_at(xr, hr)) < 2 * SPACING
     l1h, l1q = _errors(sim, xr, hr, 0.18)
-    assert l1h < 0.01 and l1q < 0.02, (l1h, l1q)             # measured 0.43 %, 1.2 %
+    assert l1h < 0.01 and l1q < 0.02, (l1h, l1q)
