@@ -135,7 +135,7 @@ FORMS = {f.name: f for f in [
                  "conservative", _eta, surface=True, renormalised=True),
     MomentumForm("vila_muscl", "Vila's form with the Riemann pressure of van Leer-limited MUSCL "
                  "states at each pair's midpoint: conservative, second order where smooth "
-                 "(2D Ritter: 0.071 % against 0.108 % at dx 5 m for ~30 % more time)",
+                 "(a smaller error than vila's on a dam break, for more work per pair)",
                  _vila_muscl, renormalised=True, ghost_b=True, reconstruct=True),
     MomentumForm("eta_mean", "the eta-gradient form with each pair's mean depth: exactly still "
                  "at rest, the hydrostatic force's difference across a jump", _eta_mean,

@@ -163,6 +163,7 @@ def _run(case, out, comm, restart_path, quiet):
     ledger = sim.volume_ledger()
     n = sim.count()
     memory = sim.memory(rss_start)
+    phases = sim.phases()
     try:           # every rank writes its own rows: nothing is gathered to one rank
         state_io.write_state(out / "final.h5", sim.domain.comm, sim.state, sim.t, sim.step,
                              case_text, bed)
@@ -174,7 +175,7 @@ def _run(case, out, comm, restart_path, quiet):
     end = RunEnd(particles=n, steps=sim.step - (restart["step"] if restart else 0),
                  setup_s=t1 - t0, run_s=t2 - t1, volume0=volume0, volume1=volume1,
                  ledger=ledger, memory=memory, written=written, errors=errors, profile=prof,
-                 sample=sample)
+                 sample=sample, phases=phases)
     try:
         return _finish(case, out, comm, sim, output, end)
     except OSError as e:
@@ -231,6 +232,7 @@ class RunEnd:
     errors: dict                # the scene's errors (_end_of_run)
     profile: dict               # the scene's profile, or None
     sample: dict                # the particles drawn in the picture, or None
+    phases: dict = None         # the time loop's wall seconds by phase (Simulation.phases)
 
 
 def _finish(case, out, comm, sim, output, end):
@@ -262,6 +264,7 @@ def _finish(case, out, comm, sim, output, end):
                    volume_change=change, well_balancing=sim.well_balancing,
                    volume_ledger=ledger, **output.sections.summary(), **end.memory,
                    **errors)
+    summary["phases"] = end.phases
     if output.gauges:
         summary["points"] = output.gauges.points()
     state_io.write_json(out / "run.json", summary)

@@ -449,9 +449,8 @@ class Simulation:
                 self.ledger["inflow"] += v_in
                 self.ledger["outflow"] += v_out
             if self.feeds is not None:              # sources and rain inside the domain
-                carried, created, booked = self.feeds.apply(
-                    carried, self.t, dt, dom.rank, dom.size, dom.edges, self.next_gid, dom.comm,
-                    dom.axis)
+                carried, created, booked = self.feeds.apply(carried, self.t, dt, self.next_gid,
+                                                             dom)
                 self.next_gid += created
                 self.n_global += created
                 for k, v in booked.items():
@@ -670,6 +669,18 @@ class Simulation:
 
     def count(self):
         return self.domain.sum(self.state.n)
+
+    def phases(self, since=None):
+        """Collective: the wall seconds of each phase of the steps (parsw/clock.py) since the
+        clock snapshot `since` (None: the whole run), over the ranks: {phase: {"max_s",
+        "mean_s"}}, largest first by the mean (the same on every rank)."""
+        clock = self.domain.clock
+        mine = clock.since(since) if since is not None else clock.snapshot()
+        every = self.domain.allgather(mine)
+        names = sorted({k for d in every for k in d})
+        out = {k: dict(max_s=max(d.get(k, 0.0) for d in every),
+                       mean_s=sum(d.get(k, 0.0) for d in every) / len(every)) for k in names}
+        return dict(sorted(out.items(), key=lambda kv: -kv[1]["mean_s"]))
 
     def memory(self, rss_start_mb=0.0):
         """Collective: the peak resident memory of the process so far [MB], largest rank and

@@ -43,7 +43,6 @@ import numpy as np
 from parsw.kernels.smoothing import KERNEL_IDS
 from parsw.lattice import column_index, initial_hsml, lattice_sum, row_index, spacing, wall_gap
 from parsw.obstacles import inside_polygon, obstacles_of
-from parsw.parallel.strips import owner_of
 from parsw.rain import infiltration_rate, rain_zone
 from parsw.series import read_series
 from parsw.zones import Zone, new_depth, zone_nodes
@@ -117,11 +116,13 @@ class Feeds:
         """The volume held on dry ground now (the same on every rank)."""
         return float(sum(z.held.sum() for z in self.zones))
 
-    def apply(self, fields, t, dt, rank, size, edges, next_gid, comm, axis=0, case=None):
+    def apply(self, fields, t, dt, next_gid, strips, case=None):
         """The water of [t, t + dt] given to the owned particles (the dict of fields that
         migrates; volumes changed in place) and to the dry nodes, and the particles made there
-        (appended to fields on the rank whose strip holds them). Collective. Returns (fields,
-        particles made over all ranks, {ledger entry: this rank's share})."""
+        (appended to fields on the rank whose strip holds them). Collective over `strips` (the
+        Domain: its rank, size, sums and allgather, and which places it owns). Returns
+        (fields, particles made over all ranks, {ledger entry: this rank's share})."""
+        rank, size = strips.rank, strips.size
         x, y, vol, dep = fields["x"], fields["y"], fields["volume"], fields["depth"]
         area = vol / np.maximum(dep, AREA_MIN)
         case = case or self.case
@@ -130,12 +131,7 @@ class Feeds:
         loc = np.concatenate([z.occupancy(ci, cj, fields["hsml"]) for z in self.zones]
                              + [np.array([float((w * area).sum()) for w in weights]
                                          + [float(vol[w > 0.0].sum()) for w in weights])])
-        if size > 1:
-            from parsw.parallel.mpi import MPI      # lazy: reading a case (config) starts no MPI
-            tot = np.empty_like(loc)
-            comm.Allreduce(loc, tot, op=MPI.SUM)
-        else:
-            tot = loc
+        tot = strips.sum_array(loc) if size > 1 else loc
         nz = len(self.zones)
         sums, zone_volumes = tot[tot.size - 2 * nz:tot.size - nz], tot[tot.size - nz:]
         root = 1.0 if rank == 0 else 0.0
@@ -190,13 +186,13 @@ class Feeds:
             c[changed] *= (vol[changed] / before[changed]) ** (1.0 / case.case.dim)
         n_made = int(sum(k.size for _, k, _ in made))
         if n_made:
-            fields = self._make(fields, made, rank, edges, next_gid, axis)
+            fields = self._make(fields, made, strips, next_gid)
         grown = np.zeros(fields["x"].size, bool)      # (the particles just made come last)
         grown[:gain.size] = fed
-        fields, n_split = self._split(fields, grown, next_gid + n_made, size, comm, case)
+        fields, n_split = self._split(fields, grown, next_gid + n_made, strips, case)
         return fields, n_made + n_split, booked
 
-    def _split(self, fields, fed, next_gid, size, comm, case):
+    def _split(self, fields, fed, next_gid, strips, case):
         """Particles the feeds made larger than SPLIT lattice cells (planform area m / h > SPLIT
         w) are split in two of half the volume (C scaled by 2^(-1/d)), a quarter of their
         extent (a / 4 in 1D, sqrt(a) / 4 in 2D) before and behind their own place along their
@@ -224,7 +220,7 @@ class Feeds:
             ok = self._inside(case, ax, ay) & self._inside(case, bx, by)
             big, ax, ay, bx, by = big[ok], ax[ok], ay[ok], bx[ok], by[ok]
         parents = fields["gid"][big]
-        every = np.concatenate(comm.allgather(parents)) if size > 1 else parents
+        every = np.concatenate(strips.allgather(parents)) if strips.size > 1 else parents
         if every.size == 0:
             return fields, 0
         order = np.searchsorted(np.sort(every), parents)
@@ -253,7 +249,7 @@ class Feeds:
         return ok
 
     @staticmethod
-    def _make(fields, made, rank, edges, next_gid, axis):
+    def _make(fields, made, strips, next_gid):
         """Particles at rest on the nodes made wet, of volumes m (depth m S / w on the lattice),
         those of this rank's strip appended to fields (carried stage data 0)."""
         add = {k: [] for k in fields}
@@ -262,7 +258,7 @@ class Feeds:
             gid = next_gid + order + np.arange(k.size, dtype=np.int64)
             order += k.size
             px, py = z.x[k], z.y[k]
-            mine = owner_of(px if axis == 0 else py, edges) == rank
+            mine = strips.owns(px if strips.axis == 0 else py)
             if not mine.any():
                 continue
             n = int(mine.sum())

@@ -27,6 +27,9 @@ import numba  # noqa: E402  (after the cache directory is chosen)
 JIT = dict(cache=True, error_model="numpy", boundscheck=False)
 
 
-def njit(fn):
-    """Compile `fn` with the project's JIT flags."""
-    return numba.njit(**JIT)(fn)
+def njit(fn=None, **options):
+    """Compile `fn` with the project's JIT flags: @njit, or @njit(inline="always") and the like
+    for a small helper that Numba is to inline at every call (its extra `options`)."""
+    if fn is None:
+        return lambda f: numba.njit(**JIT, **options)(f)
+    return numba.njit(**JIT, **options)(fn)

@@ -25,12 +25,18 @@ def metric_distance(dx, dy, ixx, ixy, iyy):
 
 
 @njit
+def metric_apply(dx, dy, minv, i):
+    """e = M_i^-1 x for x = (dx, dy), M_i^-1 = [[ixx, ixy], [ixy, iyy]] the row i of minv."""
+    return minv[i, 0] * dx + minv[i, 1] * dy, minv[i, 1] * dx + minv[i, 2] * dy
+
+
+@njit
 def stretch(dx, dy, minv, i, aniso):
     """(r', e) for pair offset x_ij = (dx, dy) seen by particle i: r' = sqrt(x^T M_i^-1 x) and
-    e = M_i^-1 x_ij, so that grad_i W = dW/dr(r', l_i) / r' e; with aniso False, (|x|, x)."""
+    e = M_i^-1 x_ij (metric_apply), so that grad_i W = dW/dr(r', l_i) / r' e; with aniso False,
+    (|x|, x)."""
     if aniso:
-        ex = minv[i, 0] * dx + minv[i, 1] * dy
-        ey = minv[i, 1] * dx + minv[i, 2] * dy
+        ex, ey = metric_apply(dx, dy, minv, i)
         return metric_distance(dx, dy, minv[i, 0], minv[i, 1], minv[i, 2]), ex, ey
     return np.sqrt(dx * dx + dy * dy), dx, dy
 

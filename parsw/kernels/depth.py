@@ -44,34 +44,29 @@ def _collect(i, x, y, vol, radius, minv, aniso, grid, rbuf, mbuf):
     stretched distance sqrt(x^T M_i^-1 x) (kernels/anisotropic.py), searched over the box of
     that ellipse. Squared distances are compared first: one sqrt per neighbour, none per
     candidate. Returns the count. The buffers are allocated once per solve and never returned or
-    reassigned (reassigning arrays in the particle loop costs refcounting: 2.5x this loop)."""
+    reassigned (an array reassigned in the particle loop is reference-counted on every pass)."""
     xi = x[i]
     yi = y[i]
     r2max = radius * radius
     ny, start, index = grid.ny, grid.start, grid.index
     n = 0
+    bx = by = radius
+    ixx = ixy = iyy = 0.0
     if aniso:
         ixx, ixy, iyy = minv[i, 0], minv[i, 1], minv[i, 2]
         # the ellipse's box: M_xx = (M^-1)_yy and M_yy = (M^-1)_xx since det M = 1
-        cx0, cx1, cy0, cy1 = box_cells(grid, xi, yi, radius * np.sqrt(iyy), radius * np.sqrt(ixx))
-        for cx in range(cx0, cx1 + 1):
-            for kk in range(start[cx * ny + cy0], start[cx * ny + cy1 + 1]):
-                j = index[kk]
-                dx = xi - x[j]
-                dy = yi - y[j]
-                r2 = dx * dx * ixx + 2.0 * dx * dy * ixy + dy * dy * iyy
-                if r2 < r2max:
-                    rbuf[n] = np.sqrt(r2)
-                    mbuf[n] = vol[j]
-                    n += 1
-        return n
-    cx0, cx1, cy0, cy1 = box_cells(grid, xi, yi, radius, radius)
+        bx = radius * np.sqrt(iyy)
+        by = radius * np.sqrt(ixx)
+    cx0, cx1, cy0, cy1 = box_cells(grid, xi, yi, bx, by)
     for cx in range(cx0, cx1 + 1):
         for kk in range(start[cx * ny + cy0], start[cx * ny + cy1 + 1]):
             j = index[kk]
             dx = xi - x[j]
             dy = yi - y[j]
-            r2 = dx * dx + dy * dy
+            if aniso:
+                r2 = dx * dx * ixx + 2.0 * dx * dy * ixy + dy * dy * iyy
+            else:
+                r2 = dx * dx + dy * dy
             if r2 < r2max:
                 rbuf[n] = np.sqrt(r2)
                 mbuf[n] = vol[j]

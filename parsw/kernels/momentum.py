@@ -27,7 +27,9 @@ Every local particle (owned and ghost) searches the box around its own support (
 neighbours.box_cells); an interacting pair has j in i's box or i in j's box, and is handled once:
 by i when j is in i's box, unless i is in j's box as well and j < i. The antisymmetric pair force
 is added to whichever of the two is owned. So smoothing lengths and shapes can differ widely
-between neighbours (fronts, stretched kernels) without widening the cells.
+between neighbours (fronts, stretched kernels) without widening the cells. The gather sweeps
+(the renormalisation, the eta-gradient forms) visit, for each owned i, the j in its own support
+r'_i < 2 l_i. Every sweep takes its pairs from pairs_of, which applies these rules.
 
 Kernel arguments: the local arrays, then the records Support (supports), Grid (cell list) and Sph
 (numerics) of kernels/records.py.
@@ -40,7 +42,7 @@ depth solve starts from h exp(dt d rate / alpha) and Newton-Raphson needs about 
 import numpy as np
 
 from parsw.kernels import njit
-from parsw.kernels.anisotropic import stretch
+from parsw.kernels.anisotropic import metric_apply, stretch
 from parsw.kernels.neighbours import box_cells
 from parsw.kernels.smoothing import kernel_df, kernel_sigma
 
@@ -100,6 +102,96 @@ def _grad_factors(hsml, kind, dim, n):
     return inv_l, dscale
 
 
+PAIR_GEOMETRY = 4      # columns of a pair's row in pairs_of's out_geo: dx, dy, r'_i, r'_j
+
+
+@njit
+def pair_buffers(grid):
+    """(out_j, out_geo) for pairs_of, allocated once per sweep: as long as the binned set (a
+    support box can hold every particle); only the rows of one particle's pairs are written."""
+    n = grid.index.shape[0]
+    return np.empty(n, np.int64), np.empty((n, PAIR_GEOMETRY))
+
+
+@njit(inline="always")
+def pairs_of(i, x, y, sup, grid, n_owned, mutual, out_j, out_geo):
+    """The pairs that local particle i handles in a sweep, in the order of the cell list over
+    i's support box (neighbours.box_cells, then the cells column by column): the partners j
+    into out_j[:n] and each pair's geometry into out_geo[:n] (read it with pair_geometry);
+    returns n. Row k holds x_ij = (dx, dy) = x_i - x_j and the stretched distances r'_i, r'_j
+    (stretch: sqrt(x_ij^T M^-1 x_ij), |x_ij| with the circular kernel).
+
+    mutual (the pairwise force sweeps, i any local particle): j != i, not both ghosts (index >=
+    n_owned), j in i's box (|dx| < bx_i, |dy| < by_i), the pair i's unless i is in j's box as
+    well and j < i (then j handles it: each pair once), r2 = |x_ij|^2 > 0 (coincident particles
+    do not interact), and r'_i < 2 l_i or r'_j < 2 l_j.
+    not mutual (the gather sweeps, i owned): j != i in i's box with 0 < r'_i < 2 l_i (r'_j is not
+    written).
+
+    Inlined into each sweep and called once per particle, so that the arrays come out of the
+    records once per particle (a call per candidate pair would reference-count them every time)
+    and the candidates are tested in one tight loop, cheapest test first; the sweep's own loop
+    then runs over interacting pairs only."""
+    bx, by, hsml, minv, aniso = sup.bx, sup.by, sup.hsml, sup.minv, sup.aniso
+    ny, start, index = grid.ny, grid.start, grid.index
+    xi = x[i]
+    yi = y[i]
+    bxi = bx[i]
+    byi = by[i]
+    li = hsml[i]
+    ghost_i = i >= n_owned
+    npair = 0
+    cx0, cx1, cy0, cy1 = box_cells(grid, xi, yi, bxi, byi)
+    for cx in range(cx0, cx1 + 1):
+        for kk in range(start[cx * ny + cy0], start[cx * ny + cy1 + 1]):
+            j = index[kk]
+            if j == i or (ghost_i and j >= n_owned):
+                continue
+            dx = xi - x[j]
+            adx = abs(dx)
+            if adx >= bxi:
+                continue
+            dy = yi - y[j]
+            ady = abs(dy)
+            if ady >= byi:
+                continue
+            if mutual:
+                if j < i and adx < bx[j] and ady < by[j]:
+                    continue
+                r2 = dx * dx + dy * dy
+                if r2 == 0.0:
+                    continue
+                ri = stretch(dx, dy, minv, i, aniso)[0]
+                rj = stretch(dx, dy, minv, j, aniso)[0]
+                if ri >= 2.0 * li and rj >= 2.0 * hsml[j]:
+                    continue
+                out_geo[npair, 3] = rj
+            else:
+                ri = stretch(dx, dy, minv, i, aniso)[0]
+                if ri >= 2.0 * li or ri == 0.0:
+                    continue
+            out_j[npair] = j
+            out_geo[npair, 0] = dx
+            out_geo[npair, 1] = dy
+            out_geo[npair, 2] = ri
+            npair += 1
+    return npair
+
+
+@njit
+def pair_geometry(geo, k, i, j, minv, aniso):
+    """(dx, dy, r'_i, e_ix, e_iy, r'_j, e_jx, e_jy) of the pair (i, j) in row k of pairs_of's
+    out_geo, e_i = M_i^-1 x_ij and e_j = M_j^-1 x_ij as stretch gives them (metric_apply), so
+    that grad_i W(x_ij, l_i) = dW/dr(r'_i, l_i) / r'_i e_i; with the circular kernel (not aniso)
+    e_i = e_j = x_ij and r'_j = r'_i = |x_ij|. r'_j (and e_j) mean nothing in a gather sweep."""
+    dx, dy, ri, rj = geo[k, 0], geo[k, 1], geo[k, 2], geo[k, 3]
+    if aniso:
+        eix, eiy = metric_apply(dx, dy, minv, i)
+        ejx, ejy = metric_apply(dx, dy, minv, j)
+        return dx, dy, ri, eix, eiy, rj, ejx, ejy
+    return dx, dy, ri, dx, dy, ri, dx, dy
+
+
 @njit
 def accel_variational(x, y, vx, vy, vol, depth, alpha, vswitch, sup, grid, num, n_owned, out_ax,
                       out_ay, out_rate):
@@ -120,65 +212,48 @@ def accel_variational(x, y, vx, vy, vol, depth, alpha, vswitch, sup, grid, num, 
     for i in range(n):
         ratio[i] = depth[i] / alpha[i]
         cel[i] = np.sqrt(g * depth[i])
-    ny, start, index = grid.ny, grid.start, grid.index
-    bx, by, minv, aniso = sup.bx, sup.by, sup.minv, sup.aniso
+    pj, geo = pair_buffers(grid)
+    minv, aniso = sup.minv, sup.aniso
     for i in range(n):
-        li = hsml[i]
-        bxi = bx[i]
-        byi = by[i]
-        ghost_i = i >= n_owned
-        cx0, cx1, cy0, cy1 = box_cells(grid, x[i], y[i], bxi, byi)
-        fi = ratio[i]
-        ci = cel[i]
-        for cx in range(cx0, cx1 + 1):
-            for kk in range(start[cx * ny + cy0], start[cx * ny + cy1 + 1]):
-                j = index[kk]
-                if j == i or (ghost_i and j >= n_owned):
-                    continue
-                dx = x[i] - x[j]
-                adx = abs(dx)
-                if adx >= bxi:
-                    continue
-                dy = y[i] - y[j]
-                ady = abs(dy)
-                if ady >= byi or (j < i and adx < bx[j] and ady < by[j]):
-                    continue
-                r2 = dx * dx + dy * dy
-                if r2 == 0.0:
-                    continue
-                lj = hsml[j]
-                ri, eix, eiy = stretch(dx, dy, minv, i, aniso)
-                rj, ejx, ejy = stretch(dx, dy, minv, j, aniso)
-                if ri >= 2.0 * li and rj >= 2.0 * lj:
-                    continue
-                npairs += 1
-                # grad_i W(l_i) = gi * e_i
-                gi = dscale[i] * kernel_df(kind, dim, ri * inv_l[i]) / ri
-                gj = dscale[j] * kernel_df(kind, dim, rj * inv_l[j]) / rj
-                ci_ = half_gd * fi * gi
-                cj_ = half_gd * ratio[j] * gj
-                if visc:
-                    dvx = vx[i] - vx[j]
-                    dvy = vy[i] - vy[j]
-                    cij = 0.5 * (ci + cel[j])
-                    pij = 0.5 * viscosity_pi(
-                        dx, dy, dvx, dvy, r2, 0.5 * (li + lj), cij, 0.5 * (depth[i] + depth[j]),
-                        pair_alpha(num, vswitch[i], vswitch[j], dx, dy, dvx, dvy, r2, cij),
-                        num.visc_beta, num.visc_eps)
-                    ci_ += pij * gi
-                    cj_ += pij * gj
-                fx = ci_ * eix + cj_ * ejx
-                fy = ci_ * eiy + cj_ * ejy
-                dvx = vx[i] - vx[j]
-                dvy = vy[i] - vy[j]
-                if i < n_owned:
-                    out_ax[i] -= vol[j] * fx
-                    out_ay[i] -= vol[j] * fy
-                    out_rate[i] += vol[j] * gi * (dvx * eix + dvy * eiy)
-                if j < n_owned:
-                    out_ax[j] += vol[i] * fx
-                    out_ay[j] += vol[i] * fy
-                    out_rate[j] += vol[i] * gj * (dvx * ejx + dvy * ejy)
+        # particle i's values, read once: the pair loop stores to arrays that the compiler cannot
+        # tell apart from these, so it would load them again for every pair
+        li, fi, ci, hi = hsml[i], ratio[i], cel[i], depth[i]
+        vxi, vyi, voli, swi = vx[i], vy[i], vol[i], vswitch[i]
+        dsi, ili = dscale[i], inv_l[i]
+        owned_i = i < n_owned
+        for k in range(pairs_of(i, x, y, sup, grid, n_owned, True, pj, geo)):
+            j = pj[k]
+            dx, dy, ri, eix, eiy, rj, ejx, ejy = pair_geometry(geo, k, i, j, minv, aniso)
+            r2 = dx * dx + dy * dy
+            lj = hsml[j]
+            npairs += 1
+            # grad_i W(l_i) = gi * e_i
+            gi = dsi * kernel_df(kind, dim, ri * ili) / ri
+            gj = dscale[j] * kernel_df(kind, dim, rj * inv_l[j]) / rj
+            ci_ = half_gd * fi * gi
+            cj_ = half_gd * ratio[j] * gj
+            if visc:
+                dvx = vxi - vx[j]
+                dvy = vyi - vy[j]
+                cij = 0.5 * (ci + cel[j])
+                pij = 0.5 * viscosity_pi(
+                    dx, dy, dvx, dvy, r2, 0.5 * (li + lj), cij, 0.5 * (hi + depth[j]),
+                    pair_alpha(num, swi, vswitch[j], dx, dy, dvx, dvy, r2, cij),
+                    num.visc_beta, num.visc_eps)
+                ci_ += pij * gi
+                cj_ += pij * gj
+            fx = ci_ * eix + cj_ * ejx
+            fy = ci_ * eiy + cj_ * ejy
+            dvx = vxi - vx[j]
+            dvy = vyi - vy[j]
+            if owned_i:
+                out_ax[i] -= vol[j] * fx
+                out_ay[i] -= vol[j] * fy
+                out_rate[i] += vol[j] * gi * (dvx * eix + dvy * eiy)
+            if j < n_owned:
+                out_ax[j] += voli * fx
+                out_ay[j] += voli * fy
+                out_rate[j] += voli * gj * (dvx * ejx + dvy * ejy)
     return npairs
 
 
@@ -223,13 +298,9 @@ def _renormalise(x, y, vx, vy, vol, depth, sup, grid, num, n_owned, want_grad, o
     kind, dim = num.kind, num.dim
     hsml = sup.hsml
     inv_l, dscale = _grad_factors(hsml, kind, dim, n_owned)
-    ny, start, index = grid.ny, grid.start, grid.index
-    bx, by, minv, aniso = sup.bx, sup.by, sup.minv, sup.aniso
+    pj, geo = pair_buffers(grid)
+    minv, aniso = sup.minv, sup.aniso
     for i in range(n_owned):
-        li = hsml[i]
-        bxi = bx[i]
-        byi = by[i]
-        cx0, cx1, cy0, cy1 = box_cells(grid, x[i], y[i], bxi, byi)
         axx = 0.0
         axy = 0.0
         ayx = 0.0
@@ -240,39 +311,31 @@ def _renormalise(x, y, vx, vy, vol, depth, sup, grid, num, n_owned, want_grad, o
         dyy = 0.0
         hx = 0.0
         hy = 0.0
-        for cx in range(cx0, cx1 + 1):
-            for kk in range(start[cx * ny + cy0], start[cx * ny + cy1 + 1]):
-                j = index[kk]
-                if j == i:
-                    continue
-                dx = x[i] - x[j]
-                if abs(dx) >= bxi:
-                    continue
-                dy = y[i] - y[j]
-                if abs(dy) >= byi:
-                    continue
-                r, ex, ey = stretch(dx, dy, minv, i, aniso)
-                if r >= 2.0 * li or r == 0.0:
-                    continue
-                gw = dscale[i] * kernel_df(kind, dim, r * inv_l[i]) / r * vol[j] / depth[j]
-                gx = gw * ex
-                gy = gw * ey
-                # (x_j - x_i) = -(dx, dy)
-                axx -= gx * dx
-                axy -= gx * dy
-                ayx -= gy * dx
-                ayy -= gy * dy
-                if want_grad:
-                    du = vx[j] - vx[i]
-                    dv = vy[j] - vy[i]
-                    dxx += du * gx
-                    dxy += du * gy
-                    dyx += dv * gx
-                    dyy += dv * gy
-                if want_dh:
-                    dh = depth[j] - depth[i]
-                    hx += dh * gx
-                    hy += dh * gy
+        # particle i's values, read once: the pair loop stores to arrays that the compiler cannot
+        # tell apart from these, so it would load them again for every pair
+        vxi, vyi, hi, dsi, ili = vx[i], vy[i], depth[i], dscale[i], inv_l[i]
+        for k in range(pairs_of(i, x, y, sup, grid, n_owned, False, pj, geo)):
+            j = pj[k]
+            dx, dy, r, ex, ey, _, _, _ = pair_geometry(geo, k, i, j, minv, aniso)
+            gw = dsi * kernel_df(kind, dim, r * ili) / r * vol[j] / depth[j]
+            gx = gw * ex
+            gy = gw * ey
+            # (x_j - x_i) = -(dx, dy)
+            axx -= gx * dx
+            axy -= gx * dy
+            ayx -= gy * dx
+            ayy -= gy * dy
+            if want_grad:
+                du = vx[j] - vxi
+                dv = vy[j] - vyi
+                dxx += du * gx
+                dxy += du * gy
+                dyx += dv * gx
+                dyy += dv * gy
+            if want_dh:
+                dh = depth[j] - hi
+                hx += dh * gx
+                hy += dh * gy
         _invert(axx, axy, ayx, ayy, dim, out_b, i)
         if want_grad:
             b0, b1, b2, b3 = out_b[i, 0], out_b[i, 1], out_b[i, 2], out_b[i, 3]
@@ -318,68 +381,52 @@ def accel_vila(x, y, vx, vy, vol, depth, bmat, vswitch, sup, grid, num, n_owned,
         press[i] = 0.5 * g * depth[i] * depth[i]
         cel[i] = np.sqrt(g * depth[i])
         w[i] = vol[i] / depth[i]
-    ny, start, index = grid.ny, grid.start, grid.index
-    bx, by, minv, aniso = sup.bx, sup.by, sup.minv, sup.aniso
+    pj, geo = pair_buffers(grid)
+    minv, aniso = sup.minv, sup.aniso
     for i in range(n):
-        li = hsml[i]
-        bxi = bx[i]
-        byi = by[i]
-        ghost_i = i >= n_owned
-        cx0, cx1, cy0, cy1 = box_cells(grid, x[i], y[i], bxi, byi)
-        hi = depth[i]
-        for cx in range(cx0, cx1 + 1):
-            for kk in range(start[cx * ny + cy0], start[cx * ny + cy1 + 1]):
-                j = index[kk]
-                if j == i or (ghost_i and j >= n_owned):
-                    continue
-                dx = x[i] - x[j]
-                adx = abs(dx)
-                if adx >= bxi:
-                    continue
-                dy = y[i] - y[j]
-                ady = abs(dy)
-                if ady >= byi or (j < i and adx < bx[j] and ady < by[j]):
-                    continue
-                r2 = dx * dx + dy * dy
-                if r2 == 0.0:
-                    continue
-                lj = hsml[j]
-                ri, eix, eiy = stretch(dx, dy, minv, i, aniso)
-                rj, ejx, ejy = stretch(dx, dy, minv, j, aniso)
-                if ri >= 2.0 * li and rj >= 2.0 * lj:
-                    continue
-                want_i = i < n_owned and active[i]
-                want_j = j < n_owned and active[j]
-                if not (want_i or want_j):
-                    continue
-                npairs += 1
-                hj = depth[j]
-                gi = dscale[i] * kernel_df(kind, dim, ri * inv_l[i]) / ri
-                gj = dscale[j] * kernel_df(kind, dim, rj * inv_l[j]) / rj
-                visc_ij = 0.0          # half the viscous pressure term h_i h_j Pi_ij / 2
-                if visc:
-                    dvx = vx[i] - vx[j]
-                    dvy = vy[i] - vy[j]
-                    cij = 0.5 * (cel[i] + cel[j])
-                    visc_ij = 0.5 * hi * hj * viscosity_pi(
-                        dx, dy, dvx, dvy, r2, 0.5 * (li + lj), cij, 0.5 * (hi + hj),
-                        pair_alpha(num, vswitch[i], vswitch[j], dx, dy, dvx, dvy, r2, cij),
-                        num.visc_beta, num.visc_eps)
-                si = (press[i] + visc_ij) * gi
-                sj = (press[j] + visc_ij) * gj
-                # F = (P_i + V) B_i grad W(l_i) + (P_j + V) B_j grad W(l_j), grad W = g e
-                fx = si * (bmat[i, 0] * eix + bmat[i, 1] * eiy) + sj * (bmat[j, 0] * ejx + bmat[j, 1] * ejy)
-                fy = si * (bmat[i, 2] * eix + bmat[i, 3] * eiy) + sj * (bmat[j, 2] * ejx + bmat[j, 3] * ejy)
-                dvx = vx[i] - vx[j]
-                dvy = vy[i] - vy[j]
-                if want_i:
-                    out_ax[i] -= w[j] * fx / hi
-                    out_ay[i] -= w[j] * fy / hi
-                    out_rate[i] += vol[j] * gi * (dvx * eix + dvy * eiy)
-                if want_j:
-                    out_ax[j] += w[i] * fx / hj
-                    out_ay[j] += w[i] * fy / hj
-                    out_rate[j] += vol[i] * gj * (dvx * ejx + dvy * ejy)
+        # particle i's values, read once: the pair loop stores to arrays that the compiler cannot
+        # tell apart from these, so it would load them again for every pair
+        li, hi, ci, pri, wi = hsml[i], depth[i], cel[i], press[i], w[i]
+        vxi, vyi, voli, swi = vx[i], vy[i], vol[i], vswitch[i]
+        dsi, ili = dscale[i], inv_l[i]
+        bi0, bi1, bi2, bi3 = bmat[i, 0], bmat[i, 1], bmat[i, 2], bmat[i, 3]
+        want_i = i < n_owned and active[i]
+        for k in range(pairs_of(i, x, y, sup, grid, n_owned, True, pj, geo)):
+            j = pj[k]
+            dx, dy, ri, eix, eiy, rj, ejx, ejy = pair_geometry(geo, k, i, j, minv, aniso)
+            r2 = dx * dx + dy * dy
+            lj = hsml[j]
+            want_j = j < n_owned and active[j]
+            if not (want_i or want_j):
+                continue
+            npairs += 1
+            hj = depth[j]
+            gi = dsi * kernel_df(kind, dim, ri * ili) / ri
+            gj = dscale[j] * kernel_df(kind, dim, rj * inv_l[j]) / rj
+            visc_ij = 0.0          # half the viscous pressure term h_i h_j Pi_ij / 2
+            if visc:
+                dvx = vxi - vx[j]
+                dvy = vyi - vy[j]
+                cij = 0.5 * (ci + cel[j])
+                visc_ij = 0.5 * hi * hj * viscosity_pi(
+                    dx, dy, dvx, dvy, r2, 0.5 * (li + lj), cij, 0.5 * (hi + hj),
+                    pair_alpha(num, swi, vswitch[j], dx, dy, dvx, dvy, r2, cij),
+                    num.visc_beta, num.visc_eps)
+            si = (pri + visc_ij) * gi
+            sj = (press[j] + visc_ij) * gj
+            # F = (P_i + V) B_i grad W(l_i) + (P_j + V) B_j grad W(l_j), grad W = g e
+            fx = si * (bi0 * eix + bi1 * eiy) + sj * (bmat[j, 0] * ejx + bmat[j, 1] * ejy)
+            fy = si * (bi2 * eix + bi3 * eiy) + sj * (bmat[j, 2] * ejx + bmat[j, 3] * ejy)
+            dvx = vxi - vx[j]
+            dvy = vyi - vy[j]
+            if want_i:
+                out_ax[i] -= w[j] * fx / hi
+                out_ay[i] -= w[j] * fy / hi
+                out_rate[i] += vol[j] * gi * (dvx * eix + dvy * eiy)
+            if want_j:
+                out_ax[j] += wi * fx / hj
+                out_ay[j] += wi * fy / hj
+                out_rate[j] += voli * gj * (dvx * ejx + dvy * ejy)
     return npairs
 
 
@@ -400,56 +447,46 @@ def _eta_sweep(x, y, vx, vy, vol, depth, eta, bmat, vswitch, sup, grid, num, n_o
     visc = num.visc_alpha != 0.0 or num.visc_beta != 0.0
     hsml = sup.hsml
     inv_l, dscale = _grad_factors(hsml, kind, dim, n_owned)
-    ny, start, index = grid.ny, grid.start, grid.index
-    bx, by, minv, aniso = sup.bx, sup.by, sup.minv, sup.aniso
+    pj, geo = pair_buffers(grid)
+    minv, aniso = sup.minv, sup.aniso
     for i in range(n_owned):
         li = hsml[i]
-        bxi = bx[i]
-        byi = by[i]
-        cx0, cx1, cy0, cy1 = box_cells(grid, x[i], y[i], bxi, byi)
         ci = np.sqrt(g * depth[i])
         sx = 0.0
         sy = 0.0
         vxs = 0.0
         vys = 0.0
         rate = 0.0
-        for cx in range(cx0, cx1 + 1):
-            for kk in range(start[cx * ny + cy0], start[cx * ny + cy1 + 1]):
-                j = index[kk]
-                if j == i:
-                    continue
-                dx = x[i] - x[j]
-                if abs(dx) >= bxi:
-                    continue
-                dy = y[i] - y[j]
-                if abs(dy) >= byi:
-                    continue
-                r, ex, ey = stretch(dx, dy, minv, i, aniso)
-                if r >= 2.0 * li or r == 0.0:
-                    continue
-                npairs += 1
-                gw = dscale[i] * kernel_df(kind, dim, r * inv_l[i]) / r
-                gx = gw * ex
-                gy = gw * ey
-                de = (eta[j] - eta[i]) * vol[j] / depth[j]
-                if mean:               # h_ij / h_i
-                    de *= 0.5 + 0.5 * depth[j] / depth[i]
-                sx += de * gx
-                sy += de * gy
-                rate += vol[j] * ((vx[i] - vx[j]) * gx + (vy[i] - vy[j]) * gy)
-                if visc:
-                    lj = hsml[j]
-                    dvx = vx[i] - vx[j]
-                    dvy = vy[i] - vy[j]
-                    r2 = dx * dx + dy * dy
-                    cij = 0.5 * (ci + np.sqrt(g * depth[j]))
-                    pij = viscosity_pi(dx, dy, dvx, dvy, r2, 0.5 * (li + lj), cij,
-                                       0.5 * (depth[i] + depth[j]),
-                                       pair_alpha(num, vswitch[i], vswitch[j], dx, dy, dvx, dvy,
-                                                  r2, cij),
-                                       num.visc_beta, num.visc_eps)
-                    vxs += vol[j] * pij * gx
-                    vys += vol[j] * pij * gy
+        # particle i's values, read once: the pair loop stores to arrays that the compiler cannot
+        # tell apart from these, so it would load them again for every pair
+        vxi, vyi, hi, etai, swi = vx[i], vy[i], depth[i], eta[i], vswitch[i]
+        dsi, ili = dscale[i], inv_l[i]
+        for k in range(pairs_of(i, x, y, sup, grid, n_owned, False, pj, geo)):
+            j = pj[k]
+            dx, dy, r, ex, ey, _, _, _ = pair_geometry(geo, k, i, j, minv, aniso)
+            npairs += 1
+            gw = dsi * kernel_df(kind, dim, r * ili) / r
+            gx = gw * ex
+            gy = gw * ey
+            de = (eta[j] - etai) * vol[j] / depth[j]
+            if mean:               # h_ij / h_i
+                de *= 0.5 + 0.5 * depth[j] / hi
+            sx += de * gx
+            sy += de * gy
+            rate += vol[j] * ((vxi - vx[j]) * gx + (vyi - vy[j]) * gy)
+            if visc:
+                lj = hsml[j]
+                dvx = vxi - vx[j]
+                dvy = vyi - vy[j]
+                r2 = dx * dx + dy * dy
+                cij = 0.5 * (ci + np.sqrt(g * depth[j]))
+                pij = viscosity_pi(dx, dy, dvx, dvy, r2, 0.5 * (li + lj), cij,
+                                   0.5 * (hi + depth[j]),
+                                   pair_alpha(num, swi, vswitch[j], dx, dy, dvx, dvy,
+                                              r2, cij),
+                                   num.visc_beta, num.visc_eps)
+                vxs += vol[j] * pij * gx
+                vys += vol[j] * pij * gy
         out_ax[i] = -g * (bmat[i, 0] * sx + bmat[i, 1] * sy) - vxs
         out_ay[i] = -g * (bmat[i, 2] * sx + bmat[i, 3] * sy) - vys
         out_rate[i] = rate
@@ -529,90 +566,77 @@ def accel_vila_muscl(x, y, vx, vy, vol, depth, bmat, grad, dh, vswitch, sup, gri
     for i in range(n):
         cel[i] = np.sqrt(g * depth[i])
         w[i] = vol[i] / depth[i]
-    ny, start, index = grid.ny, grid.start, grid.index
-    bx, by, minv, aniso = sup.bx, sup.by, sup.minv, sup.aniso
+    pj, geo = pair_buffers(grid)
+    minv, aniso = sup.minv, sup.aniso
     for i in range(n):
-        li = hsml[i]
-        bxi = bx[i]
-        byi = by[i]
-        ghost_i = i >= n_owned
-        cx0, cx1, cy0, cy1 = box_cells(grid, x[i], y[i], bxi, byi)
-        hi = depth[i]
-        for cx in range(cx0, cx1 + 1):
-            for kk in range(start[cx * ny + cy0], start[cx * ny + cy1 + 1]):
-                j = index[kk]
-                if j == i or (ghost_i and j >= n_owned):
-                    continue
-                dx = x[i] - x[j]
-                adx = abs(dx)
-                if adx >= bxi:
-                    continue
-                dy = y[i] - y[j]
-                ady = abs(dy)
-                if ady >= byi or (j < i and adx < bx[j] and ady < by[j]):
-                    continue
-                r2 = dx * dx + dy * dy
-                if r2 == 0.0:
-                    continue
-                lj = hsml[j]
-                ri, eix, eiy = stretch(dx, dy, minv, i, aniso)
-                rj, ejx, ejy = stretch(dx, dy, minv, j, aniso)
-                if ri >= 2.0 * li and rj >= 2.0 * lj:
-                    continue
-                npairs += 1
-                hj = depth[j]
-                gi = dscale[i] * kernel_df(kind, dim, ri * inv_l[i]) / ri
-                gj = dscale[j] * kernel_df(kind, dim, rj * inv_l[j]) / rj
-                # reconstruction: half separation s = (x_j - x_i) / 2, n = s / |s|
-                sx = -0.5 * dx
-                sy = -0.5 * dy
-                rr = np.sqrt(r2)
-                nx = -dx / rr
-                ny_ = -dy / rr
-                half_h = 0.5 * (hj - hi)
-                h_l = hi + van_leer(dh[i, 0] * sx + dh[i, 1] * sy, half_h)
-                h_r = hj + van_leer(-(dh[j, 0] * sx + dh[j, 1] * sy), -half_h)
-                ui = vx[i] * nx + vy[i] * ny_
-                uj = vx[j] * nx + vy[j] * ny_
-                half_u = 0.5 * (uj - ui)
-                # n . G s with G_ab = dv_a/dx_b
-                gsi = nx * (grad[i, 0] * sx + grad[i, 1] * sy) + ny_ * (grad[i, 2] * sx + grad[i, 3] * sy)
-                gsj = nx * (grad[j, 0] * sx + grad[j, 1] * sy) + ny_ * (grad[j, 2] * sx + grad[j, 3] * sy)
-                u_l = ui + van_leer(gsi, half_u)
-                u_r = uj + van_leer(-gsj, -half_u)
-                if h_l < 0.0:
-                    h_l = 0.0
-                if h_r < 0.0:
-                    h_r = 0.0
-                pc = 0.25 * g * (h_l * h_l + h_r * h_r)
-                du = u_r - u_l
-                if du * (uj - ui) < 0.0:       # the states crossed (van Leer): no anti-dissipation
-                    du = 0.0
-                s_ = max(np.sqrt(g * h_l), np.sqrt(g * h_r)) + 0.5 * abs(du)
-                pstar = pc - 0.5 * s_ * 0.5 * (h_l + h_r) * du
-                if pstar < 0.0:
-                    pstar = 0.0
-                visc_ij = 0.0
-                if visc:
-                    dvx = vx[i] - vx[j]
-                    dvy = vy[i] - vy[j]
-                    cij = 0.5 * (cel[i] + cel[j])
-                    visc_ij = 0.5 * hi * hj * viscosity_pi(
-                        dx, dy, dvx, dvy, r2, 0.5 * (li + lj), cij, 0.5 * (hi + hj),
-                        pair_alpha(num, vswitch[i], vswitch[j], dx, dy, dvx, dvy, r2, cij),
-                        num.visc_beta, num.visc_eps)
-                si = (pstar + visc_ij) * gi
-                sj = (pstar + visc_ij) * gj
-                fx = si * (bmat[i, 0] * eix + bmat[i, 1] * eiy) + sj * (bmat[j, 0] * ejx + bmat[j, 1] * ejy)
-                fy = si * (bmat[i, 2] * eix + bmat[i, 3] * eiy) + sj * (bmat[j, 2] * ejx + bmat[j, 3] * ejy)
-                dvx = vx[i] - vx[j]
-                dvy = vy[i] - vy[j]
-                if i < n_owned:
-                    out_ax[i] -= w[j] * fx / hi
-                    out_ay[i] -= w[j] * fy / hi
-                    out_rate[i] += vol[j] * gi * (dvx * eix + dvy * eiy)
-                if j < n_owned:
-                    out_ax[j] += w[i] * fx / hj
-                    out_ay[j] += w[i] * fy / hj
-                    out_rate[j] += vol[i] * gj * (dvx * ejx + dvy * ejy)
+        # particle i's values, read once: the pair loop stores to arrays that the compiler cannot
+        # tell apart from these, so it would load them again for every pair
+        li, hi, ci, wi = hsml[i], depth[i], cel[i], w[i]
+        vxi, vyi, voli, swi = vx[i], vy[i], vol[i], vswitch[i]
+        dsi, ili = dscale[i], inv_l[i]
+        bi0, bi1, bi2, bi3 = bmat[i, 0], bmat[i, 1], bmat[i, 2], bmat[i, 3]
+        dhi0, dhi1 = dh[i, 0], dh[i, 1]
+        gri0, gri1, gri2, gri3 = grad[i, 0], grad[i, 1], grad[i, 2], grad[i, 3]
+        owned_i = i < n_owned
+        for k in range(pairs_of(i, x, y, sup, grid, n_owned, True, pj, geo)):
+            j = pj[k]
+            dx, dy, ri, eix, eiy, rj, ejx, ejy = pair_geometry(geo, k, i, j, minv, aniso)
+            r2 = dx * dx + dy * dy
+            lj = hsml[j]
+            npairs += 1
+            hj = depth[j]
+            gi = dsi * kernel_df(kind, dim, ri * ili) / ri
+            gj = dscale[j] * kernel_df(kind, dim, rj * inv_l[j]) / rj
+            # reconstruction: half separation s = (x_j - x_i) / 2, n = s / |s|
+            sx = -0.5 * dx
+            sy = -0.5 * dy
+            rr = np.sqrt(r2)
+            nx = -dx / rr
+            ny_ = -dy / rr
+            half_h = 0.5 * (hj - hi)
+            h_l = hi + van_leer(dhi0 * sx + dhi1 * sy, half_h)
+            h_r = hj + van_leer(-(dh[j, 0] * sx + dh[j, 1] * sy), -half_h)
+            ui = vxi * nx + vyi * ny_
+            uj = vx[j] * nx + vy[j] * ny_
+            half_u = 0.5 * (uj - ui)
+            # n . G s with G_ab = dv_a/dx_b
+            gsi = nx * (gri0 * sx + gri1 * sy) + ny_ * (gri2 * sx + gri3 * sy)
+            gsj = nx * (grad[j, 0] * sx + grad[j, 1] * sy) + ny_ * (grad[j, 2] * sx + grad[j, 3] * sy)
+            u_l = ui + van_leer(gsi, half_u)
+            u_r = uj + van_leer(-gsj, -half_u)
+            if h_l < 0.0:
+                h_l = 0.0
+            if h_r < 0.0:
+                h_r = 0.0
+            pc = 0.25 * g * (h_l * h_l + h_r * h_r)
+            du = u_r - u_l
+            if du * (uj - ui) < 0.0:       # the states crossed (van Leer): no anti-dissipation
+                du = 0.0
+            s_ = max(np.sqrt(g * h_l), np.sqrt(g * h_r)) + 0.5 * abs(du)
+            pstar = pc - 0.5 * s_ * 0.5 * (h_l + h_r) * du
+            if pstar < 0.0:
+                pstar = 0.0
+            visc_ij = 0.0
+            if visc:
+                dvx = vxi - vx[j]
+                dvy = vyi - vy[j]
+                cij = 0.5 * (ci + cel[j])
+                visc_ij = 0.5 * hi * hj * viscosity_pi(
+                    dx, dy, dvx, dvy, r2, 0.5 * (li + lj), cij, 0.5 * (hi + hj),
+                    pair_alpha(num, swi, vswitch[j], dx, dy, dvx, dvy, r2, cij),
+                    num.visc_beta, num.visc_eps)
+            si = (pstar + visc_ij) * gi
+            sj = (pstar + visc_ij) * gj
+            fx = si * (bi0 * eix + bi1 * eiy) + sj * (bmat[j, 0] * ejx + bmat[j, 1] * ejy)
+            fy = si * (bi2 * eix + bi3 * eiy) + sj * (bmat[j, 2] * ejx + bmat[j, 3] * ejy)
+            dvx = vxi - vx[j]
+            dvy = vyi - vy[j]
+            if owned_i:
+                out_ax[i] -= w[j] * fx / hi
+                out_ay[i] -= w[j] * fy / hi
+                out_rate[i] += vol[j] * gi * (dvx * eix + dvy * eiy)
+            if j < n_owned:
+                out_ax[j] += wi * fx / hj
+                out_ay[j] += wi * fy / hj
+                out_rate[j] += voli * gj * (dvx * ejx + dvy * ejy)
     return npairs

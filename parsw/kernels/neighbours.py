@@ -8,7 +8,10 @@ column are contiguous in the sorted index, so the search is one loop per column:
         for kk in range(grid.start[cx * grid.ny + cy0], grid.start[cx * grid.ny + cy1 + 1]):
             j = grid.index[kk]
 
-Every sweep of the solver iterates this way. Smoothing lengths may vary widely and supports may be
+Every sweep of the solver iterates this way; the force and renormalisation sweeps through
+momentum.pairs_of, which also applies their pair rules. The loop stays written out where it is
+used: a Numba generator over the candidates, or a buffer that a helper fills with them, costs the
+sweeps time that the three lines do not. Smoothing lengths may vary widely and supports may be
 elliptic (a box per particle): the cell size is a speed knob, never a correctness condition."""
 from collections import namedtuple
 import math

@@ -110,6 +110,13 @@ class Domain:
         with self.clock("collectives"):
             return bool(self.comm.allreduce(bool(flag), op=MPI.LOR))
 
+    def sum_array(self, a):
+        """The element-wise sum of a float64 array over the ranks (a collective)."""
+        out = np.empty_like(a)
+        with self.clock("collectives"):
+            self.comm.Allreduce(a, out, op=MPI.SUM)
+        return out
+
     def allgather(self, obj):
         """Every rank's obj, in rank order (a collective)."""
         with self.clock("collectives"):

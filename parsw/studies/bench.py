@@ -187,12 +187,19 @@ def bench(args, comm):
     sim.advance(sim.time_step())                     # one untimed step
     st = sim.physics.stats
     base = dict(st)
+    clock0 = sim.domain.clock.snapshot()
+    calls0 = dict(sim.domain.clock.calls)
     comm.Barrier()
     t0 = time.perf_counter()
+    clock = sim.domain.clock
     for _ in range(args.steps):
-        sim.advance(sim.time_step())
+        with clock("time_step"):
+            dt = sim.time_step()
+        sim.advance(dt)
     comm.Barrier()
     wall = time.perf_counter() - t0
+    phases = sim.phases(since=clock0)
+    reductions = (sim.domain.clock.calls.get("collectives", 0) - calls0.get("collectives", 0))
     d = {k: st[k] - base[k] for k in ("depth_s", "force_s", "ghost_s", "renorm_s", "pairs",
                                      "evaluations", "nr_iterations", "solves", "depth_terms",
                                      "force_neighbours")}
@@ -221,11 +228,15 @@ def bench(args, comm):
     say(f"  Newton-Raphson iterations per particle per evaluation {tot(d['nr_iterations']) / max(solves, 1):.3f}")
     # ns per particle per evaluation (per rank: the slowest rank's time over its share)
     per = 1e9 * size / max(n * evals, 1)
-    parts = (("depth solve", mx(d["depth_s"])), ("renormalisation + velocity gradient", mx(d["renorm_s"])),
-             ("force", mx(d["force_s"])), ("ghosts + cells", mx(d["ghost_s"])))
-    rest = wall - sum(v for _, v in parts)
-    for name, v in parts + (("the rest (integrator, walls, migration, CFL)", rest),):
-        say(f"  {name:45s} {v * per:8.0f} ns/particle/evaluation  {v / wall:6.1%}")
+    say(f"  phases of a step (parsw/clock.py; max and mean over the ranks, per step; share of "
+        f"the wall):")
+    for name, v in phases.items():
+        say(f"    {name:16s} max {1e3 * v['max_s'] / args.steps:8.3f} ms  mean "
+            f"{1e3 * v['mean_s'] / args.steps:8.3f} ms  {v['mean_s'] / wall:6.1%}  "
+            f"({v['mean_s'] * per:8.0f} ns/particle/evaluation)")
+    booked = sum(v["mean_s"] for v in phases.values())
+    say(f"    accounted: {booked / wall:.1%} of the wall (the rest: outside the steps' phases); "
+        f"Domain reductions and allgathers per step {reductions / args.steps:.1f}")
     say(f"  force sweep: interacting pairs/s       {pairs / mx(d['force_s']) / size:10.4g} per rank "
         f"(each pair once), candidates/s {cand_force / mx(d['force_s']) / size:10.4g}")
     # balance: each rank's kernel time (depth + renormalisation + force) and work (kernel terms)

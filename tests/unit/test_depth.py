@@ -131,12 +131,12 @@ def test_the_floor_cuts_off_the_diverging_root_of_a_small_particle_on_a_large_on
         assert nfail == 0
         out.append((depth[0], hsml[0]))
     (h_free, l_free), (h_floor, l_floor) = out
-    assert h_free > 50.0 and l_free < 0.01                  # the spurious root (measured)
+    assert h_free > 50.0 and l_free < 0.01                  # the spurious root
     assert l_floor == 0.13
     r = np.hypot(x - x[0], y - y[0])
     plain = sum(m * kernel_w(CUBIC_SPLINE, 2, rr, 0.13) for m, rr in zip(vol, r))
     assert h_floor == pytest.approx(plain, rel=1e-12)
-    assert h_floor < 1e-3 * h_free                       # bounded: 33.6 against 5e5 (measured)
+    assert h_floor < 1e-3 * h_free                       # bounded by the floor
 
 
 def test_cost_counts_the_kernel_terms_and_the_neighbours():

@@ -135,9 +135,10 @@ def test_viscosity_only_for_approaching_pairs():
 
 @pytest.mark.parametrize("form", ["variational", "vila", "eta"])
 def test_continuity_rate_predicts_the_next_depth(form):
-    # d ln h / dt = d rate / alpha = -div v for v = G x (interior particles: 2 % on average), and the
-    # guess h exp(dt d rate / alpha) is the depth the solve finds after the particles move by v dt
-    # to O(dt^2): far closer than the old depth
+    # d ln h / dt = d rate / alpha = -div v for v = G x (interior particles, on average; each one
+    # to the scatter of the unrenormalised sum on a jittered cloud), and the guess
+    # h exp(dt d rate / alpha) is the depth the solve finds after the particles move by v dt to
+    # O(dt^2): far closer than the depth before the move
     x, y, vol, h0 = jittered(2, n_side=16, jitter=0.1, seed=2)
     coef = 1.3 * h0 ** 0.5
     n = x.size
@@ -158,7 +159,7 @@ def test_continuity_rate_predicts_the_next_depth(form):
                       rate)
     dlnh = 2 * rate / a
     inner = (x > 5) & (x < 11) & (y > 5) & (y < 11)
-    assert np.allclose(dlnh[inner], -np.trace(Gt), rtol=0.15)     # unrenormalised: 12 % scatter
+    assert np.allclose(dlnh[inner], -np.trace(Gt), rtol=0.15)     # unrenormalised: scattered
     assert np.mean(dlnh[inner]) == pytest.approx(-np.trace(Gt), rel=0.02)
     dt = 0.01
     d1, _, _ = solve(x + dt * vx, y + dt * vy, vol, coef, 2, CUBIC_SPLINE)
@@ -190,14 +191,14 @@ def test_eta_form_is_exactly_minus_g_grad_eta_for_a_linear_surface():
     # eta = 0.03 x - 0.02 y + 2.5 over a bumpy depth on a jittered cloud: B_i makes
     # sum_j w_j (eta_j - eta_i) B_i grad_i W_ij exact for linear eta with the same weights
     # w_j = m_j / h_j whatever h is, so a = -g grad eta at every particle, edges included (B is
-    # well conditioned everywhere on this cloud), to round-off: measured 1.2e-14 relative (edge
-    # particles; ~30-term sums of terms 10-100x the result, times B's conditioning); bound 1e-12
-    # (80x), while any error in the formula (sign, weight, missing B, wrong l) is O(1e-2 to 1)
+    # well conditioned everywhere on this cloud), to round-off: sums of ~30 terms each 10-100
+    # times the result, times B's conditioning, stay well inside the bound 1e-12 relative, while
+    # any error in the formula (sign, weight, missing B, wrong l) is O(1e-2 to 1)
     x, y, vol, h0 = jittered(2, n_side=12, jitter=0.2, seed=5, depth=bumpy)
     coef = 1.3 * h0 ** 0.5
     eta = 0.03 * x - 0.02 * y + 2.5
     ax, ay, _, d, _, _ = eta_accel(x, y, vol, coef, eta, visc=(1.0, 2.0, 0.01))
-    assert np.ptp(d) > 0.5                                   # the depth really varies (0.7-2.4 m)
+    assert np.ptp(d) > 0.5                                   # the depth really varies
     assert np.max(np.abs(ax + G * 0.03)) < 1e-12 * G * 0.03
     assert np.max(np.abs(ay - G * 0.02)) < 1e-12 * G * 0.02
     # ghosts (j >= n_owned) are neighbours only: the owned result is the same, the rest untouched
@@ -210,8 +211,8 @@ def test_eta_form_is_exactly_minus_g_grad_eta_for_a_linear_surface():
 def test_eta_form_still_water_over_any_bed_is_exactly_at_rest():
     # eta = 1.7 everywhere, depth bumpy (bed = 1.7 - h): every eta_j - eta_i is 0.0, so the
     # acceleration is exactly zero (not merely small), with the viscosity on (v = 0: no pair
-    # approaches). The depth-gradient (Vila) form on the same cloud gives |a| up to 15 m/s^2 (the
-    # bed terms, added elsewhere, cancel it only to the summation error): the check is not vacuous
+    # approaches). The depth-gradient (Vila) form on the same cloud gives |a| > 1 m/s^2 (the bed
+    # terms, added elsewhere, cancel it only to the summation error): the check is not vacuous
     x, y, vol, h0 = jittered(2, n_side=12, jitter=0.2, seed=6, depth=bumpy)
     coef = 1.3 * h0 ** 0.5
     ax, ay, rate, _, _, _ = eta_accel(x, y, vol, coef, np.full(x.size, 1.7), visc=(1.0, 2.0, 0.01))
@@ -224,8 +225,8 @@ def test_eta_form_viscosity_and_rate_match_their_formulas():
     # a converging flow (every pair approaches): the viscous part of accel_eta (visc on minus visc
     # off, the same eta) is -sum_j m_j Pi_ij grad_i W(x_ij, l_i) over i's own support (the
     # docstring), evaluated here pair by pair in numpy; the continuity rate is the same sum as
-    # accel_variational's, sum_j m_j (v_i - v_j) . grad_i W(l_i). Both to round-off: measured
-    # 7e-16 (viscosity) and 3e-16 (rate) relative; bound 1e-13
+    # accel_variational's, sum_j m_j (v_i - v_j) . grad_i W(l_i). Both to round-off (bound 1e-13
+    # relative)
     x, y, vol, h0 = jittered(2, n_side=12, jitter=0.2, seed=7, depth=bumpy)
     coef = 1.3 * h0 ** 0.5
     n = x.size

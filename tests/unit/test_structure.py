@@ -48,7 +48,6 @@ ALLOWED = {
     },
     "parsw.scenes.lake": {"parsw.parallel.mpi"},      # reading a case starts no MPI
     "parsw.scenes.thacker": {"parsw.parallel.mpi"},   # reading a case starts no MPI
-    "parsw.sources": {"parsw.parallel.mpi"},          # reading a case starts no MPI
     "parsw.sampling": {"parsw.parallel.mpi"},         # reading a case starts no MPI
     "parsw.parallel.initial": {"parsw.parallel.mpi"},  # --dry-run counts without starting MPI
     "parsw.studies.cost_model": {
