@@ -90,6 +90,20 @@ def pair_alpha(num, s_i, s_j, dx, dy, dvx, dvy, r2, c_ij):
     return a
 
 
+@njit(inline="always")
+def half_viscous_pressure(num, dx, dy, dvx, dvy, r2, l_i, l_j, c_i, c_j, h_i, h_j, s_i, s_j):
+    """The viscous pressure term of a Vila pair, half of h_i h_j Pi_ij:
+
+        V_ij = h_i h_j Pi_ij(l_ij, c_ij, h_ij, alpha_ij) / 2,  l_ij, c_ij, h_ij the pair's means
+
+    (viscosity_pi, with alpha_ij from pair_alpha), added to both particles' pressures in the
+    Vila and Vila-MUSCL sweeps."""
+    c_ij = 0.5 * (c_i + c_j)
+    return 0.5 * h_i * h_j * viscosity_pi(
+        dx, dy, dvx, dvy, r2, 0.5 * (l_i + l_j), c_ij, 0.5 * (h_i + h_j),
+        pair_alpha(num, s_i, s_j, dx, dy, dvx, dvy, r2, c_ij), num.visc_beta, num.visc_eps)
+
+
 @njit
 def _grad_factors(hsml, kind, dim, n):
     """Per-particle 1/l and sigma / l^(d+1): dW/dr(r, l) = sigma f'(r/l) / l^(d+1)."""
@@ -405,13 +419,8 @@ def accel_vila(x, y, vx, vy, vol, depth, bmat, vswitch, sup, grid, num, n_owned,
             gj = dscale[j] * kernel_df(kind, dim, rj * inv_l[j]) / rj
             visc_ij = 0.0          # half the viscous pressure term h_i h_j Pi_ij / 2
             if visc:
-                dvx = vxi - vx[j]
-                dvy = vyi - vy[j]
-                cij = 0.5 * (ci + cel[j])
-                visc_ij = 0.5 * hi * hj * viscosity_pi(
-                    dx, dy, dvx, dvy, r2, 0.5 * (li + lj), cij, 0.5 * (hi + hj),
-                    pair_alpha(num, swi, vswitch[j], dx, dy, dvx, dvy, r2, cij),
-                    num.visc_beta, num.visc_eps)
+                visc_ij = half_viscous_pressure(num, dx, dy, vxi - vx[j], vyi - vy[j], r2, li,
+                                                lj, ci, cel[j], hi, hj, swi, vswitch[j])
             si = (pri + visc_ij) * gi
             sj = (press[j] + visc_ij) * gj
             # F = (P_i + V) B_i grad W(l_i) + (P_j + V) B_j grad W(l_j), grad W = g e
@@ -618,13 +627,8 @@ def accel_vila_muscl(x, y, vx, vy, vol, depth, bmat, grad, dh, vswitch, sup, gri
                 pstar = 0.0
             visc_ij = 0.0
             if visc:
-                dvx = vxi - vx[j]
-                dvy = vyi - vy[j]
-                cij = 0.5 * (ci + cel[j])
-                visc_ij = 0.5 * hi * hj * viscosity_pi(
-                    dx, dy, dvx, dvy, r2, 0.5 * (li + lj), cij, 0.5 * (hi + hj),
-                    pair_alpha(num, swi, vswitch[j], dx, dy, dvx, dvy, r2, cij),
-                    num.visc_beta, num.visc_eps)
+                visc_ij = half_viscous_pressure(num, dx, dy, vxi - vx[j], vyi - vy[j], r2, li,
+                                                lj, ci, cel[j], hi, hj, swi, vswitch[j])
             si = (pstar + visc_ij) * gi
             sj = (pstar + visc_ij) * gj
             fx = si * (bi0 * eix + bi1 * eiy) + sj * (bmat[j, 0] * ejx + bmat[j, 1] * ejy)
