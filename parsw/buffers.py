@@ -36,7 +36,7 @@ from parsw.obstacles import Obstacles
 from parsw.series import read_series
 from parsw.sides import Side
 
-SKIN = 0.1          # as physics.SKIN: the buffer is deep enough for l up to 2 l0 (1 + SKIN)
+SKIN = 0.1          # as parallel/ghosts.SKIN: the buffer is deep enough for l up to 2 l0 (1 + SKIN)
 RELAX = 4.0         # the fluid within RELAX l0 (two kernel supports) of a buffer side is relaxed to the face state
 PROBE = 2.0         # the interior state is read PROBE l0 (and half a spacing) inside a buffer side
 CARRY = (0.5, 2.0)  # the range of the scale on an entering row's volume (BufferSide.carry)

@@ -90,7 +90,7 @@ def solve_depth(x, y, vol, hsml_coef, depth_guess, n_owned, kind, dim, tol, maxi
     hsml_coef C_i = l_i0 h_i0^(1/d). The smoothing length of particle i is capped at
     min(hsml_max, hsml_reach_i), 2 hsml_reach_i being the distance from particle i within which
     the local (owned and ghost) particles are all there are, and within which i's support must
-    stay for the ghost plan to hold (physics.solve, Domain.halo_limits); at the cap the depth
+    stay for the ghost plan to hold (physics.solve, GhostLayer.halo_limits); at the cap the depth
     is the plain summation value (a fixed point of the capped equation). A particle without neighbours (alpha = 0) is
     isolated: l = cap, h = its self term. The smoothing length is floored at hsml_min (0: none)
     the same way (the depth there the plain summation at hsml_min): a small particle pressed on a
