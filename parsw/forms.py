@@ -19,8 +19,8 @@ An entry says:
     reconstruct    it needs the velocity and depth gradients of owned particles and ghosts (a
                    MUSCL reconstruction: momentum.renormalise_dh computes them with B)
     hybrid         a blend by a shock sensor theta in [0, 1] of the owned particles (Local.shock:
-                   ShallowWater.shock): (1 - theta) times the eta-gradient form, theta times the
-                   conservative Vila form with -g grad b; theta = 0 (the eta-gradient form alone)
+                   ShallowWater.shock): (1 - theta) times the eta_mean form, theta times the
+                   conservative Vila form with -g grad b; theta = 0 (the eta_mean form alone)
                    wherever the flow is not compressed sharply, the rest state included
 """
 from collections import namedtuple
@@ -96,9 +96,9 @@ def _eta_mean(loc, b, sl, sup, grid, num, n, ax, ay, rate):
 
 
 def _hybrid(loc, b, sl, sup, grid, num, n, ax, ay, rate):
-    """a = (1 - theta) a_eta + theta a_vila: the eta-gradient sweep for every owned particle,
+    """a = (1 - theta) a_eta_mean + theta a_vila: the eta_mean sweep for every owned particle,
     the Vila sweep only for the pairs of those with theta > 0 (none: no second sweep)."""
-    pairs = _eta(loc, b, sl, sup, grid, num, n, ax, ay, rate)
+    pairs = _eta_mean(loc, b, sl, sup, grid, num, n, ax, ay, rate)
     theta = loc.shock
     active = theta > 0.0
     if active.any():
@@ -140,7 +140,7 @@ FORMS = {f.name: f for f in [
     MomentumForm("eta_mean", "the eta-gradient form with each pair's mean depth: exactly still "
                  "at rest, the hydrostatic force's difference across a jump", _eta_mean,
                  surface=True, renormalised=True),
-    MomentumForm("hybrid", "the eta-gradient form, blended into Vila's conservative form with "
+    MomentumForm("hybrid", "the eta_mean form, blended into Vila's conservative form with "
                  "-g grad b where a shock sensor sees a bore or a jump: exactly still at rest, "
                  "conservative across shocks", _hybrid, surface=True, renormalised=True,
                  ghost_b=True, hybrid=True),

@@ -6,9 +6,9 @@ gives the evidence behind each rule.
 
   momentum      a wave running up over a bed (a solitary wave's basin, a lake with a wave
                 side): eta_gradient (exactly still at rest; the conical island's frontier at
-                fine spacing, Monai's checks); any other lake over a bed: eta_mean (exactly
-                still at rest, and it holds transcritical flows and hydraulic jumps: SWASHES'
-                bumps); a dam break over a bed: variational; a flat 2D bed with a front: vila
+                fine spacing, Monai's checks); any other lake over a bed: hybrid (eta_mean,
+                exactly still at rest, with Vila's conservative form at bores and jumps:
+                SWASHES' bumps and MacDonald's channels); a dam break over a bed: variational; a flat 2D bed with a front: vila
                 (the 2D dam break's frontier); otherwise variational
   kernel_shape  elliptic in 2D where the cloud stretches: a dam-break front, a wave over a bed
                 (shoaling, run-up, wrapping round an island: the conical island), a wave
@@ -55,8 +55,9 @@ def choose(v, raw):
         form = ("eta_gradient", "a wave running up over a bed: still water stays exactly "
                 "still (the conical island's frontier)")
     elif bed and scene != "dam_break":
-        form = ("eta_mean", "a bed with a still-water level: still water stays exactly still, "
-                "jumps keep the hydrostatic force's jump condition")
+        form = ("hybrid", "a bed with a still-water level: still water stays exactly still "
+                "(eta_mean), bores and jumps conserve momentum (Vila's form where the sensor "
+                "sees a shock)")
     elif bed:
         form = ("variational", "a front over a bed with no still water to keep: conservative")
     elif two_d and scene == "dam_break":

@@ -3,7 +3,8 @@
 `ShallowWater.evaluate(p)` is one evaluation (a leapfrog step, an RK stage): ghosts for the
 current positions, the Newton-Raphson depth solve, ghosts of the new depths, then the
 accelerations by the case's momentum form (parsw/forms.py) and the bed terms;
-`ShallowWater.post_step` is what the physics does after a step (kernel shapes, friction). The
+`ShallowWater.pre_step` and `post_step` are what the physics does before and after a step (the
+friction's two halves; kernel shapes). The
 kernels do the arithmetic; this class only wires them to the Domain."""
 import time
 
@@ -116,17 +117,17 @@ class ShallowWater:
         return np.minimum(1.0, np.maximum(s, v.switch_min))
 
     def shock(self, p, compression):
-        """The hybrid form's sensor theta in [0, 1] of the owned particles: the larger of the
-        Froude number |v| / c and the compression across a support against the wave speed,
-        l max(-div v, 0) / c, ramped linearly from 0 at [numerics] shock_onset to 1 at
-        shock_full. The Froude number says where the momentum flux h |v|^2 matters beside the
-        hydrostatic force g h^2 / 2 (their ratio 2 Fr^2): there momentum must be conserved (a
-        transcritical flow's jump holds only then); the compression sees a bore or a jump
-        (about its wave speed over a few smoothing lengths: 0.3 - 1) where the water is slow.
-        Water at rest has both 0 exactly, so the rest state sees only the eta-gradient form."""
+        """The hybrid form's sensor theta in [0, 1] of the owned particles: the compression
+        across a support against the wave speed, s = l max(-div v, 0) / c, ramped linearly from
+        0 at [numerics] shock_onset to 1 at shock_full. A bore or a hydraulic jump closes the
+        flow by about its wave speed over a few smoothing lengths (s = 0.3 - 1); a smooth flow
+        changes over its own length L >> l (s ~ l / L, 0.01 - 0.05 on SWASHES' bumps and
+        MacDonald's channels at 100 - 200 particles), so the defaults (0.2, 0.5) give the
+        conservative form to shocks alone. Water at rest has s = 0 exactly: the rest state sees
+        only the eta_mean form."""
         nm = self.case.numerics
         c = np.sqrt(self.g * p.depth) + 1e-300
-        sigma = np.maximum(np.hypot(p.vx, p.vy), np.maximum(compression, 0.0) * p.hsml) / c
+        sigma = np.maximum(compression, 0.0) * p.hsml / c
         return np.clip((sigma - nm.shock_onset) / (nm.shock_full - nm.shock_onset), 0.0, 1.0)
 
     def guess(self, p, dt):
@@ -305,19 +306,48 @@ class ShallowWater:
         st["halo"] = plan.n_halo
         return ax, ay
 
+    @property
+    def has_friction(self):
+        """Whether Manning friction acts anywhere (a map or zones, or one n > 0)."""
+        return self.friction.uniform is None or self.case.friction.manning > 0.0
+
+    def pre_step(self, p, dt):
+        """What the physics does to the owned particles before the integrator's step of dt: the
+        first half of the friction (friction_half). Returns the new velocity arrays (vx, vy),
+        p's own left untouched (a step that is redone restarts from them), or None without
+        friction."""
+        if not self.has_friction:
+            return None
+        vx, vy = p.vx.copy(), p.vy.copy()
+        self.friction_half(p, vx, vy, dt)
+        return vx, vy
+
+    def friction_half(self, p, vx, vy, dt):
+        """Manning friction over dt / 2, implicit (kernels/friction.py), in place on vx, vy: one n
+        everywhere (the scalar), or a map and zones (parsw/friction.py) read at p's positions.
+        A step is Strang-split (Strang 1968): half the friction, the integrator's step of the
+        forces over dt, the other half. The two halves at one depth make the exact friction
+        flow over dt (the implicit map is that flow: v / (1 + k t |v|) composes), and the
+        positions the integrator moves with see the velocity of mid-friction, so a steady flow
+        that gravity drives against friction moves its water at the velocity it reports (a
+        friction applied whole after the step moved positions with the velocity before it:
+        MacDonald's supercritical channel carried 1.2 % more than its h u)."""
+        fr = self.case.friction
+        half = 0.5 * dt
+        if self.friction.uniform is None:         # a map or zones: friction even where manning = 0
+            n = self.friction.n_at(p.x, p.y)
+            apply_manning_field(vx, vy, p.depth, p.n, half, self.g, n, fr.depth_floor)
+        elif fr.manning > 0.0:
+            apply_manning(vx, vy, p.depth, p.n, half, self.g, fr.manning, fr.depth_floor)
+
     def post_step(self, p, dt, grad):
         """What the physics does to the owned particles after the integrator's step of dt: the
         elliptic kernel's shape follows the stretching over the step, dM/dt = G M + M G^T (grad:
-        the velocity gradient at the start of the step), and Manning friction acts (implicit over
-        dt, kernels/friction.py): one n everywhere (the scalar), or a map and zones
-        (parsw/friction.py) read at the particles' positions after the step."""
+        the velocity gradient at the start of the step), and the second half of the friction
+        (friction_half, at the particles' positions and depths after the step)."""
         if self.aniso:
             m = p.metric()
             evolve_metric(m, grad, p.n, dt, self.case.numerics.axis_ratio_max)
             p.set_metric(m)
-        fr = self.case.friction
-        if self.friction.uniform is None:         # a map or zones: friction even where manning = 0
-            n = self.friction.n_at(p.x, p.y)
-            apply_manning_field(p.vx, p.vy, p.depth, p.n, dt, self.g, n, fr.depth_floor)
-        elif fr.manning > 0.0:
-            apply_manning(p.vx, p.vy, p.depth, p.n, dt, self.g, fr.manning, fr.depth_floor)
+        if self.has_friction:
+            self.friction_half(p, p.vx, p.vy, dt)

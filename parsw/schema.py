@@ -91,10 +91,10 @@ SCHEMA = {
         "kernel_shape": (choice("circular", "elliptic"), None,
                          "circular kernel, or elliptic (2D: shape follows the flow's stretching); "
                          "default elliptic for a 2D dam break, circular otherwise"),
-        "shock_onset": (nonneg, 0.02, "hybrid form: the sensor (the larger of the Froude "
-                        "number and l max(-div v, 0) / c) below which a particle takes the "
-                        "eta-gradient form alone"),
-        "shock_full": (positive, 0.1, "hybrid form: the sensor from which a particle takes "
+        "shock_onset": (nonneg, 0.2, "hybrid form: the sensor (the compression across a "
+                        "support against the wave speed, l max(-div v, 0) / c) below which a "
+                        "particle takes the eta_mean form alone"),
+        "shock_full": (positive, 0.5, "hybrid form: the sensor from which a particle takes "
                        "Vila's conservative form alone"),
         "axis_ratio_max": (positive, 4.0, "largest axis ratio of the elliptic kernel (paper: 3..5)"),
         "integrator": (choice("rk4", "leapfrog"), "leapfrog", "time stepping: leapfrog "

@@ -534,6 +534,9 @@ class Simulation:
                     ph.dlnh, ph.grad) if self.domain.size > 1 else None
             grad = ph.grad
             try:
+                v = ph.pre_step(p, dt)       # the first half of the friction (new arrays)
+                if v is not None:
+                    p.vx, p.vy = v
                 return p, self.integrator.step(p, ph.evaluate, dt, self.acc), grad
             except DecompositionError as e:
                 if keep is None or e.width is None or tries == WIDEN_TRIES:

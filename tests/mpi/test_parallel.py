@@ -704,7 +704,7 @@ def test_a_bore_redistributed_with_conservative_shares_equals_one_rank():
 
 
 def test_a_hydraulic_jump_with_the_lake_default_equals_one_rank():
-    # SWASHES' bump with a jump under eta_mean (the lake default), the strips' edge across the
+    # SWASHES' bump with a jump under the lake default (hybrid), the strips' edge across the
     # bump's lee where the jump forms, water in and out through buffer sides
     raw = {"case": {"dim": 1, "scene": "lake", "name": "jump"},
            "domain": {"x": [0.0, 25.0], "x_lo": "inflow", "x_hi": "outflow"},
@@ -713,5 +713,5 @@ def test_a_hydraulic_jump_with_the_lake_default_equals_one_rank():
            "bed": {"shapes": [{"type": "cap", "center": 10.0, "radius": 2.0, "height": 0.2}]},
            "particles": {"spacing": 0.1}, "run": {"t_end": 8.0}}
     case = config.from_dict(raw, "/tmp/jump.toml")
-    assert case.numerics.momentum == "eta_mean"
+    assert case.numerics.momentum == "hybrid"
     _compare(case, t_end=8.0, first=9.0, last=14.0)

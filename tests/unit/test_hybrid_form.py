@@ -1,12 +1,13 @@
-"""The hybrid momentum form (parsw/forms.py "hybrid"): theta = 0 gives the eta-gradient form
+"""The hybrid momentum form (parsw/forms.py "hybrid"): theta = 0 gives the eta_mean form
 exactly, theta = 1 Vila's form exactly, the active mask of accel_vila leaves the other
-particles' pairs out, and the sensor is 0 at rest and 1 at a bore or a fast flow."""
+particles' pairs out, and the sensor is 0 at rest and in smooth flow, fast or slow, and 1 at a
+bore."""
 import numpy as np
 import pytest
 
 from parsw import config
 from parsw.forms import FORMS, Local
-from parsw.kernels.momentum import accel_eta, accel_vila, renormalise
+from parsw.kernels.momentum import accel_eta_mean, accel_vila, renormalise
 from parsw.physics import ShallowWater
 
 from .lattice import cells, jittered, sph, support
@@ -36,11 +37,11 @@ def _hybrid(theta, s):
 
 
 @pytest.mark.parametrize("dim", [1, 2])
-def test_theta_zero_is_the_eta_gradient_form_and_one_is_vilas(dim):
+def test_theta_zero_is_the_eta_mean_form_and_one_is_vilas(dim):
     s = _setup(dim)
     x, y, vx, vy, vol, d, a, eta, b, grid, sup, num, n = s
     ex, ey, er = np.empty(n), np.empty(n), np.empty(n)
-    accel_eta(x, y, vx, vy, vol, d, eta, b, np.ones(n), sup, grid, num, n, ex, ey, er)
+    accel_eta_mean(x, y, vx, vy, vol, d, eta, b, np.ones(n), sup, grid, num, n, ex, ey, er)
     vxa, vya = np.empty(n), np.empty(n)
     accel_vila(x, y, vx, vy, vol, d, b, np.ones(n), sup, grid, num, n, np.ones(n, np.bool_),
                vxa, vya, np.empty(n))
@@ -77,7 +78,7 @@ class _P:
         self.depth, self.vx, self.vy, self.hsml, self.n = depth, vx, np.zeros_like(vx), hsml, vx.size
 
 
-def test_the_sensor_is_zero_at_rest_and_one_at_a_bore_or_a_fast_flow():
+def test_the_sensor_is_zero_at_rest_and_in_smooth_flow_and_one_at_a_bore():
     raw = {"case": {"dim": 1, "scene": "lake"}, "domain": {"x": [0.0, 10.0]}, "lake": {"eta": 1.0},
            "bed": {"shapes": [{"type": "cap", "center": 5.0, "radius": 2.0, "height": 0.2}]},
            "particles": {"spacing": 0.1}, "numerics": {"momentum": "hybrid"}, "run": {"t_end": 1.0}}
@@ -91,14 +92,17 @@ def test_the_sensor_is_zero_at_rest_and_one_at_a_bore_or_a_fast_flow():
     assert np.array_equal(theta, np.zeros(4))                  # at rest: exactly 0
     # a slow smooth wave (Fr 0.01, compression l / L c with L = 100 l): still 0
     assert ph.shock(_P(h, np.full(4, 0.01 * c), l), np.full(4, c / (100 * 0.13)))[0] == 0.0
-    # a bore closing at c over 3 l, and a flow at Fr 0.5: 1
-    assert ph.shock(_P(h, np.zeros(4), l), np.full(4, c / (3 * 0.13)))[0] == 1.0
-    assert ph.shock(_P(h, np.full(4, 0.5 * c), l), np.zeros(4))[0] == 1.0
+    # a fast flow decelerating smoothly (Fr 2, over L = 10 l: a channel's transition): 0
+    assert ph.shock(_P(h, np.full(4, 2.0 * c), l), np.full(4, c / (10 * 0.13)))[0] == 0.0
+    # a bore closing at c over 1.5 l: 1; at 0.35 c over l: half way
+    assert ph.shock(_P(h, np.zeros(4), l), np.full(4, c / (1.5 * 0.13)))[0] == 1.0
+    assert ph.shock(_P(h, np.zeros(4), l), np.full(4, 0.35 * c / 0.13))[0] == \
+        pytest.approx(0.5)
 
 
 def test_a_shock_ramp_that_does_not_rise_is_refused():
     raw = {"case": {"dim": 1, "scene": "lake"}, "domain": {"x": [0.0, 10.0]}, "lake": {"eta": 1.0},
            "particles": {"spacing": 0.1}, "run": {"t_end": 1.0},
-           "numerics": {"momentum": "hybrid", "shock_onset": 0.2, "shock_full": 0.1}}
+           "numerics": {"momentum": "hybrid", "shock_onset": 0.5, "shock_full": 0.2}}
     with pytest.raises(config.CaseError, match="shock_full"):
         config.from_dict(raw, "/tmp/hybrid.toml")

@@ -48,11 +48,11 @@ BEACH = {"bed": {"shapes": [{"type": "ramp", "x0": 8.0, "slope": 0.05}]}}
     (1, "solitary", {"solitary": {"depth": 0.5, "height": 0.05, "x0": 5.0}, **BEACH},
      ("eta_gradient", "circular", 0)),
     # a still lake over a bed: nothing stretches
-    (2, "lake", {"lake": {"eta": 0.5}, **BEACH}, ("eta_mean", "circular", 0)),
+    (2, "lake", {"lake": {"eta": 0.5}, **BEACH}, ("hybrid", "circular", 0)),
     # ... nor a river let in through an inflow side (the channel may be full)
     (2, "lake", {"lake": {"eta": 0.5}, **BEACH,
                  "domain": {"x_lo": "inflow"}, "boundary": {"x_lo": {"discharge": 1.0}}},
-     ("eta_mean", "circular", 0)),
+     ("hybrid", "circular", 0)),
     # ... a wave let in over it does, and runs up as the island's (an inflow side alone may
     # feed a full channel: it does not)
     (2, "lake", {"lake": {"eta": 0.5}, **BEACH,

@@ -110,7 +110,7 @@ def test_image_selection_of_a_side(kind):
 def test_the_default_momentum_is_the_balanced_form_for_a_lake_over_a_bed():
     lake = config.load(CASES / "lake_bump_1d.toml").as_dict()
     lake["numerics"]["momentum"] = None
-    assert config.from_dict(lake, "x.toml").numerics.momentum == "eta_mean"
+    assert config.from_dict(lake, "x.toml").numerics.momentum == "hybrid"
     island = config.load(CASES / "conical_island.toml").as_dict()
     island["numerics"]["momentum"] = None     # a wave over a bed: its still basin kept still
     assert config.from_dict(island, "x.toml").numerics.momentum == "eta_gradient"

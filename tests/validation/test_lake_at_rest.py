@@ -33,10 +33,9 @@ def run_lake(name, steps, **sets):
     ("island_lake.toml", {"particles.spacing": 0.5}),
     # the conservative variational form with the residual correction: exact and stable in 1D
     ("lake_bump_1d.toml", {"particles.spacing": 0.02, "numerics.momentum": "variational"}),
-    # the hybrid form: its sensor is 0 at rest, so the eta-gradient form alone
-    ("lake_bump_1d.toml", {"particles.spacing": 0.02, "numerics.momentum": "hybrid"}),
-    ("lake_bump_2d.toml", {"particles.spacing": 0.1, "numerics.momentum": "hybrid"}),
-    # the eta form with pair mean depths (the default for a lake over a bed)
+    # the eta-gradient form (a wave running up over a bed)
+    ("lake_bump_1d.toml", {"particles.spacing": 0.02, "numerics.momentum": "eta_gradient"}),
+    # the eta form with pair mean depths alone (the hybrid default's rest state)
     ("lake_bump_1d.toml", {"particles.spacing": 0.02, "numerics.momentum": "eta_mean"}),
     ("lake_bump_2d.toml", {"particles.spacing": 0.1, "numerics.momentum": "eta_mean"}),
     ("island_lake.toml", {"particles.spacing": 0.5, "numerics.momentum": "eta_mean"}),
@@ -89,7 +88,7 @@ def test_a_perturbed_rest_state_settles_back(name, sets, settled):
     assert np.max(np.abs(q.depth + sim.physics.bed_at(q.x, q.y) - case.lake.eta)) < 1e-4
 
 
-@pytest.mark.parametrize("form", [None, "eta_gradient", "hybrid"])
+@pytest.mark.parametrize("form", [None, "eta_gradient", "eta_mean"])
 def test_still_water_over_a_dem_step_stays_still(tmp_path, form):
     # a 0.39 m cliff in a DEM under 1 m of water, the default momentum (the eta-gradient form
     # over a bed with still water): still to round-off after 5 s
@@ -102,7 +101,7 @@ def test_still_water_over_a_dem_step_stays_still(tmp_path, form):
                     'eta = 1.0\n[bed]\ndem = "step.asc"\n[particles]\nspacing = 0.05\n[run]\n'
                     't_end = 5.0\n' + (f'[numerics]\nmomentum = "{form}"\n' if form else ""))
     case = config.load(path)
-    assert case.numerics.momentum == (form or "eta_mean")
+    assert case.numerics.momentum == (form or "hybrid")
     sim = Simulation(case, comm=MPI.COMM_SELF).run()
     assert sim.well_balancing["state"] == "on"
     assert np.max(np.abs(sim.state.vx)) < BOUND_V

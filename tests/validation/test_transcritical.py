@@ -1,12 +1,12 @@
 """Transcritical flows over SWASHES' bump (type 1, domain 1) reach their steady states with the
-default momentum form for a lake over a bed (eta_mean: exactly still at rest, the hydrostatic
-force's jump condition across a jump): choice 2 (no shock: q = 1.53 m^2/s in, supercritical
+default momentum form for a lake over a bed (hybrid: eta_mean, exactly still at rest, with
+Vila's conservative form where the sensor sees the jump): choice 2 (no shock: q = 1.53 m^2/s in, supercritical
 out) and choice 3 (a hydraulic jump: q = 0.18 m^2/s in, h = 0.33 m out), depth L1 below 0.5 %
 and discharge L1 below 1 % (over the particles, 1 m from the sides), the jump within two
 spacings of SWASHES'. Choice 1 (subcritical) is tests/validation/test_boundaries.py's bump.
 The eta-gradient form drains choice 3's pool (0.33 - 0.38 m against 0.414 m) and its step
-collapses at t = 110 s; the hybrid form (Vila's where the water moves) holds the jump with
-depth L1 0.4 - 0.9 % (docs/physics.md 3)."""
+collapses at t = 110 s; eta_mean alone holds this jump too (depth L1 0.45 %), not the stronger
+jumps and bores of MacDonald's channels (tests/validation/test_macdonald.py)."""
 import numpy as np
 import pytest
 
@@ -53,7 +53,7 @@ def _errors(sim, xr, hr, q):
 def test_the_default_form_holds_the_hydraulic_jump_over_a_bump():
     xr, hr, ur, topo = _swashes_steady(1, 1, 1, 3, 1000)
     case = bump_case(0.18, 0.33, 160.0)
-    assert case.numerics.momentum == "eta_mean"
+    assert case.numerics.momentum == "hybrid"
     sim = Simulation(case).run()
     l1h, l1q = _errors(sim, xr, hr, 0.18)
     assert l1h < 0.005, l1h
@@ -75,9 +75,9 @@ def test_the_default_form_reaches_the_transcritical_flow_without_a_shock():
 
 
 @pytest.mark.slow      # ~15 s
-def test_the_hybrid_form_holds_the_hydraulic_jump_too():
+def test_the_eta_mean_form_alone_holds_the_bumps_jump_too():
     xr, hr, ur, topo = _swashes_steady(1, 1, 1, 3, 1000)
-    sim = Simulation(bump_case(0.18, 0.33, 120.0, form="hybrid")).run()
+    sim = Simulation(bump_case(0.18, 0.33, 120.0, form="eta_mean")).run()
     p = sim.state
     pool = np.median(p.depth[(p.x > 2.0) & (p.x < 7.0)])
     assert pool == pytest.approx(np.interp(5.0, xr, hr), rel=3e-3)
