@@ -715,3 +715,15 @@ def test_a_hydraulic_jump_with_the_lake_default_equals_one_rank():
     case = config.from_dict(raw, "/tmp/jump.toml")
     assert case.numerics.momentum == "hybrid"
     _compare(case, t_end=8.0, first=9.0, last=14.0)
+
+
+def test_macdonalds_bore_into_a_lake_with_friction_equals_one_rank(tmp_path):
+    # MacDonald's short channel (SWASHES 1 2 2 2) under the lake default: the bore the inflow
+    # sends into the lake is where the hybrid form's Vila share acts, Manning friction split
+    # about each step; the strips' edges across the bore's path. The bore amplifies round-off
+    # (the 2- and 1-rank states 1e-13 apart at 4 s, 2e-10 at 8 s, two steps apart by 12 s):
+    # compared at 6 s, the bore formed and crossing the first edge
+    from tests.validation.test_macdonald import channel_case
+    case, _ = channel_case(tmp_path, 2, 2, 6.0, particles=100)     # each rank its own DEM copy
+    assert case.numerics.momentum == "hybrid" and case.friction.manning > 0.0
+    _compare(case, t_end=6.0, first=20.0, last=60.0)

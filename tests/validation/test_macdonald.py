@@ -67,6 +67,12 @@ def _jump(x, h, level):
 
 
 def run_channel(tmp_path, domain, choice, t_end, particles=PARTICLES, comm=None):
+    case, ref = channel_case(tmp_path, domain, choice, t_end, particles)
+    return case, Simulation(case, comm=comm).run(), ref
+
+
+def channel_case(tmp_path, domain, choice, t_end, particles=PARTICLES):
+    """(the case, (x, h, q, spacing) of SWASHES' steady state), its DEM written in tmp_path."""
     length = 1000.0 if domain == 1 else 100.0
     x, h, u, topo = _swashes_steady(1, 2, domain, choice, 2000)
     d = _boundary_data(domain, choice)
@@ -86,7 +92,7 @@ def run_channel(tmp_path, domain, choice, t_end, particles=PARTICLES, comm=None)
            "particles": {"spacing": length / particles, "hsml_min_factor": 0.2},
            "run": {"t_end": t_end}}
     case = config.from_dict(raw, str(tmp_path / "macdonald.toml"))
-    return case, Simulation(case, comm=comm).run(), (x, h, d["q"], length / particles)
+    return case, (x, h, d["q"], length / particles)
 
 
 def errors(sim, ref):
