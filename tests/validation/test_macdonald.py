@@ -27,8 +27,9 @@ from parsw.simulation import Simulation
 from tests.validation.test_boundaries import _swashes_steady
 
 # (domain, choice, t_end [s]): long enough to settle from the start (several transit times)
-CASES = [(1, 2, 3000.0), (1, 4, 3000.0), (1, 6, 3000.0), (1, 8, 3000.0),
-         (2, 2, 400.0), (2, 4, 400.0), (2, 6, 400.0)]
+# (the same figures at 3000 s and 400 s to the second digit)
+CASES = [(1, 2, 2000.0), (1, 4, 2000.0), (1, 6, 2000.0), (1, 8, 2000.0),
+         (2, 2, 250.0), (2, 4, 250.0), (2, 6, 250.0)]
 PARTICLES = 200
 JUMPS = {(1, 8), (2, 2)}
 
@@ -105,7 +106,7 @@ def errors(sim, ref):
     return l1h, l1q
 
 
-@pytest.mark.slow        # 15 - 60 s each
+@pytest.mark.slow        # 10 - 50 s each
 @pytest.mark.parametrize("domain,choice,t_end", CASES)
 def test_macdonalds_channel_reaches_its_steady_state_with_the_defaults(tmp_path, domain, choice,
                                                                       t_end):
