@@ -181,14 +181,15 @@ class ShallowWater:
             st["depth_s"] += t2 - t1
             st["nr_iterations"] += iters
             st["solves"] += p.n
-            if not layer.held(held, nheld):
+            again, failed = layer.held(held, nheld, nfail > 0)    # one reduction for both
+            if not again:
                 break
         self.lmax = layer.lmax
         self.cell = grid.cell
         self.cost = cost
         st["depth_terms"] += int(cost[:, 0].sum())
         st["force_neighbours"] += int(cost[:, 1].sum())
-        if dom.any(nfail > 0):
+        if failed:
             raise DepthSolveError(f"depth solve did not converge to {self.tol:g} in "
                                   f"{self.maxiter} iterations for some particles")
         st["nr_iter_max"] = max(st["nr_iter_max"], worst)

@@ -110,6 +110,15 @@ class Domain:
         with self.clock("collectives"):
             return bool(self.comm.allreduce(bool(flag), op=MPI.LOR))
 
+    def any_of(self, *flags):
+        """(any rank's flag 0, any rank's flag 1, ...): several yes/no questions of one point of
+        a step answered by one reduction (a collective)."""
+        mine = np.array([1 if f else 0 for f in flags], np.int8)
+        out = np.empty_like(mine)
+        with self.clock("collectives"):
+            self.comm.Allreduce(mine, out, op=MPI.MAX)
+        return tuple(bool(v) for v in out)
+
     def sum_array(self, a):
         """The element-wise sum of a float64 array over the ranks (a collective)."""
         out = np.empty_like(a)
@@ -466,9 +475,10 @@ class Domain:
         go_left = ((owner == self.left) & ~go_right) if self.left is not None \
             else np.zeros(owner.size, bool)
         far = np.any((owner != self.rank) & ~go_left & ~go_right)
-        if self.any(far):
+        far, moving = self.any_of(far, go_left.any() or go_right.any())     # one reduction
+        if far:
             raise DecompositionError("a particle moved by more than one strip in one step")
-        if not self.any(go_left.any() or go_right.any()):
+        if not moving:
             return fields
         keep = ~(go_left | go_right)
         names = list(fields)

@@ -129,14 +129,16 @@ class GhostLayer:
             self._limit = reach
         return plan, xl, yl, rest, self._limit
 
-    def held(self, held, n_held):
+    def held(self, held, n_held, failed=False):
         """After a solve with the last build's limits: held marks the owned particles held at
         their limit below the cap, n_held counts them. Whatever held them widens (the rank's
         l_max x 1.4, or the halo wanted at that edge x 1.4, from at least the held support, at
-        most the full width; after MAX_NARROW_ROUNDS the full widths). Returns whether the
-        ghosts must be built again (collective: the same answer on every rank)."""
-        if not self.dom.any(n_held > 0):
-            return False
+        most the full width; after MAX_NARROW_ROUNDS the full widths). Returns (whether the
+        ghosts must be built again, whether any rank's solve failed: `failed` on this rank),
+        both from one reduction (collective: the same answers on every rank)."""
+        again, failed = self.dom.any_of(n_held > 0, failed)
+        if not again:
+            return False, failed
         st = self.stats
         st["rebuilds"] += 1
         self.rounds += 1
@@ -154,7 +156,7 @@ class GhostLayer:
                         st["edge_holds"] += 1
         if near is not None and self.rounds >= MAX_NARROW_ROUNDS:
             self.near = None           # the full widths: the rounds of l_max alone
-        return True
+        return True, failed
 
     # ----------------------------------------------------------------- widths
     def edge_widths(self, reach, drift, near=None, over=None):
