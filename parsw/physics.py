@@ -121,9 +121,9 @@ class ShallowWater:
         across a support against the wave speed, s = l max(-div v, 0) / c, ramped linearly from
         0 at [numerics] shock_onset to 1 at shock_full. A bore or a hydraulic jump closes the
         flow by about its wave speed over a few smoothing lengths (s = 0.3 - 1); a smooth flow
-        changes over its own length L >> l (s ~ l / L, 0.01 - 0.05 on SWASHES' bumps and
-        MacDonald's channels at 100 - 200 particles), so the defaults (0.2, 0.5) give the
-        conservative form to shocks alone. Water at rest has s = 0 exactly: the rest state sees
+        changes over its own length L >> l (s ~ l / L: about 0.02 in the lee of SWASHES'
+        subcritical bump at dx 0.1, an estimate; the steady bump has no particle at s >= 0.1 at
+        its end), so the defaults (0.2, 0.5) give the conservative form to shocks alone. Water at rest has s = 0 exactly: the rest state sees
         only the eta_mean form."""
         nm = self.case.numerics
         c = np.sqrt(self.g * p.depth) + 1e-300
